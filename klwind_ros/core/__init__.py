@@ -1,0 +1,1 @@
+"""ROS-free numeric core of klwind_ros (numpy, scipy and pinocchio only)."""

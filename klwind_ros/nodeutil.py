@@ -1,0 +1,102 @@
+"""What every klwind_ros node shares: parameter declaration, config errors, the main loop."""
+from __future__ import annotations
+
+import sys
+from typing import Callable, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+EXIT_CONFIG_ERROR = 2
+
+
+class ConfigError(RuntimeError):
+    """A parameter or file a node cannot work with; the message names it and what is wrong."""
+
+
+class StopNode(Exception):
+    """Raised from a callback when the node's work is done; ``code`` is the exit status."""
+
+    def __init__(self, code: int = 0) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+def declare(node: Node, name: str, default, description: str,
+            float_range: tuple[float, float] | None = None,
+            int_range: tuple[int, int] | None = None):
+    """Declare a parameter with a description (and range) and return its value.
+
+    Float (and float-list) parameters accept integers: ``-p w_ref:=2`` on the command line
+    arrives as an integer and is converted here, so users do not meet a type error. A value
+    of the wrong type or out of range raises :class:`ConfigError` naming the parameter.
+    """
+    desc = ParameterDescriptor(description=description)
+    is_float = isinstance(default, float)
+    is_float_list = isinstance(default, list) and all(isinstance(v, float) for v in default)
+    if is_float or is_float_list:
+        desc.dynamic_typing = True
+    if is_float and float_range is not None:
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(float_range[0]), to_value=float(float_range[1]), step=0.0)]
+    if isinstance(default, int) and not isinstance(default, bool) and int_range is not None:
+        desc.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1],
+                                           step=1)]
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        raise ConfigError(f'parameter {name}: {_first_line(exc)}') from None
+    if is_float:
+        value = as_float(name, value)
+        if float_range is not None and not float_range[0] <= value <= float_range[1]:
+            raise ConfigError(f'parameter {name}: {value} is outside '
+                              f'[{float_range[0]}, {float_range[1]}]')
+    elif is_float_list:
+        if not isinstance(value, (list, tuple)) and not hasattr(value, 'tolist'):
+            raise ConfigError(f'parameter {name}: expected a list of numbers, got {value!r}')
+        value = [as_float(name, v) for v in list(value)]
+    return value
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def as_float(name: str, value) -> float:
+    """A parameter value as float (integers accepted), or ConfigError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'parameter {name}: expected a number, got {value!r}')
+    return float(value)
+
+
+def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
+        on_exit: Callable[[Node], None] | None = None) -> int:
+    """Init rclpy, build the node, spin until shutdown or Ctrl-C, clean up; return exit code.
+
+    A :class:`ConfigError` while building or running the node is printed as one line naming
+    the parameter or file, and the process exits with status 2.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except StopNode as stop:
+        code = stop.code
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr, flush=True)
+        code = EXIT_CONFIG_ERROR
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,126 @@
+"""Shared fixtures: a private ROS domain and log folder, nodes as subprocesses, source bags."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+# Before rclpy is imported anywhere: a domain of our own so parallel runs on one machine and
+# other ROS processes do not hear each other, and logs in a temporary folder, not ~/.ros.
+os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
+os.environ['PYTHONPATH'] = os.pathsep.join(
+    [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
+os.environ['PYTHONUNBUFFERED'] = '1'
+
+
+def ros_args(params: dict) -> list[str]:
+    """``--ros-args -p k:=v ...`` for a dict of parameters."""
+    out = ['--ros-args']
+    for key, value in params.items():
+        if isinstance(value, bool):
+            value = 'true' if value else 'false'
+        elif isinstance(value, (list, tuple)):
+            value = '[' + ','.join(repr(v) if isinstance(v, str) else str(v)
+                                   for v in value) + ']'
+        out += ['-p', f'{key}:={value}']
+    return out
+
+
+class NodeProcess:
+    """A klwind_ros node run as ``python -m klwind_ros.<module> --ros-args ...``."""
+
+    def __init__(self, module: str, params: dict, log_dir: Path, exe: list[str] | None = None):
+        self.log_path = log_dir / f'{module}_{time.monotonic_ns()}.log'
+        self._log = open(self.log_path, 'w')
+        cmd = (exe or [sys.executable, '-m', f'klwind_ros.{module}']) + ros_args(params)
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                     cwd=log_dir)
+
+    def wait(self, timeout: float = 30.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        finally:
+            self._log.flush()
+
+    def signal(self, sig: int) -> None:
+        self.proc.send_signal(sig)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+
+    @property
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text()
+
+    def wait_for_output(self, text: str, timeout: float = 20.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output:
+                return True
+            if self.proc.poll() is not None:
+                return text in self.output
+            time.sleep(0.05)
+        return False
+
+
+@pytest.fixture
+def nodes(tmp_path):
+    """Start nodes with ``nodes('mock_baxter', {...})``; all are stopped after the test."""
+    started: list[NodeProcess] = []
+
+    def start(module: str, params: dict, exe: list[str] | None = None) -> NodeProcess:
+        node = NodeProcess(module, params, tmp_path, exe)
+        started.append(node)
+        return node
+
+    yield start
+    for node in started:
+        node.stop()
+
+
+def run_node(module: str, params: dict, cwd: Path, timeout: float = 30.0):
+    """Run a node to completion and return the CompletedProcess (stdout and stderr apart)."""
+    return subprocess.run([sys.executable, '-m', f'klwind_ros.{module}'] + ros_args(params),
+                          capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def make_source_bag(path: Path, n: int = 1000, rate_hz: float = 1000.0, seed: int = 0):
+    """A bag of ``n`` 17-name joint states at ``rate_hz`` with random positions in the limits.
+
+    Returns the positions written, shape (n, 17), in the real robot's name order.
+    """
+    from klwind_ros import bagio
+    from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES
+    rng = np.random.default_rng(seed)
+    t_ns = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * round(1e9 / rate_hz)
+    position = rng.uniform(-0.05, 1.0, size=(n, len(BAXTER_JOINT_STATE_NAMES)))
+    bagio.write_joint_states(path, t_ns, BAXTER_JOINT_STATE_NAMES, position,
+                             np.zeros_like(position))
+    return position
+
+
+@pytest.fixture(scope='session')
+def rclpy_context():
+    """rclpy initialised once for in-process test nodes."""
+    import rclpy
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()

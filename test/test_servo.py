@@ -1,0 +1,65 @@
+"""The arm servo model (core): lag, velocity limits, position limits, clamping."""
+import numpy as np
+import pytest
+
+from klwind_ros.core.joints import NEUTRAL_ARM, RIGHT_ARM
+from klwind_ros.core.kinematics import BaxterKinematics
+from klwind_ros.core.servo import ArmServo
+
+
+@pytest.fixture(scope='module')
+def limits():
+    return BaxterKinematics().arm_limits('right')
+
+
+@pytest.mark.parametrize('dt', [0.001, 0.01, 0.05])
+def test_step_command_respects_velocity_and_reaches_target(limits, dt):
+    servo = ArmServo(limits, NEUTRAL_ARM, time_constant_s=0.05, velocity_scale=0.5)
+    target = np.array(NEUTRAL_ARM) + [0.8, -0.5, 1.0, 0.6, -2.0, 0.5, 2.5]
+    assert servo.set_target(RIGHT_ARM, target) is None
+    q_prev = servo.q.copy()
+    for _ in range(int(6.0 / dt)):
+        q = servo.step(dt).copy()
+        assert np.all(np.abs(q - q_prev) <= 0.5 * limits.velocity * dt + 1e-12)
+        assert np.all(limits.contains(q))
+        q_prev = q
+    np.testing.assert_allclose(servo.q, target, atol=1e-3)
+
+
+def test_out_of_limit_command_is_clamped_and_reported(limits):
+    servo = ArmServo(limits, NEUTRAL_ARM)
+    report = servo.set_target(['right_s0', 'right_e1'], [5.0, -1.0])
+    assert report.joints == ('right_s0', 'right_e1')
+    np.testing.assert_allclose(report.clamped, [limits.upper[0], limits.lower[3]])
+    for _ in range(5000):
+        servo.step(0.01)
+    assert limits.contains(servo.q)
+    assert servo.q[0] == pytest.approx(limits.upper[0])
+
+
+def test_partial_command_keeps_other_joints(limits):
+    servo = ArmServo(limits, NEUTRAL_ARM)
+    servo.set_target(['right_w2'], [1.0])
+    assert servo.target.tolist() == list(NEUTRAL_ARM[:6]) + [1.0]
+
+
+def test_bad_commands_raise(limits):
+    servo = ArmServo(limits, NEUTRAL_ARM)
+    with pytest.raises(ValueError, match='non-finite'):
+        servo.set_target(['right_s0'], [np.nan])
+    with pytest.raises(ValueError, match='does not have'):
+        servo.set_target(['left_s0'], [0.0])
+    with pytest.raises(ValueError, match='2 names and 1'):
+        servo.set_target(['right_s0', 'right_s1'], [0.0])
+    with pytest.raises(ValueError, match='time_constant_s'):
+        ArmServo(limits, NEUTRAL_ARM, time_constant_s=0)
+
+
+def test_hold_stops_motion(limits):
+    servo = ArmServo(limits, NEUTRAL_ARM)
+    servo.set_target(['right_s0'], [1.5])
+    servo.step(0.1)
+    servo.hold()
+    q = servo.q.copy()
+    servo.step(0.1)
+    np.testing.assert_array_equal(servo.q, q)
