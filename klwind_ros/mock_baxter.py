@@ -95,6 +95,7 @@ class MockBaxter(Node):
             if not self._ready():
                 return
             self._start = now
+            self.get_logger().info('replay started')
         elapsed = now - self._start
         while self._next < len(self._frames) and self._offsets_s[self._next] <= elapsed:
             self._publish(*self._frames[self._next])

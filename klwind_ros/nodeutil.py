@@ -6,6 +6,7 @@ from typing import Callable, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -90,6 +91,11 @@ def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         pass
     except StopNode as stop:
         code = stop.code
+    except RCLError:
+        # A signal can shut the context down while spin builds its wait set: that is a
+        # normal shutdown, not a failure. Anything else is re-raised.
+        if rclpy.ok():
+            raise
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr, flush=True)
         code = EXIT_CONFIG_ERROR

@@ -16,6 +16,7 @@ import importlib
 import time
 from pathlib import Path
 
+import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -62,6 +63,9 @@ class Recorder(Node):
         self.duration_s = declare(self, 'duration_s', 0.0,
                                   'Stop and exit after recording this long, s (0: no limit).',
                                   float_range=(0.0, 1e6))
+        poll_period_s = declare(self, 'poll_period_s', 0.01,
+                                'Take queued messages at this period, s (batching them costs '
+                                'far less CPU than a callback each).', float_range=(1e-4, 10.0))
         status_period_s = declare(self, 'status_period_s', 5.0,
                                   'Log message counts at this period, s.',
                                   float_range=(0.1, 3600.0))
@@ -82,6 +86,11 @@ class Recorder(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_service(Trigger, '~/start', self._on_start_service)
         self.create_service(Trigger, '~/stop', self._on_stop_service)
+        # The subscriptions belong to a node that no executor spins: a timer takes what they
+        # have queued in batches, which costs a fraction of rclpy's per-message wake-ups.
+        self._reader_node = rclpy.create_node('recorder_readers', context=self.context,
+                                              start_parameter_services=False)
+        self.create_timer(poll_period_s, self._on_poll_tick)
         self.create_timer(0.1, self._on_discovery_tick)
         self.create_timer(self.flush_period_s, self._on_flush_tick)
         self.create_timer(status_period_s, self._on_status_tick)
@@ -119,6 +128,10 @@ class Recorder(Node):
         """Close the bag being written; False if not recording."""
         if self.bag is None:
             return False
+        try:
+            self._on_poll_tick()      # what is still queued belongs in this bag
+        except Exception as exc:  # after a signal the context may be gone with its queues
+            self.get_logger().debug(f'final take skipped: {exc}')
         bag, self.bag = self.bag, None
         bag.close()
         counts = ', '.join(f'{t}: {n}' for t, n in bag.counts.items()) or 'no messages'
@@ -190,14 +203,23 @@ class Recorder(Node):
             self._types[topic] = msgtype
             if self.bag is not None:
                 self.bag.add_topic(topic, msgtype)
-            self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+            self._subs[topic] = self._reader_node.create_subscription(
+                cls, topic, lambda _: None, qos, raw=True)
             self.get_logger().info(f'subscribed to {topic} ({msgtype}, '
                                    f'{qos.reliability.name.lower()})')
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        if self.bag is not None:
-            self.bag.write_raw(topic, time.time_ns(), data)
+    def _on_poll_tick(self) -> None:
+        for topic, sub in self._subs.items():
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    if self.bag is not None:
+                        data, info = taken
+                        self.bag.write_raw(topic, info['received_timestamp'] or time.time_ns(),
+                                           data)
+
+    def destroy_node(self) -> None:
+        self._reader_node.destroy_node()
+        super().destroy_node()
 
     # periodic work -------------------------------------------------------------------------
     def _on_flush_tick(self) -> None:

@@ -1,0 +1,86 @@
+"""`colcon build` in a temporary workspace, then the `ros2 run klwind_ros <exe>` contract.
+
+There is no ros2 CLI on PyPI; ``ros2 run PKG EXE ARGS`` resolves the package prefix through the
+ament index and runs ``<prefix>/lib/PKG/EXE ARGS``, which is exactly what these tests do.
+"""
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, ros_args
+
+EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool')
+
+
+@pytest.fixture(scope='module')
+def workspace(tmp_path_factory):
+    ws = tmp_path_factory.mktemp('ws')
+    src = ws / 'src' / 'klwind_ros'
+    src.mkdir(parents=True)
+    for item in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'klwind_ros'):
+        copy = shutil.copytree if (REPO / item).is_dir() else shutil.copy2
+        copy(REPO / item, src / item)
+    colcon = Path(sys.executable).parent / 'colcon'
+    result = subprocess.run([str(colcon), 'build', '--packages-select', 'klwind_ros'],
+                            cwd=ws, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    install = ws / 'install' / 'klwind_ros'
+    site = next(install.glob('lib/python3*/site-packages'))
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(install), PYTHONPATH=str(site))
+    return ws, install, env
+
+
+def _prefix(env, cwd):
+    code = "from ament_index_python import get_package_prefix as p; print(p('klwind_ros'))"
+    out = subprocess.run([sys.executable, '-c', code], env=env, cwd=cwd, capture_output=True,
+                         text=True, check=True)
+    return Path(out.stdout.strip())
+
+
+def test_build_installs_executables_index_and_config(workspace):
+    ws, install, env = workspace
+    for exe in EXECUTABLES:
+        path = install / 'lib' / 'klwind_ros' / exe
+        assert path.is_file() and os.access(path, os.X_OK), exe
+    assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'klwind_ros'
+            ).is_file()
+    assert (install / 'share' / 'klwind_ros' / 'config' / 'mock_baxter.yaml').is_file()
+    assert _prefix(env, ws) == install
+
+
+def test_ros2_run_contract_parameters_take_effect(workspace, tmp_path, rclpy_context):
+    import rclpy
+    from sensor_msgs.msg import JointState
+    ws, install, env = workspace
+    prefix = _prefix(env, tmp_path)
+    exe = prefix / 'lib' / 'klwind_ros' / 'mock_baxter'
+
+    bad = subprocess.run([str(exe)] + ros_args({'mode': 'bogus'}), env=env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "'bogus'" in bad.stderr
+
+    params_file = prefix / 'share' / 'klwind_ros' / 'config' / 'mock_baxter.yaml'
+    cmd = [str(exe), '--ros-args', '--params-file', str(params_file),
+           '-p', 'joint_states_topic:=/colcon_check', '-p', 'publish_rate_hz:=20']
+    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    node = rclpy.create_node('colcon_contract_listener')
+    got = []
+    node.create_subscription(JointState, '/colcon_check', lambda m: got.append(m), 10)
+    try:
+        deadline = time.monotonic() + 30
+        while len(got) < 5 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+        proc.terminate()
+        out, _ = proc.communicate(timeout=10)
+    assert len([m for m in got if len(m.name) == 17]) >= 3, out
+    assert 'servo mode: 20 Hz on /colcon_check' in out
+    # the node ran from the workspace, not from this source tree
+    assert str(REPO) not in env['PYTHONPATH']

@@ -1,0 +1,164 @@
+"""Mock replay -> recorder over real DDS, in separate processes, read back by two readers."""
+import signal
+
+import numpy as np
+import pytest
+
+from klwind_ros import bagio
+from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM
+
+from conftest import make_source_bag
+from mcap_check import read_joint_states_mcap
+
+
+def _record(nodes, tmp_path, source, name, rate_factor=1.0, extra=None):
+    recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': name,
+                                  'status_period_s': 0.5, **(extra or {})})
+    assert recorder.wait_for_output('recording')
+    mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(source), 'rate_factor': rate_factor,
+                                 'wait_for_subscribers': 1, 'exit_when_done': True})
+    assert mock.wait(60) == 0, mock.output
+    return recorder, mock
+
+
+def test_replay_at_1khz_is_recorded_without_loss(nodes, tmp_path):
+    n = 2000
+    position = make_source_bag(tmp_path / 'src', n=n, rate_hz=1000.0)
+    recorder, mock = _record(nodes, tmp_path, tmp_path / 'src', 'rec')
+    assert f'replay finished: {n} messages' in mock.output
+    recorder.signal(signal.SIGINT)
+    assert recorder.wait(20) == 0, recorder.output
+    bag = tmp_path / 'out' / 'rec'
+    assert 'closed' in recorder.output
+
+    series = bagio.read_joint_states(bag, RIGHT_ARM)          # rosbags
+    idx = [BAXTER_JOINT_STATE_NAMES.index(j) for j in RIGHT_ARM]
+    assert len(series.position) == n
+    np.testing.assert_array_equal(series.position, position[:, idx])
+    msgs = read_joint_states_mcap(bag)                        # mcap + mcap-ros2-support
+    assert len(msgs) == n
+    assert all(names == list(BAXTER_JOINT_STATE_NAMES) for names, _ in msgs)
+    np.testing.assert_array_equal(np.array([p for _, p in msgs]), position)
+    # the recorded timing is the published one: 1 kHz over about 2 s
+    span_s = (series.log_time_ns[-1] - series.log_time_ns[0]) * 1e-9
+    assert 1.8 < span_s < 3.0
+
+
+def test_extra_topics_and_restart_make_a_second_bag(nodes, tmp_path, rclpy_context):
+    """Extra topics are discovered by type; stop + start by service opens a new bag."""
+    import rclpy
+    from geometry_msgs.msg import PolygonStamped, Point32
+    from std_srvs.srv import Trigger
+
+    node = rclpy.create_node('roundtrip_helper')
+    try:
+        pub = node.create_publisher(PolygonStamped, '/klwind/band', 10)
+        recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'b',
+                                      'topics': ['/klwind/band']})
+        assert recorder.wait_for_output('recording')
+        assert recorder.wait_for_output('subscribed to /klwind/band', 20)
+        for _ in range(100):
+            if pub.get_subscription_count():
+                break
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for i in range(5):
+            msg = PolygonStamped()
+            msg.polygon.points = [Point32(x=float(i), y=0.0, z=0.0)]
+            pub.publish(msg)
+        pub.wait_for_all_acked()
+        for service, expect in (('/recorder/stop', 'stopped'), ('/recorder/start', 'b_2')):
+            client = node.create_client(Trigger, service)
+            assert client.wait_for_service(timeout_sec=10)
+            future = client.call_async(Trigger.Request())
+            rclpy.spin_until_future_complete(node, future, timeout_sec=10)
+            assert future.result().success and expect in future.result().message
+    finally:
+        node.destroy_node()
+    recorder.signal(signal.SIGINT)
+    assert recorder.wait(20) == 0
+    points = [m.msg.polygon.points[0].x for m in bagio.iter_messages(tmp_path / 'out' / 'b')]
+    assert points == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert bagio.summarize(tmp_path / 'out' / 'b_2')['messages'] == 0
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_leaves_a_complete_valid_bag(nodes, tmp_path, sig):
+    make_source_bag(tmp_path / 'src', n=3000, rate_hz=1000.0)
+    recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'int'})
+    assert recorder.wait_for_output('recording')
+    mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(tmp_path / 'src'),
+                                 'wait_for_subscribers': 1})
+    assert mock.wait_for_output('replaying')
+    assert recorder.wait_for_output('subscribed')
+    import time
+    time.sleep(1.5)                     # mid-replay
+    recorder.signal(sig)
+    assert recorder.wait(20) == 0, recorder.output
+    bag = tmp_path / 'out' / 'int'
+    assert (bag / 'metadata.yaml').exists()
+    n = bagio.summarize(bag)['messages']
+    assert 200 < n < 3000
+    assert len(read_joint_states_mcap(bag)) == n
+
+
+def test_sigkill_loses_at_most_the_last_flush(nodes, tmp_path):
+    import time
+    position = make_source_bag(tmp_path / 'src', n=4000, rate_hz=1000.0)
+    recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'k',
+                                  'flush_period_s': 0.25})
+    assert recorder.wait_for_output('recording')
+    mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(tmp_path / 'src'),
+                                 'wait_for_subscribers': 1})
+    assert mock.wait_for_output('replaying')
+    time.sleep(2.5)
+    recorder.signal(signal.SIGKILL)
+    recorder.wait(10)
+    bag = tmp_path / 'out' / 'k'
+    assert not (bag / 'metadata.yaml').exists()
+    report = bagio.recover(bag)
+    n = report.counts[bagio.JOINT_STATES_TOPIC]
+    # killed about 2 s into the replay with a flush every 0.25 s: well over a second survives
+    assert n > 1000, report
+    msgs = read_joint_states_mcap(report.output)
+    np.testing.assert_array_equal(np.array([p for _, p in msgs]), position[:n])
+
+
+def test_recorder_never_overwrites_a_bag(tmp_path):
+    from conftest import run_node
+    make_source_bag(tmp_path / 'out' / 'taken', n=10)
+    before = sorted(p.read_bytes() for p in (tmp_path / 'out' / 'taken').iterdir())
+    result = run_node('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'taken'},
+                      tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f'error: parameter bag_name: {tmp_path / "out" / "taken"} exists already, '
+        'not overwriting it']
+    assert sorted(p.read_bytes() for p in (tmp_path / 'out' / 'taken').iterdir()) == before
+
+
+def test_messages_queued_at_sigint_are_still_written(nodes, tmp_path, rclpy_context):
+    """With a 5 s poll period, everything published lies queued when SIGINT comes."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'q',
+                                  'poll_period_s': 5.0, 'flush_period_s': 10.0})
+    node = rclpy.create_node('queued_publisher')
+    try:
+        pub = node.create_publisher(JointState, '/robot/joint_states',
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        assert recorder.wait_for_output('subscribed', 20)
+        while pub.get_subscription_count() == 0:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        import time
+        time.sleep(0.1)                  # well inside the first 5 s poll period
+        for i in range(200):
+            pub.publish(JointState(name=['right_s0'], position=[float(i)]))
+        assert pub.wait_for_all_acked()
+        recorder.signal(signal.SIGINT)
+        assert recorder.wait(20) == 0
+    finally:
+        node.destroy_node()
+    values = [m.msg.position[0] for m in bagio.iter_messages(tmp_path / 'out' / 'q')]
+    assert values == [float(i) for i in range(200)]
