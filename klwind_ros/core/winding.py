@@ -1,0 +1,86 @@
+"""The winding world: a kinematic stand-in for the rubber band (design notes, section 5).
+
+It follows the paper's own assumption: the band is taut and follows its contact polygon. It is
+not band physics. Its state is the winding progress ``phi`` (turns, continuous). ``phi``
+advances as the rod turns about the band line, the line from where the band meets the rod to
+the tool: the accumulated, unwrapped azimuth of the rod's direction around that line, over
+2 pi. A stirring (cone) motion of the right hand that circles the band line once adds one turn.
+The azimuth is measured against a reference direction that is parallel-transported along the
+band line as the line moves, so it never jumps when the line changes direction.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import scene
+from .gli import gli
+
+
+@dataclass
+class WindingState:
+    """One step of the winding world, in the base frame (m)."""
+
+    phi: float                      # winding progress, turns
+    gli: float                      # GLI of band polygon and object polyline
+    hand_distance_m: float
+    band: np.ndarray                # (n, 3), closed polygon
+    rod: np.ndarray                 # (rod_segments + 1, 3)
+    events: list[str] = field(default_factory=list)
+
+
+class WindingWorld:
+    """Winding progress driven by the gripper poses.
+
+    Parameters
+    ----------
+    geom : scene geometry.
+    phi0 : initial winding progress, turns (0: hooked, not yet wound).
+    """
+
+    def __init__(self, geom: scene.SceneGeometry, phi0: float = 0.0) -> None:
+        self.geom = geom
+        self.phi = float(phi0)
+        self._reference: np.ndarray | None = None
+        self._azimuth: float | None = None
+
+    def band_line(self, right_pose: np.ndarray, left_pose: np.ndarray) -> np.ndarray:
+        """Unit vector from where the band meets the rod to the tool, (3,)."""
+        base, u = scene.rod_axis(right_pose, self.geom)
+        contact = base + self.geom.hook_position_m * u
+        line = scene.tool_points(left_pose, self.geom).mean(axis=0) - contact
+        return line / np.linalg.norm(line)
+
+    def _advance(self, u: np.ndarray, line: np.ndarray) -> None:
+        if self._reference is None:
+            ref = np.array([0.0, 0.0, 1.0]) if abs(line[2]) < 0.9 else np.array([1.0, 0, 0])
+        else:
+            ref = self._reference
+        # parallel transport: keep the reference, minus its component along the new line
+        ref = ref - np.dot(ref, line) * line
+        ref /= np.linalg.norm(ref)
+        self._reference = ref
+        perp = u - np.dot(u, line) * line
+        if np.linalg.norm(perp) < 1e-9:      # rod along the band line: azimuth undefined
+            return
+        azimuth = float(np.arctan2(np.dot(np.cross(ref, perp), line), np.dot(ref, perp)))
+        if self._azimuth is not None:
+            step = (azimuth - self._azimuth + np.pi) % (2 * np.pi) - np.pi
+            self.phi = max(self.phi + step / (2 * np.pi), 0.0)
+        self._azimuth = azimuth
+
+    def update(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:
+        """Advance the winding by the motion since the last call and return the new state."""
+        _, u = scene.rod_axis(right_pose, self.geom)
+        self._advance(u, self.band_line(right_pose, left_pose))
+        return self.state(right_pose, left_pose)
+
+    def state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:
+        """Band, rod, GLI, hand distance and events at the current ``phi`` (no advance)."""
+        band = scene.band_polygon(right_pose, left_pose, self.phi, self.geom)
+        rod = scene.rod_polyline(right_pose, self.geom)
+        return WindingState(
+            phi=self.phi, gli=gli(band, rod, closed_a=True),
+            hand_distance_m=scene.hand_distance(right_pose, left_pose), band=band, rod=rod,
+            events=scene.compatibility_events(band, right_pose, left_pose, self.geom))
