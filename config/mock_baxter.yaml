@@ -6,15 +6,22 @@ mock_baxter:
     # servo mode
     publish_rate_hz: 100.0           # Hz, 1 to 1000 (the real robot: 100 Hz by default)
     command_topic: /robot/limb/right/joint_command   # sensor_msgs/JointState names + positions
-    initial_right: [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]   # rad, s0 s1 e0 e1 w0 w1 w2
-    initial_left: [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]    # rad, held
+    # the winding scene: rod pointing down at the tool, hand distance 0.22 m (rad, s0..w2)
+    initial_right: [0.964, -0.994, 0.119, 1.753, -0.089, 0.817, 0.0]
+    initial_left: [-0.4929, -0.0783, -0.5989, 1.3891, -0.3813, 0.4769, 0.0]   # holds the tool
     time_constant_s: 0.05            # s, first-order lag of the position servo
     velocity_scale: 1.0              # fraction of the URDF velocity limits
     command_timeout_s: 0.2           # s, hold when commands stop (as the real robot)
     publish_grippers: true           # one-name gripper messages at 10 Hz, as the real robot
+    # winding world (both modes)
+    winding: true                    # publish /klwind/band, /klwind/gli, ... (winding_topics)
+    scene_file: ''                   # default: the package's config/scene.yaml
+    band_rate_hz: 100.0
     # replay mode
     bag: ''                          # bag directory or .mcap file
     rate_factor: 1.0                 # speed-up of the recorded timing
     loop: false
+    restamp: true                    # false: keep the bag's stamps and bytes (reproducible)
     wait_for_subscribers: 0          # start once this many subscribers are matched
+    wait_for_topics: ['']            # ... on these topics too, e.g. ['/klwind/band']
     exit_when_done: false

@@ -30,7 +30,8 @@ def _summary(paths) -> None:
             print(f'  right arm: {len(series.position)} samples '
                   f'({series.skipped} messages without it)')
             for name, a, b in zip(RIGHT_ARM, lo, hi):
-                print(f'    {name:10s} [{a:+.3f}, {b:+.3f}] rad  range {np.degrees(b - a):6.1f} deg')
+                print(f'    {name:10s} [{a:+.3f}, {b:+.3f}] rad  '
+                      f'range {np.degrees(b - a):6.1f} deg')
 
 
 def _recover(path, out) -> None:

@@ -14,12 +14,14 @@ from pathlib import Path
 from typing import Iterator, Sequence
 
 import numpy as np
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
 JOINT_STATES_TOPIC = '/robot/joint_states'
+BAND_TOPIC = '/klwind/band'
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+COMPRESSIONS = ('none', 'zstd')
 
 
 class BagError(ValueError):
@@ -65,6 +67,7 @@ class BagMessage:
     msgtype: str
     log_time_ns: int
     msg: object
+    raw: bytes = b''
 
 
 def iter_messages(path: str | os.PathLike, topics: Sequence[str] | None = None
@@ -82,7 +85,7 @@ def iter_messages(path: str | os.PathLike, topics: Sequence[str] | None = None
         try:
             for conn, t_ns, raw in reader.messages(connections=conns):
                 yield BagMessage(conn.topic, conn.msgtype, t_ns,
-                                 store.deserialize_cdr(raw, conn.msgtype))
+                                 store.deserialize_cdr(raw, conn.msgtype), bytes(raw))
         except BagError:
             raise
         except Exception as exc:
@@ -166,6 +169,17 @@ def read_joint_states(path: str | os.PathLike, joints: Sequence[str],
         messages_read=read, skipped=skipped)
 
 
+def header_stamp_ns(data: bytes | memoryview) -> int | None:
+    """The header stamp (ns) of a serialized message that starts with std_msgs/Header, read
+    from its CDR bytes without deserializing (None if the encoding is not little-endian CDR).
+    """
+    if len(data) < 12 or data[0] != 0 or data[1] not in (1, 3):
+        return None
+    sec = int.from_bytes(data[4:8], 'little', signed=True)
+    nanosec = int.from_bytes(data[8:12], 'little')
+    return sec * 1_000_000_000 + nanosec
+
+
 def joint_state_message(names: Sequence[str], position: Sequence[float],
                         velocity: Sequence[float] = (), effort: Sequence[float] = (),
                         stamp_ns: int = 0):
@@ -182,6 +196,22 @@ def joint_state_message(names: Sequence[str], position: Sequence[float],
         effort=np.asarray(effort, dtype=np.float64))
 
 
+def polygon_stamped_cdr(points: np.ndarray, stamp_ns: int, frame_id: str) -> bytes:
+    """A geometry_msgs/PolygonStamped, serialized (CDR) by rosbags, whose padding bytes are
+    zero: the same polygon always gives the same bytes (rclpy leaves padding undefined)."""
+    store = typestore()
+    types = store.types
+    header = types['std_msgs/msg/Header'](
+        stamp=types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 1_000_000_000),
+                                                   nanosec=int(stamp_ns % 1_000_000_000)),
+        frame_id=frame_id)
+    point = types['geometry_msgs/msg/Point32']
+    polygon = types['geometry_msgs/msg/Polygon'](
+        points=[point(x=float(x), y=float(y), z=float(z)) for x, y, z in points])
+    msg = types['geometry_msgs/msg/PolygonStamped'](header=header, polygon=polygon)
+    return bytes(store.serialize_cdr(msg, 'geometry_msgs/msg/PolygonStamped'))
+
+
 class BagWriter:
     """A rosbag2 MCAP bag being written, that refuses to overwrite and can flush its data.
 
@@ -190,12 +220,18 @@ class BagWriter:
     path : bag directory to create; it must not exist.
     """
 
-    def __init__(self, path: str | os.PathLike) -> None:
+    def __init__(self, path: str | os.PathLike, compression: str = 'none') -> None:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f'{self.path}: exists already, not overwriting it')
+        if compression not in COMPRESSIONS:
+            raise BagError(f'compression must be one of {COMPRESSIONS}, got {compression!r}')
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == 'zstd':
+            # MCAP chunk compression: what `ros2 bag record --compression-format zstd
+            # --compression-mode message` is not, and what readers decompress transparently
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}

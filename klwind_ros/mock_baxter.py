@@ -10,6 +10,13 @@ Modes (parameter ``mode``):
   17 joint names in its order at ``publish_rate_hz`` and the grippers as separate one-name
   messages, as the real robot does. Commands older than ``command_timeout_s`` make it hold.
 
+In both modes the winding world (``winding``, on by default) turns the arm motion into a band
+state and publishes it at ``band_rate_hz`` (see :mod:`klwind_ros.winding_topics`): the band
+polygon beside the joint states, the GLI, the hand distance, the winding progress, events and
+RViz markers. Replay with ``restamp: false`` keeps the bag's header stamps, and the band
+messages then carry the stamp of the joint state they were computed from, so a recording of
+the replay is reproducible bit for bit.
+
 Run: ``ros2 run klwind_ros mock_baxter --ros-args --params-file config/mock_baxter.yaml``.
 """
 from __future__ import annotations
@@ -18,17 +25,21 @@ import time
 from pathlib import Path
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from . import bagio
-from .core.joints import (BAXTER_JOINT_STATE_NAMES, LEFT_ARM, LEFT_GRIPPER, NEUTRAL_ARM,
-                          RIGHT_ARM, RIGHT_GRIPPER)
+from .core.joints import (BAXTER_JOINT_STATE_NAMES, LEFT_ARM, LEFT_GRIPPER, RIGHT_ARM,
+                          RIGHT_GRIPPER, JointStateMerger)
 from .core.kinematics import BaxterKinematics
+from .core.scene import load_scene
 from .core.servo import ArmServo
-from .nodeutil import ConfigError, StopNode, declare, run
+from .core.teacher import LEFT_HOLD, RIGHT_BASE
+from .nodeutil import ConfigError, StopNode, config_path, declare, run
+from .winding_topics import WindingTopics
 
 MODES = ('servo', 'replay')
 JOINT_STATES_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -48,6 +59,20 @@ class MockBaxter(Node):
         topic = declare(self, 'joint_states_topic', bagio.JOINT_STATES_TOPIC,
                         'Topic of the published sensor_msgs/JointState.')
         self._pub = self.create_publisher(JointState, topic, JOINT_STATES_QOS)
+        self.kin = BaxterKinematics()
+        self.winding = None
+        if declare(self, 'winding', True, 'Run the winding world and publish the band.'):
+            scene_file = declare(self, 'scene_file', '',
+                                 'Scene geometry YAML; default the package config/scene.yaml.')
+            path = scene_file or str(config_path('scene.yaml'))
+            try:
+                geom = load_scene(path)
+            except ValueError as exc:
+                raise ConfigError(f'parameter scene_file: {exc}') from None
+            self.winding = WindingTopics(self, geom, self.kin)
+            self.band_period_s = 1.0 / declare(
+                self, 'band_rate_hz', 100.0, 'Rate of the band polygon and GLI topics, Hz.',
+                float_range=(1.0, 1000.0))
         if self.mode == 'replay':
             self._init_replay()
         else:
@@ -60,9 +85,16 @@ class MockBaxter(Node):
                                    'Replay: speed-up factor of the recorded timing.',
                                    float_range=(1e-3, 100.0))
         self.loop = declare(self, 'loop', False, 'Replay: start again at the end of the bag.')
+        self.restamp = declare(self, 'restamp', True,
+                               'Replay: stamp messages with the current time (false: keep '
+                               'the bag\'s header stamps).')
         self._wait_for = declare(self, 'wait_for_subscribers', 0,
-                                 'Replay: start once this many subscribers are matched.',
+                                 'Replay: start once this many subscribers are matched (on the '
+                                 'joint states and on each of wait_for_topics).',
                                  int_range=(0, 1000))
+        self._wait_topics = [t for t in declare(
+            self, 'wait_for_topics', [''], 'Replay: more published topics to wait for, e.g. '
+            "['/klwind/band'].") if t]
         self.exit_when_done = declare(self, 'exit_when_done', False,
                                       'Replay: exit once the bag has been published and acked.')
         if not bag:
@@ -77,7 +109,11 @@ class MockBaxter(Node):
         t0 = msgs[0].log_time_ns
         self._offsets_s = np.array([(m.log_time_ns - t0) * 1e-9 for m in msgs]) / self.rate_factor
         self._frames = [(list(m.msg.name), m.msg.position.tolist(), m.msg.velocity.tolist(),
-                         m.msg.effort.tolist()) for m in msgs]
+                         m.msg.effort.tolist(), m.raw) for m in msgs]
+        self._stamps = [Time(sec=m.msg.header.stamp.sec, nanosec=m.msg.header.stamp.nanosec)
+                        for m in msgs]
+        self._merger = JointStateMerger()
+        self._next_band_s = 0.0
         self._next = 0
         self._start = None
         self.published = 0
@@ -87,7 +123,9 @@ class MockBaxter(Node):
         self._timer = self.create_timer(REPLAY_TICK_S, self._on_replay_tick)
 
     def _ready(self) -> bool:
-        return self._pub.get_subscription_count() >= self._wait_for
+        pubs = [self._pub] + (self.winding.publishers if self.winding is not None else [])
+        return all(p.get_subscription_count() >= self._wait_for for p in pubs
+                   if p is self._pub or p.topic_name in self._wait_topics)
 
     def _on_replay_tick(self) -> None:
         now = time.monotonic()
@@ -98,22 +136,37 @@ class MockBaxter(Node):
             self.get_logger().info('replay started')
         elapsed = now - self._start
         while self._next < len(self._frames) and self._offsets_s[self._next] <= elapsed:
-            self._publish(*self._frames[self._next])
+            names, position, velocity, effort, raw = self._frames[self._next]
+            if self.restamp:
+                stamp = self.get_clock().now().to_msg()
+                self._publish(names, position, velocity, effort, stamp)
+            else:           # the bag's own bytes, as `ros2 bag play` does
+                stamp = self._stamps[self._next]
+                self._pub.publish(raw)
+            if self.winding is not None:
+                # on the bag's own timeline, so the band samples do not depend on timing
+                self._merger.update(names, position)
+                if (self._offsets_s[self._next] * self.rate_factor >= self._next_band_s
+                        and self._merger.has(RIGHT_ARM + LEFT_ARM)):
+                    self.winding.update(self._merger.positions(RIGHT_ARM),
+                                        self._merger.positions(LEFT_ARM), stamp)
+                    self._next_band_s += self.band_period_s
             self._next += 1
             self.published += 1
         if self._next == len(self._frames):
             if self.loop:
-                self._next, self._start = 0, now
+                self._next, self._start, self._next_band_s = 0, now, 0.0
                 return
             self._timer.cancel()
             self.get_logger().info(f'replay finished: {self.published} messages published')
             if self.exit_when_done:
-                self._pub.wait_for_all_acked(Duration(seconds=5.0))
+                for pub in [self._pub] + (self.winding.publishers if self.winding else []):
+                    pub.wait_for_all_acked(Duration(seconds=5.0))
                 raise StopNode(0)
 
-    def _publish(self, names, position, velocity=(), effort=()) -> None:
+    def _publish(self, names, position, velocity=(), effort=(), stamp=None) -> None:
         msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         msg.name = names
         msg.position = position
         msg.velocity = velocity
@@ -124,10 +177,11 @@ class MockBaxter(Node):
     def _init_servo(self) -> None:
         rate = declare(self, 'publish_rate_hz', 100.0, 'Servo: joint-state rate, Hz.',
                        float_range=(1.0, 1000.0))
-        q_right = declare(self, 'initial_right', list(NEUTRAL_ARM),
-                          'Servo: initial right arm (s0 s1 e0 e1 w0 w1 w2), rad.')
-        q_left = declare(self, 'initial_left', list(NEUTRAL_ARM),
-                         'Servo: left arm pose (held), rad.')
+        q_right = declare(self, 'initial_right', list(RIGHT_BASE),
+                          'Servo: initial right arm (s0 s1 e0 e1 w0 w1 w2), rad; default: '
+                          'the winding scene, rod pointing down at the tool.')
+        q_left = declare(self, 'initial_left', list(LEFT_HOLD),
+                         'Servo: left arm pose (held), rad; default: holding the tool.')
         tau = declare(self, 'time_constant_s', 0.05, 'Servo: first-order lag, s.',
                       float_range=(1e-3, 10.0))
         vscale = declare(self, 'velocity_scale', 1.0,
@@ -143,9 +197,8 @@ class MockBaxter(Node):
         for name, q in (('initial_right', q_right), ('initial_left', q_left)):
             if len(q) != 7 or not np.all(np.isfinite(q)):
                 raise ConfigError(f'parameter {name}: expected 7 finite angles (rad), got {q}')
-        kin = BaxterKinematics()
-        self.servo = ArmServo(kin.arm_limits('right'), q_right, tau, vscale)
-        left_limits = kin.arm_limits('left')
+        self.servo = ArmServo(self.kin.arm_limits('right'), q_right, tau, vscale)
+        left_limits = self.kin.arm_limits('left')
         if not left_limits.contains(np.asarray(q_left)):
             raise ConfigError(f'parameter initial_left: {q_left} is outside the URDF limits')
         self.q_left = np.asarray(q_left, dtype=float)
@@ -158,6 +211,7 @@ class MockBaxter(Node):
         self._holding = True
         self._last_tick = None
         self._last_gripper = 0.0
+        self._last_band = -np.inf
         self.create_subscription(JointState, command_topic, self._on_command,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_timer(1.0 / rate, self._on_publish_tick)
@@ -196,8 +250,12 @@ class MockBaxter(Node):
         position[self._right_idx] = q
         velocity[self._right_idx] = self.servo.velocity
         position[self._left_idx] = self.q_left
+        stamp = self.get_clock().now().to_msg()
         self._publish(list(BAXTER_JOINT_STATE_NAMES), position.tolist(), velocity.tolist(),
-                      [0.0] * len(position))
+                      [0.0] * len(position), stamp)
+        if self.winding is not None and now - self._last_band >= self.band_period_s - 1e-6:
+            self._last_band = now
+            self.winding.update(q, self.q_left, stamp)
         if self.publish_grippers and now - self._last_gripper >= GRIPPER_PERIOD_S:
             self._last_gripper = now
             for gripper in (LEFT_GRIPPER, RIGHT_GRIPPER):

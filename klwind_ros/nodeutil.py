@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Callable, Sequence
 
 import rclpy
@@ -72,6 +73,19 @@ def as_float(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f'parameter {name}: expected a number, got {value!r}')
     return float(value)
+
+
+def config_path(name: str) -> Path:
+    """A file of the package's config folder: the installed share directory, or the source
+    tree's config/ when running from a checkout."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory('klwind_ros')) / 'config' / name
+        if path.exists():
+            return path
+    except (ImportError, LookupError, ValueError, OSError):   # not installed: a checkout
+        pass
+    return Path(__file__).resolve().parents[1] / 'config' / name
 
 
 def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,

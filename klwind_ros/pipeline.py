@@ -1,14 +1,16 @@
-"""The main job: the whole klwind_ros pipeline on the mock Baxter, on the embedded data.
+"""The main job: the klwind_ros pipeline on the mock Baxter, on the embedded demonstrations.
 
-  python -m klwind_ros.pipeline [--out DIR] [--seconds S]
+  python -m klwind_ros.pipeline [--out DIR] [--demo bags/demo_00 ...]
 
-What runs today (the stages that exist):
-  1. a source demonstration: a smooth right-arm motion within the URDF limits, written as a
-     bag at 1 kHz (a stand-in for the winding demonstrations, which are not built yet);
-  2. mock_baxter replays it on /robot/joint_states over DDS while the recorder records it,
-     each in its own process, as on a real robot;
-  3. the recorded bag is checked against the source (every message, same positions, same
-     order), summarised, and its joint trajectories plotted.
+What runs today (the stages that exist; the trainer and the planner come next):
+  1. mock_baxter replays a shipped demonstration (bags/demo_00 by default) on
+     /robot/joint_states at 1 kHz, and its winding world publishes the band polygon on
+     /klwind/band, while the recorder records both, each node in its own process over DDS;
+  2. the recorded bag is checked against the demonstration (every joint-state message, same
+     positions, same order);
+  3. the GLI and the hand distance of every recorded band polygon are computed, with the
+     winding levels reached and any compatibility event, and plotted as in the paper's
+     Fig. 6 (a: GLI, b: hand distance), with the joints.
 
 The nodes run in a private ROS domain (not the one of any robot on the network) unless
 ``--domain-id`` is given. The last lines printed name the output folder.
@@ -17,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -26,70 +26,35 @@ from pathlib import Path
 import numpy as np
 
 from . import bagio
-from .core.joints import BAXTER_JOINT_STATE_NAMES, NEUTRAL_ARM, RIGHT_ARM
+from .band_series import BandSeries, read_band_series
+from .core.joints import RIGHT_ARM
 from .core.kinematics import BaxterKinematics
+from .core.scene import load_scene
+from .nodeutil import config_path
+from .processes import node_env, record_replay
+
+REPO = Path(__file__).resolve().parents[1]
 
 
-def stand_in_motion(seconds: float, rate_hz: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """A smooth periodic right-arm motion around the neutral pose, within the URDF limits.
-
-    Returns ``t_s`` (N,) and ``position`` (N, 17) in the real robot's joint-state order.
-    """
-    rng = np.random.default_rng(seed)
-    limits = BaxterKinematics().arm_limits('right')
-    t = np.arange(int(round(seconds * rate_hz))) / rate_hz
-    amplitude = rng.uniform(0.1, 0.3, size=7)
-    phase = rng.uniform(0, 2 * np.pi, size=7)
-    right = np.asarray(NEUTRAL_ARM) + amplitude * np.sin(2 * np.pi * 0.2 * t[:, None] + phase)
-    right = limits.clip(right)
-    position = np.zeros((len(t), len(BAXTER_JOINT_STATE_NAMES)))
-    for j, name in enumerate(BAXTER_JOINT_STATE_NAMES):
-        if name in RIGHT_ARM:
-            position[:, j] = right[:, RIGHT_ARM.index(name)]
-        elif name.startswith('left_'):
-            position[:, j] = NEUTRAL_ARM[RIGHT_ARM.index('right_' + name[5:])]
-    return t, position
-
-
-def _node(module: str, params: dict, log: Path, env: dict) -> subprocess.Popen:
-    cmd = [sys.executable, '-m', f'klwind_ros.{module}', '--ros-args']
-    for key, value in params.items():
-        value = str(value).lower() if isinstance(value, bool) else value
-        cmd += ['-p', f'{key}:={value}']
-    return subprocess.Popen(cmd, stdout=open(log, 'w'), stderr=subprocess.STDOUT, env=env)
-
-
-def record_replay(source: Path, out_dir: Path, name: str, env: dict, timeout_s: float) -> Path:
-    """Replay ``source`` with mock_baxter while the recorder writes ``out_dir/name``."""
-    recorder = _node('recorder', {'output_dir': out_dir, 'bag_name': name},
-                     out_dir / f'{name}_recorder.log', env)
-    mock = _node('mock_baxter', {'mode': 'replay', 'bag': source, 'wait_for_subscribers': 1,
-                                 'exit_when_done': True}, out_dir / f'{name}_mock.log', env)
-    try:
-        if mock.wait(timeout_s) != 0:
-            raise RuntimeError(f'mock_baxter failed, see {out_dir / f"{name}_mock.log"}')
-    finally:
-        recorder.send_signal(2)  # SIGINT: the recorder closes its bag
-        recorder.wait(30)
-        if mock.poll() is None:
-            mock.kill()
-    if recorder.returncode != 0:
-        raise RuntimeError(f'recorder failed, see {out_dir / f"{name}_recorder.log"}')
-    return out_dir / name
-
-
-def plot_joints(series: bagio.JointStateSeries, path: Path) -> None:
+def plot_demo(series: BandSeries, title: str, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    t = (series.log_time_ns - series.log_time_ns[0]) * 1e-9
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    for j, name in enumerate(series.names):
-        ax.plot(t, series.position[:, j], label=name)
-    ax.set_xlabel('time (s)')
-    ax.set_ylabel('joint position (rad)')
-    ax.set_title('right arm, as recorded from the mock Baxter')
-    ax.legend(ncol=4, fontsize=8)
+    joints = series.joints
+    t_joint = (joints.stamp_ns - series.stamp_ns[0]) * 1e-9
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    axes[0].plot(series.t_s, series.gli, color='tab:blue')
+    axes[0].set_ylabel('GLI')
+    axes[0].set_title(f'{title}: a) GLI, b) hand distance, c) right arm')
+    axes[1].plot(series.t_s, series.hand_distance_m, color='tab:red')
+    axes[1].set_ylabel('hand distance (m)')
+    for j, name in enumerate(RIGHT_ARM):
+        axes[2].plot(t_joint, joints.position[:, j], label=name)
+    axes[2].set_ylabel('joint position (rad)')
+    axes[2].set_xlabel('time (s)')
+    axes[2].legend(ncol=4, fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -99,8 +64,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='python -m klwind_ros.pipeline',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, help='output folder (default out/main_<time>)')
-    parser.add_argument('--seconds', type=float, default=10.0, help='demonstration length, s')
-    parser.add_argument('--seed', type=int, default=0, help='seed of the source motion')
+    parser.add_argument('--demo', type=Path, nargs='+', default=[REPO / 'bags' / 'demo_00'],
+                        help='demonstration bags to replay (default: bags/demo_00)')
     parser.add_argument('--domain-id', type=int, help='ROS domain for the nodes '
                         '(default: a private one)')
     args = parser.parse_args(argv)
@@ -108,37 +73,50 @@ def main(argv=None) -> int:
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)
         return 2
+    for demo in args.demo:
+        if not (demo / 'metadata.yaml').exists():
+            print(f'error: {demo}: not a bag', file=sys.stderr)
+            return 2
     out.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, PYTHONUNBUFFERED='1')
-    env['ROS_DOMAIN_ID'] = str(args.domain_id if args.domain_id is not None
-                               else 150 + os.getpid() % 80)
-    env.setdefault('ROS_LOG_DIR', str(out.resolve() / 'ros_log'))
-    repo = str(Path(__file__).resolve().parents[1])
-    env['PYTHONPATH'] = os.pathsep.join([repo, env.get('PYTHONPATH', '')]).rstrip(os.pathsep)
-
+    env = node_env(args.domain_id, out / 'ros_log')
+    geom = load_scene(config_path('scene.yaml'))
+    kin = BaxterKinematics()
     t0 = time.monotonic()
-    print(f'[1/3] source motion: {args.seconds:g} s at 1 kHz (stand-in for a demonstration)')
-    t_s, position = stand_in_motion(args.seconds, 1000.0, args.seed)
-    t_ns = 1_700_000_000_000_000_000 + np.round(t_s * 1e9).astype(np.int64)
-    source = bagio.write_joint_states(out / 'source', t_ns, BAXTER_JOINT_STATE_NAMES, position,
-                                      np.gradient(position, t_s, axis=0))
-    print(f'[2/3] mock_baxter replays it while the recorder records (ROS domain '
-          f'{env["ROS_DOMAIN_ID"]}) ...', flush=True)
-    bag = record_replay(source, out, 'recorded', env, timeout_s=args.seconds * 3 + 60)
-    print('[3/3] checking and summarising the recorded bag')
-    series = bagio.read_joint_states(bag, RIGHT_ARM)
-    idx = [BAXTER_JOINT_STATE_NAMES.index(n) for n in RIGHT_ARM]
-    lost = len(position) - len(series.position)
-    same = lost == 0 and np.array_equal(series.position, position[:, idx])
-    from .bag_tool import _summary
-    _summary([bag])
-    plot_joints(series, out / 'recorded_right_arm.png')
-    print(f'\nrecorded {len(series.position)} of {len(position)} messages, lost {lost}, '
-          f'positions {"identical" if same else "DIFFERENT"}; {time.monotonic() - t0:.1f} s')
-    print('Not built yet: winding demonstrations, trainer, planner (issues 3-6).')
+    ok = True
+    rows = []
+    for k, demo in enumerate(args.demo):
+        name = f'recorded_{demo.name}'
+        print(f'[1/3] {demo.name}: mock_baxter replays it while the recorder records '
+              f'/robot/joint_states and /klwind/band (ROS domain {env["ROS_DOMAIN_ID"]}) ...',
+              flush=True)
+        bag = record_replay(demo, out, name, env, timeout_s=120,
+                            recorder_params={'topics': [bagio.BAND_TOPIC]},
+                            mock_params={'wait_for_topics': [bagio.BAND_TOPIC]})
+        print(f'[2/3] {demo.name}: checking the recording against the demonstration')
+        source = bagio.read_joint_states(demo, RIGHT_ARM)
+        got = bagio.read_joint_states(bag, RIGHT_ARM)
+        same = (len(got.position) == len(source.position)
+                and np.array_equal(got.position, source.position))
+        ok &= same
+        print(f'[3/3] {demo.name}: GLI and hand distance of every band polygon')
+        series = read_band_series(bag, geom, kin)
+        plot = out / f'{demo.name}_gli_hand_distance.png'
+        plot_demo(series, demo.name, plot)
+        rows.append((demo.name, len(got.position), len(source.position), same, series, plot))
+    print(f'\n| demonstration | joint states recorded | identical | band samples | GLI start '
+          f'-> end | winding levels reached | hand distance (m) | events |')
+    print('|---|---|---|---|---|---|---|---|')
+    for name, n_got, n_src, same, s, _ in rows:
+        turns = int(round(s.gli[-1] - s.gli[0]))
+        print(f'| {name} | {n_got} of {n_src} | {"yes" if same else "NO"} | {len(s.gli)} | '
+              f'{s.gli[0]:.2f} -> {s.gli[-1]:.2f} | {turns} | {s.hand_distance_m.min():.2f}-'
+              f'{s.hand_distance_m.max():.2f} | {len(s.events)} |')
+    print(f'\n{time.monotonic() - t0:.1f} s. Not built yet: trainer, planner, the paper\'s '
+          'experiment (issues 4-6).')
     print(f'output folder: {out}')
-    print(f'  bag: {bag}\n  plot: {out / "recorded_right_arm.png"}')
-    return 0 if same else 1
+    for row in rows:
+        print(f'  bag: {out / ("recorded_" + row[0])}\n  plot: {row[5]}')
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':

@@ -8,6 +8,12 @@ flushed every ``flush_period_s``, so a recorder killed with SIGKILL loses at mos
 Start and stop: the ``recording`` parameter, the services ``~/start`` and ``~/stop``
 (std_srvs/srv/Trigger), or ``duration_s``. Each start opens a new bag; no bag is ever
 overwritten.
+
+``log_time: header`` makes a recording reproducible: every message is logged at its header
+stamp (read from the serialized bytes), messages are written in stamp order after a reorder
+window of ``reorder_window_s`` of stamp time, chunks close at multiples of ``flush_period_s``
+of stamp time, and with ``wait_for_all_topics`` the topics enter the bag in the order given.
+The same messages then give the same bag, byte for byte.
 """
 from __future__ import annotations
 
@@ -27,6 +33,7 @@ from . import bagio
 from .nodeutil import ConfigError, StopNode, declare, run
 
 QOS_MODES = ('auto', 'reliable', 'best_effort')
+LOG_TIMES = ('receive', 'header')
 
 
 def message_class(msgtype: str):
@@ -69,6 +76,22 @@ class Recorder(Node):
         status_period_s = declare(self, 'status_period_s', 5.0,
                                   'Log message counts at this period, s.',
                                   float_range=(0.1, 3600.0))
+        self.log_time = declare(self, 'log_time', 'receive',
+                                f'Log time of a message, one of {LOG_TIMES}: its DDS receive '
+                                'time, or its header stamp (reproducible recordings).')
+        if self.log_time not in LOG_TIMES:
+            raise ConfigError(f'parameter log_time: {self.log_time!r} is not one of {LOG_TIMES}')
+        self.reorder_window_ns = int(1e9 * declare(
+            self, 'reorder_window_s', 0.5, 'log_time header: stamp-time window for ordering, s.',
+            float_range=(0.0, 60.0)))
+        self.compression = declare(self, 'compression', 'none',
+                                   f'MCAP chunk compression, one of {bagio.COMPRESSIONS}.')
+        if self.compression not in bagio.COMPRESSIONS:
+            raise ConfigError(f'parameter compression: {self.compression!r} is not one of '
+                              f'{bagio.COMPRESSIONS}')
+        self.wait_for_all_topics = declare(self, 'wait_for_all_topics', False,
+                                           'Subscribe only once every topic has a publisher, '
+                                           'and add them to the bag in the order given.')
         recording = declare(self, 'recording', True, 'Whether to record now (set to start/stop).')
         self.topics = [joint_topic] + [t for t in extra if t and t != joint_topic]
         if self.output_dir.exists() and not self.output_dir.is_dir():
@@ -82,7 +105,9 @@ class Recorder(Node):
         self._types: dict[str, str] = {}
         self._started_at = 0.0
         self._last_counts: dict[str, int] = {}
-        self._pending_stop = False
+        self._pending: list[tuple[int, int, int, str, bytes]] = []   # log time, topic, seq
+        self._seq = 0
+        self._next_flush_ns: int | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_service(Trigger, '~/start', self._on_start_service)
         self.create_service(Trigger, '~/stop', self._on_stop_service)
@@ -113,7 +138,7 @@ class Recorder(Node):
             return False
         path = self._new_bag_path()
         try:
-            self.bag = bagio.BagWriter(path)
+            self.bag = bagio.BagWriter(path, self.compression)
         except (bagio.BagError, OSError) as exc:
             raise ConfigError(f'parameter output_dir: cannot create bag: {exc}') from None
         for topic, msgtype in self._types.items():
@@ -132,6 +157,7 @@ class Recorder(Node):
             self._on_poll_tick()      # what is still queued belongs in this bag
         except Exception as exc:  # after a signal the context may be gone with its queues
             self.get_logger().debug(f'final take skipped: {exc}')
+        self._write_pending(everything=True)
         bag, self.bag = self.bag, None
         bag.close()
         counts = ', '.join(f'{t}: {n}' for t, n in bag.counts.items()) or 'no messages'
@@ -184,6 +210,9 @@ class Recorder(Node):
         if not missing:
             return
         known = dict(self.get_topic_names_and_types())
+        if self.wait_for_all_topics and not all(
+                known.get(t) and self.get_publishers_info_by_topic(t) for t in self.topics):
+            return
         for topic in missing:
             types = known.get(topic)
             if not types or not self.get_publishers_info_by_topic(topic):
@@ -209,13 +238,41 @@ class Recorder(Node):
                                    f'{qos.reliability.name.lower()})')
 
     def _on_poll_tick(self) -> None:
-        for topic, sub in self._subs.items():
+        by_header = self.log_time == 'header'
+        for order, (topic, sub) in enumerate(self._subs.items()):
             with sub.handle:
                 while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    if self.bag is not None:
-                        data, info = taken
-                        self.bag.write_raw(topic, info['received_timestamp'] or time.time_ns(),
-                                           data)
+                    if self.bag is None:
+                        continue
+                    data, info = taken
+                    receive_ns = info['received_timestamp'] or time.time_ns()
+                    if by_header:
+                        stamp = bagio.header_stamp_ns(data)
+                        self._pending.append((receive_ns if stamp is None else stamp, order,
+                                              self._seq, topic, data))
+                        self._seq += 1
+                    else:
+                        self.bag.write_raw(topic, receive_ns, data)
+        if by_header:
+            self._write_pending()
+
+    def _write_pending(self, everything: bool = False) -> None:
+        """Write buffered messages in (stamp, topic, arrival) order, all of them or those
+        older than the reorder window; close a chunk at every flush period of stamp time."""
+        if not self._pending or self.bag is None:
+            return
+        self._pending.sort()
+        limit = self._pending[-1][0] - self.reorder_window_ns
+        period_ns = int(self.flush_period_s * 1e9)
+        n = len(self._pending) if everything else sum(1 for p in self._pending if p[0] <= limit)
+        for log_ns, _, _, topic, data in self._pending[:n]:
+            if self._next_flush_ns is None:
+                self._next_flush_ns = (log_ns // period_ns + 1) * period_ns
+            elif log_ns >= self._next_flush_ns:
+                self.bag.flush()
+                self._next_flush_ns = (log_ns // period_ns + 1) * period_ns
+            self.bag.write_raw(topic, log_ns, data)
+        del self._pending[:n]
 
     def destroy_node(self) -> None:
         self._reader_node.destroy_node()
@@ -223,7 +280,7 @@ class Recorder(Node):
 
     # periodic work -------------------------------------------------------------------------
     def _on_flush_tick(self) -> None:
-        if self.bag is None:
+        if self.bag is None or self.log_time == 'header':   # header: by stamp time instead
             return
         self.bag.flush()
 

@@ -46,12 +46,14 @@ class Client:
     def right(self):
         idx = [BAXTER_JOINT_STATE_NAMES.index(n) for n in RIGHT_ARM]
         t = np.array([m[0] for m in self.main])
-        return t, np.array([m[2][idx] for m in self.main]), np.array([m[3][idx] for m in self.main])
+        q = np.array([m[2][idx] for m in self.main])
+        return t, q, np.array([m[3][idx] for m in self.main])
 
 
 @pytest.fixture
 def servo_run(nodes, rclpy_context):
     mock = nodes('mock_baxter', {'mode': 'servo', 'publish_rate_hz': 200.0,
+                                 'initial_right': list(NEUTRAL_ARM),
                                  'velocity_scale': SCALE, 'time_constant_s': 0.05,
                                  'command_timeout_s': 0.3})
     assert mock.wait_for_output('servo mode')

@@ -56,6 +56,9 @@ class ArmIK:
         self.q_idx = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in names])
         self.v_idx = np.array([self.model.joints[self.model.getJointId(n)].idx_v for n in names])
         limits = kin.arm_limits(side)
+        # joints are used in proportion to their speed limits (scaled coordinates z with
+        # dq = S z): the wrist (4 rad/s) stirs before shoulder and elbow (1.5 rad/s) do
+        self._scale = limits.velocity / limits.velocity.max()
         self.lower = limits.lower + limit_margin_rad
         self.upper = limits.upper - limit_margin_rad
         self.posture = np.asarray(posture, dtype=float)
@@ -93,11 +96,12 @@ class ArmIK:
             j_point = pin.getFrameJacobian(self.model, self.data, self.point_id, frame)
             j_grip = pin.getFrameJacobian(self.model, self.data, self.frame_id, frame)
             j_task = np.vstack([j_point[:3, self.v_idx], basis @ j_grip[3:, self.v_idx]])
-            jjt = j_task @ j_task.T + self.damping * np.eye(5)
-            step = j_task.T @ np.linalg.solve(jjt, e)
-            null = np.eye(7) - np.linalg.pinv(j_task, rcond=1e-6) @ j_task
-            step += null @ (self.posture_gain * (self.posture - q))
-            q = np.clip(q + step, self.lower, self.upper)
+            j_scaled = j_task * self._scale
+            jjt = j_scaled @ j_scaled.T + self.damping * np.eye(5)
+            z = j_scaled.T @ np.linalg.solve(jjt, e)
+            null = np.eye(7) - np.linalg.pinv(j_scaled, rcond=1e-6) @ j_scaled
+            z += null @ (self.posture_gain * (self.posture - q) / self._scale)
+            q = np.clip(q + self._scale * z, self.lower, self.upper)
         p, u = self.forward(q)
         return IKResult(q, float(np.linalg.norm(position - p)),
                         float(np.arccos(np.clip(np.dot(u, direction), -1, 1))), it)

@@ -16,7 +16,8 @@ import pinocchio as pin
 
 from .joints import arm_names
 
-_URDF_IN_PACKAGE = 'cmeel.prefix/share/example-robot-data/robots/baxter_description/urdf/baxter.urdf'
+_URDF_IN_PACKAGE = ('cmeel.prefix/share/example-robot-data/robots/baxter_description/urdf/'
+                    'baxter.urdf')
 
 
 def default_urdf_path() -> Path:

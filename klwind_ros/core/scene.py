@@ -40,7 +40,7 @@ class SceneGeometry:
     rod_segments: int = 7
     tool_vertices_m: tuple = ((0.0, 0.015, 0.0), (0.0, 0.0, 0.0), (0.0, -0.015, 0.0))
     hook_position_m: float = 0.03
-    hook_turns: float = 0.5
+    hook_turns: float = 1.15
     winding_pitch_m: float = 0.02
     helix_step_deg: float = 30.0
     end_clearance_m: float = 0.01

@@ -1,12 +1,18 @@
 """The winding world: a kinematic stand-in for the rubber band (design notes, section 5).
 
 It follows the paper's own assumption: the band is taut and follows its contact polygon. It is
-not band physics. Its state is the winding progress ``phi`` (turns, continuous). ``phi``
-advances as the rod turns about the band line, the line from where the band meets the rod to
-the tool: the accumulated, unwrapped azimuth of the rod's direction around that line, over
-2 pi. A stirring (cone) motion of the right hand that circles the band line once adds one turn.
-The azimuth is measured against a reference direction that is parallel-transported along the
-band line as the line moves, so it never jumps when the line changes direction.
+not band physics. Its state is the winding progress ``phi`` (turns, continuous).
+
+``phi`` is the accumulated, unwrapped rotation of the band line about the rod axis, measured
+in the rod's own frame (the right gripper frame; the rod is its z axis), over 2 pi. The band
+line runs from where the band meets the rod to the tool. A taut band that does not slip on
+the rod is laid down by exactly this relative rotation. The design notes speak of the rod
+turning about the band line; for a stirring (cone) motion of the rod around a fixed band line
+the two agree: one turn per cycle. The relative rotation also stays right when the hand
+orbits and the band line moves with it, and when the rod spins on its own axis like a spool.
+The azimuth of a cone around a moving line would not: it counts a precessing band line short.
+Positive ``phi`` is a right-handed turn of the band line about the rod axis. It is clipped
+at 0, since unwinding below the hooked band is not modelled.
 """
 from __future__ import annotations
 
@@ -42,7 +48,6 @@ class WindingWorld:
     def __init__(self, geom: scene.SceneGeometry, phi0: float = 0.0) -> None:
         self.geom = geom
         self.phi = float(phi0)
-        self._reference: np.ndarray | None = None
         self._azimuth: float | None = None
 
     def band_line(self, right_pose: np.ndarray, left_pose: np.ndarray) -> np.ndarray:
@@ -52,19 +57,12 @@ class WindingWorld:
         line = scene.tool_points(left_pose, self.geom).mean(axis=0) - contact
         return line / np.linalg.norm(line)
 
-    def _advance(self, u: np.ndarray, line: np.ndarray) -> None:
-        if self._reference is None:
-            ref = np.array([0.0, 0.0, 1.0]) if abs(line[2]) < 0.9 else np.array([1.0, 0, 0])
-        else:
-            ref = self._reference
-        # parallel transport: keep the reference, minus its component along the new line
-        ref = ref - np.dot(ref, line) * line
-        ref /= np.linalg.norm(ref)
-        self._reference = ref
-        perp = u - np.dot(u, line) * line
-        if np.linalg.norm(perp) < 1e-9:      # rod along the band line: azimuth undefined
+    def _advance(self, right_pose: np.ndarray, line: np.ndarray) -> None:
+        u, ref = right_pose[:3, 2], right_pose[:3, 0]
+        perp = line - np.dot(line, u) * u
+        if np.linalg.norm(perp) < 1e-9:      # band line along the rod: azimuth undefined
             return
-        azimuth = float(np.arctan2(np.dot(np.cross(ref, perp), line), np.dot(ref, perp)))
+        azimuth = float(np.arctan2(np.dot(np.cross(ref, perp), u), np.dot(ref, perp)))
         if self._azimuth is not None:
             step = (azimuth - self._azimuth + np.pi) % (2 * np.pi) - np.pi
             self.phi = max(self.phi + step / (2 * np.pi), 0.0)
@@ -72,8 +70,7 @@ class WindingWorld:
 
     def update(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:
         """Advance the winding by the motion since the last call and return the new state."""
-        _, u = scene.rod_axis(right_pose, self.geom)
-        self._advance(u, self.band_line(right_pose, left_pose))
+        self._advance(right_pose, self.band_line(right_pose, left_pose))
         return self.state(right_pose, left_pose)
 
     def state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:

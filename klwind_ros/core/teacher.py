@@ -1,0 +1,217 @@
+"""A stand-in for the human teacher: right-arm demonstrations that wind the band twice.
+
+Each demonstration, about 10 s, is built like this:
+
+1. hold the start pose;
+2. stir one turn: the rod direction circles a cone around the vertical through the wrist,
+   which winds the band once (the winding world);
+3. pause while the wrist moves up or down, so the hand distance changes and the second turn
+   happens elsewhere in joint space;
+4. stir the second turn;
+5. hold.
+
+The seed draws the timing, the cone angle, the wrist heights, the start azimuth and a small,
+smooth tremor. The wrist centre (the w1 joint) and the rod direction are the IK task
+(:mod:`klwind_ros.core.ik`), with a posture task in the null space. The right arm's w1 joint
+stays clear of its limits when the wrist stirs rather than the whole arm. Joint positions are
+quantised to 2^-12 rad (0.24 mrad), about the resolution of Baxter's joint sensors.
+Velocities are the central differences of the positions.
+Every sample is checked: joints inside the URDF limits, speeds below the URDF velocity limits,
+no slack or contact-loss event in the winding world.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ik import ArmIK
+from .kinematics import BaxterKinematics
+from .scene import SceneGeometry
+from .winding import WindingWorld
+
+# Found by a search over right-arm configurations for a cone sweep with wide joint margins
+# (see docs/winding_world.md): the hand points down, the forearm is about 70 degrees from
+# the vertical, w1 near the middle of its range.
+RIGHT_BASE = (0.964, -0.994, 0.119, 1.753, -0.089, 0.817, 0.0)
+CONE_AXIS = (0.0, 0.0, -1.0)
+#: The left arm holding the tool (TeacherSetup's tool pose), rad, s0 s1 e0 e1 w0 w1 w2.
+LEFT_HOLD = (-0.4929, -0.0783, -0.5989, 1.3891, -0.3813, 0.4769, 0.0)
+QUANTUM_RAD = 2.0 ** -12
+
+
+@dataclass(frozen=True)
+class TeacherSetup:
+    """Fixed parts of the teaching scene."""
+
+    right_base: tuple = RIGHT_BASE
+    tool_position_m: tuple = (0.633, -0.105, -0.20)   # left gripper origin, base frame
+    tool_direction: tuple = (0.0, -0.7071067811865476, -0.7071067811865476)  # approach axis
+    left_seed: tuple = (-0.493, -0.078, -0.599, 1.389, -0.382, 0.477, 0.0)
+    rate_hz: float = 1000.0
+
+
+@dataclass
+class Demonstration:
+    """One demonstration as arrays (times in s from its start, angles in rad)."""
+
+    seed: int
+    t_s: np.ndarray               # (N,)
+    right: np.ndarray             # (N, 7)
+    right_velocity: np.ndarray    # (N, 7)
+    left: np.ndarray              # (7,), held
+    phi: np.ndarray               # (N,) winding progress, turns
+    gli: np.ndarray               # (N,)
+    hand_distance_m: np.ndarray   # (N,)
+    events: list                  # (index, event) pairs
+    params: dict
+
+
+def _min_jerk(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x ** 3 * (10 - 15 * x + 6 * x * x)
+
+
+def _cruise(x: np.ndarray, ramp: float = 0.3) -> np.ndarray:
+    """Progress 0 -> 1 over x in [0, 1] at a steady speed with raised-cosine ramps of
+    ``ramp`` at either end: its peak speed is 1/(1 - ramp) of the mean (min-jerk: 1.875)."""
+    x = np.clip(x, 0.0, 1.0)
+    ramp_in = np.minimum(x, ramp)
+    ramp_out = np.maximum(x - (1 - ramp), 0.0)
+    area = (ramp_in / 2 - ramp / (2 * np.pi) * np.sin(np.pi * ramp_in / ramp)
+            + np.clip(x - ramp, 0.0, 1 - 2 * ramp)
+            + ramp_out / 2 + ramp / (2 * np.pi) * np.sin(np.pi * ramp_out / ramp))
+    return area / (1 - ramp)
+
+
+def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: float, dims: int) -> np.ndarray:
+    """Smooth, small random motion: a few sines between 0.3 and 2 Hz, (N, dims)."""
+    out = np.zeros((len(t), dims))
+    for _ in range(3):
+        f = rng.uniform(0.3, 2.0, dims)
+        ph = rng.uniform(0, 2 * np.pi, dims)
+        out += np.sin(2 * np.pi * f * t[:, None] + ph)
+    return amplitude * out / 3
+
+
+def left_arm_pose(kin: BaxterKinematics, setup: TeacherSetup) -> np.ndarray:
+    """The left arm joints that hold the tool at ``setup.tool_position_m``."""
+    ik = ArmIK(kin, 'left', setup.left_seed)
+    r = ik.solve(setup.left_seed, setup.tool_position_m, setup.tool_direction, iterations=300)
+    if r.position_error_m > 1e-4 or r.direction_error_rad > 1e-3:
+        raise ValueError(f'tool pose {setup.tool_position_m} is out of the left arm\'s reach '
+                         f'({r.position_error_m:.3f} m off)')
+    return r.q
+
+
+def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(),
+             kin: BaxterKinematics | None = None) -> Demonstration:
+    """One demonstration from ``seed`` (deterministic)."""
+    kin = kin or BaxterKinematics()
+    rng = np.random.default_rng(seed)
+    p = {
+        'start_hold_s': rng.uniform(0.5, 0.8),
+        'turn1_s': rng.uniform(3.0, 3.6),
+        'pause_s': rng.uniform(1.0, 1.4),
+        'turn2_s': rng.uniform(3.0, 3.6),
+        'cone_deg': rng.uniform(20.0, 27.0),
+        'psi0_rad': rng.uniform(0, 2 * np.pi),
+        'wrist_dz1_m': rng.uniform(-0.22, 0.18),
+    }
+    # the second turn at a clearly different height: the turns differ in joint space
+    dz2 = rng.uniform(-0.22, 0.18)
+    while abs(dz2 - p['wrist_dz1_m']) < 0.12:
+        dz2 = rng.uniform(-0.22, 0.18)
+    p['wrist_dz2_m'] = dz2
+    p['end_hold_s'] = max(0.4, 10.0 + rng.uniform(-0.3, 0.3) - p['start_hold_s']
+                          - p['turn1_s'] - p['pause_s'] - p['turn2_s'])
+    duration = (p['start_hold_s'] + p['turn1_s'] + p['pause_s'] + p['turn2_s']
+                + p['end_hold_s'])
+    n = int(round(duration * setup.rate_hz))
+    t = np.arange(n) / setup.rate_hz
+    t1 = p['start_hold_s']
+    t2 = t1 + p['turn1_s']
+    t3 = t2 + p['pause_s']
+    t4 = t3 + p['turn2_s']
+    psi = p['psi0_rad'] + 2 * np.pi * (_cruise((t - t1) / (t2 - t1))
+                                       + _cruise((t - t3) / (t4 - t3)))
+    dz = p['wrist_dz1_m'] + (dz2 - p['wrist_dz1_m']) * _min_jerk((t - t2) / (t3 - t2))
+    alpha = np.radians(p['cone_deg']) + _tremor(rng, t, np.radians(0.8), 1)[:, 0]
+
+    ik = ArmIK(kin, 'right', setup.right_base, position_frame='right_w1')
+    wrist0, _ = ik.forward(np.asarray(setup.right_base))
+    c = np.asarray(CONE_AXIS)
+    e1 = np.array([1.0, 0.0, 0.0])
+    e2 = np.cross(c, e1)
+    wrist = wrist0 + dz[:, None] * np.array([0.0, 0.0, 1.0]) + _tremor(rng, t, 0.002, 3)
+    u = (np.cos(alpha)[:, None] * c + np.sin(alpha)[:, None]
+         * (np.cos(psi)[:, None] * e1 + np.sin(psi)[:, None] * e2))
+    q = np.asarray(setup.right_base, dtype=float)
+    right = np.empty((n, 7))
+    worst = 0.0
+    for i in range(n):
+        r = ik.solve(q, wrist[i], u[i], iterations=40 if i == 0 else 8, tolerance=1e-7)
+        q = r.q
+        right[i] = q
+        worst = max(worst, r.position_error_m, r.direction_error_rad)
+    right = np.round(right / QUANTUM_RAD) * QUANTUM_RAD
+    velocity = np.gradient(right, t, axis=0)
+    velocity = np.round(velocity / QUANTUM_RAD) * QUANTUM_RAD
+    left = np.round(left_arm_pose(kin, setup) / QUANTUM_RAD) * QUANTUM_RAD
+    p['ik_worst_error'] = worst
+    p['duration_s'] = duration
+
+    world = WindingWorld(geom)
+    phi, gli, hand, events = np.empty(n), np.empty(n), np.empty(n), []
+    for i in range(n):
+        pr, pl = kin.gripper_poses(right[i], left)
+        state = world.update(pr, pl)
+        phi[i], gli[i], hand[i] = state.phi, state.gli, state.hand_distance_m
+        events += [(i, e) for e in state.events]
+    return Demonstration(seed, t, right, velocity, left, phi, gli, hand, events, p)
+
+
+def check(demo: Demonstration, kin: BaxterKinematics, max_gli_step: float = 0.02) -> list[str]:
+    """What makes a demonstration unusable (empty if none): limits, speed, events, GLI jumps,
+    and whether it reaches two windings."""
+    problems = []
+    lim = kin.arm_limits('right')
+    if not np.all(lim.contains(demo.right)):
+        problems.append('joint outside the URDF limits')
+    speed = np.abs(demo.right_velocity).max(axis=0)
+    if np.any(speed > lim.velocity):
+        over = [f'{n} {s:.2f} rad/s' for n, s, v in zip(lim.names, speed, lim.velocity) if s > v]
+        problems.append('faster than the URDF velocity limit: ' + ', '.join(over))
+    if demo.events:
+        problems.append(f'{len(demo.events)} compatibility events, first {demo.events[0]}')
+    rise = demo.gli[-1] - demo.gli[0]
+    step = np.abs(np.diff(demo.gli[::10])).max()
+    if step > max_gli_step * rise:
+        problems.append(f'GLI step {step:.3f} over 10 ms exceeds {max_gli_step:.0%} of its rise')
+    if not 1.9 < demo.phi[-1] < 2.1:
+        problems.append(f'winds {demo.phi[-1]:.2f} turns, not 2')
+    if demo.params['ik_worst_error'] > 1e-3:
+        problems.append(f'IK error {demo.params["ik_worst_error"]:.1e}')
+    return problems
+
+
+def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
+                 setup: TeacherSetup = TeacherSetup(), max_tries: int = 100,
+                 progress=None) -> list[Demonstration]:
+    """``count`` demonstrations that pass :func:`check`, from seeds base_seed, base_seed + 1,
+    ... A teacher redoes a demonstration that fails; here the next seed is drawn (the seeds
+    used are in each demonstration's ``seed``), so the set is deterministic."""
+    kin = BaxterKinematics()
+    demos, seed = [], base_seed
+    while len(demos) < count:
+        if seed - base_seed >= max_tries:
+            raise RuntimeError(f'only {len(demos)} of {count} demonstrations passed in '
+                               f'{max_tries} tries')
+        demo = generate(seed, geom, setup, kin)
+        problems = check(demo, kin)
+        if progress is not None:
+            progress(demo, problems)
+        if not problems:
+            demos.append(demo)
+        seed += 1
+    return demos

@@ -1,0 +1,111 @@
+"""The winding world's topics, shared by the nodes that run it (mock_baxter) or show it.
+
+Topics (frame ``base``, the robot base; metres):
+
+- ``/klwind/band``: geometry_msgs/PolygonStamped, the band's contact polygon (closed),
+  serialized with zeroed padding so that recordings of it are reproducible;
+- ``/klwind/object``: geometry_msgs/PolygonStamped, the object polyline (open, base to end);
+- ``/klwind/gli``, ``/klwind/hand_distance``, ``/klwind/winding``: std_msgs/Float64 (GLI,
+  hand distance in m, winding progress in turns);
+- ``/klwind/events``: std_msgs/String, 'slack' or 'contact_loss' when one occurs;
+- ``/klwind/markers``: visualization_msgs/MarkerArray, band (blue) and object (red) as in the
+  paper's Fig. 7, for RViz.
+"""
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Point32, PolygonStamped
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA, Float64, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from . import bagio
+from .bagio import polygon_stamped_cdr
+from .core.kinematics import BaxterKinematics
+from .core.scene import SceneGeometry
+from .core.winding import WindingState, WindingWorld
+
+FRAME_ID = 'base'
+VERTEX_QUANTUM_M = 2.0 ** -13
+BAND_TOPIC = bagio.BAND_TOPIC
+OBJECT_TOPIC = '/klwind/object'
+
+
+def polygon_message(points: np.ndarray, stamp: Time, frame_id: str = FRAME_ID) -> PolygonStamped:
+    msg = PolygonStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.polygon.points = [Point32(x=float(x), y=float(y), z=float(z)) for x, y, z in points]
+    return msg
+
+
+def polygon_points(msg: PolygonStamped) -> np.ndarray:
+    """Vertices (n, 3) of a PolygonStamped."""
+    return np.array([[p.x, p.y, p.z] for p in msg.polygon.points], dtype=float).reshape(-1, 3)
+
+
+def scene_markers(band: np.ndarray, rod: np.ndarray, stamp: Time,
+                  frame_id: str = FRAME_ID) -> MarkerArray:
+    """Band (blue, closed line strip) and object (red, 1 cm thick line strip)."""
+    out = MarkerArray()
+    for ident, (points, closed, color, width) in enumerate((
+            (band, True, ColorRGBA(r=0.1, g=0.3, b=1.0, a=1.0), 0.004),
+            (rod, False, ColorRGBA(r=1.0, g=0.1, b=0.1, a=1.0), 0.01))):
+        m = Marker()
+        m.header.stamp = stamp
+        m.header.frame_id = frame_id
+        m.ns = 'klwind'
+        m.id = ident
+        m.type = Marker.LINE_STRIP
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = width
+        m.color = color
+        pts = np.vstack([points, points[:1]]) if closed else points
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in pts]
+        out.markers.append(m)
+    return out
+
+
+class WindingTopics:
+    """Runs a :class:`WindingWorld` on arm joint vectors and publishes its state."""
+
+    def __init__(self, node: Node, geom: SceneGeometry, kin: BaxterKinematics,
+                 qos_depth: int = 1000) -> None:
+        self.node = node
+        self.kin = kin
+        self.world = WindingWorld(geom)
+        self.events_seen: list[str] = []
+        self._pub_band = node.create_publisher(PolygonStamped, BAND_TOPIC, qos_depth)
+        self._pub_object = node.create_publisher(PolygonStamped, OBJECT_TOPIC, qos_depth)
+        self._pub_gli = node.create_publisher(Float64, '/klwind/gli', qos_depth)
+        self._pub_hand = node.create_publisher(Float64, '/klwind/hand_distance', qos_depth)
+        self._pub_phi = node.create_publisher(Float64, '/klwind/winding', qos_depth)
+        self._pub_events = node.create_publisher(String, '/klwind/events', qos_depth)
+        self._pub_markers = node.create_publisher(MarkerArray, '/klwind/markers', qos_depth)
+        self.publishers = [self._pub_band, self._pub_object, self._pub_gli, self._pub_hand,
+                           self._pub_phi, self._pub_events, self._pub_markers]
+
+    def update(self, right: np.ndarray, left: np.ndarray, stamp: Time) -> WindingState:
+        """Advance the world to the arm joints ``right``, ``left`` (7,) and publish."""
+        pose_r, pose_l = self.kin.gripper_poses(right, left)
+        state = self.world.update(pose_r, pose_l)
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        # vertices on a 2^-13 m (0.12 mm) grid, finer than any contact measurement: the
+        # float32 coordinates then compress well in recordings
+        band = np.round(state.band / VERTEX_QUANTUM_M) * VERTEX_QUANTUM_M
+        rod = np.round(state.rod / VERTEX_QUANTUM_M) * VERTEX_QUANTUM_M
+        self._pub_band.publish(polygon_stamped_cdr(band, stamp_ns, FRAME_ID))
+        self._pub_object.publish(polygon_stamped_cdr(rod, stamp_ns, FRAME_ID))
+        self._pub_gli.publish(Float64(data=state.gli))
+        self._pub_hand.publish(Float64(data=state.hand_distance_m))
+        self._pub_phi.publish(Float64(data=state.phi))
+        self._pub_markers.publish(scene_markers(state.band, state.rod, stamp))
+        for event in state.events:
+            self.events_seen.append(event)
+            self._pub_events.publish(String(data=event))
+            self.node.get_logger().warning(
+                f'winding world: {event} (GLI {state.gli:.3f}, hand distance '
+                f'{state.hand_distance_m:.3f} m)', throttle_duration_sec=1.0)
+        return state
