@@ -103,8 +103,8 @@ def main(argv=None) -> int:
         plot = out / f'{demo.name}_gli_hand_distance.png'
         plot_demo(series, demo.name, plot)
         rows.append((demo.name, len(got.position), len(source.position), same, series, plot))
-    print(f'\n| demonstration | joint states recorded | identical | band samples | GLI start '
-          f'-> end | winding levels reached | hand distance (m) | events |')
+    print('\n| demonstration | joint states recorded | identical | band samples | GLI start '
+          '-> end | winding levels reached | hand distance (m) | events |')
     print('|---|---|---|---|---|---|---|---|')
     for name, n_got, n_src, same, s, _ in rows:
         turns = int(round(s.gli[-1] - s.gli[0]))

@@ -1,0 +1,316 @@
+"""Gaussian HMM with a sparse transition matrix, trained by EM (Baum-Welch).
+
+EM never turns a zero transition into a non-zero one, so a sparse initial structure stays
+sparse, and every iteration costs O(N nnz + N K D) instead of hmmlearn's O(N K^2). The
+transition matrix of the fitted model is the planner's free dynamics.
+
+Numerics: the forward pass is computed per step in the log domain and renormalised,
+log(A^T alpha_{t-1}) + log b_t - max, so emissions that underflow relative to each other
+(14-dim Gaussians, thousands of states) never zero the filter. The backward pass uses the
+same per-step scale. Shapes: X is (N, D) with ``lengths`` summing to N; K states.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import cho_factor, cho_solve
+
+COVARIANCE_TYPES = ('diag', 'full')
+_LOG_2PI = np.log(2 * np.pi)
+
+
+def split(X: np.ndarray, lengths: Sequence[int] | None) -> list[np.ndarray]:
+    """The sequences of X (N, D) given their lengths (default: one sequence)."""
+    if lengths is None:
+        return [X]
+    lengths = np.asarray(lengths, dtype=int)
+    if np.any(lengths < 1) or lengths.sum() != len(X):
+        raise ValueError(f'lengths must be positive and sum to {len(X)}, got {lengths.tolist()}')
+    return np.split(X, np.cumsum(lengths)[:-1])
+
+
+@dataclass
+class Monitor:
+    """Convergence of EM: log-likelihood and time per iteration."""
+
+    tol: float
+    n_iter: int
+    history: list = field(default_factory=list)     # log-likelihood before each M-step
+    seconds: list = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        return (len(self.history) == self.n_iter
+                or (len(self.history) > 1 and self.history[-1] - self.history[-2] < self.tol))
+
+
+class SparseGaussianHMM:
+    """Gaussian-emission HMM whose transition matrix is a scipy.sparse CSR matrix.
+
+    Parameters
+    ----------
+    n_states : number of latent states K (of the initial parameters; pruning may remove some).
+    covariance_type : 'diag' or 'full'.
+    n_iter, tol : EM stops after ``n_iter`` iterations or when the log-likelihood gains less
+        than ``tol``.
+    covars_prior : added to the scatter before dividing by the occupancy, as hmmlearn's
+        ``covars_prior`` with ``covars_weight=1``: a floor that keeps rarely visited states
+        from collapsing (same units as the data squared).
+
+    Attributes (after ``set_params`` or ``fit``)
+    ----------
+    startprob_ : (K,)
+    transmat_ : scipy.sparse.csr_matrix (K, K), rows sum to 1
+    means_ : (K, D)
+    covars_ : (K, D) for 'diag', (K, D, D) for 'full'
+    monitor_ : Monitor
+    """
+
+    def __init__(self, n_states: int, covariance_type: str = 'diag', n_iter: int = 20,
+                 tol: float = 1e-2, covars_prior: float = 1e-6) -> None:
+        self.n_states = n_states
+        self.covariance_type = covariance_type
+        self.n_iter = n_iter
+        self.tol = tol
+        self.covars_prior = covars_prior
+
+    # parameters ---------------------------------------------------------------------------
+    def set_params(self, startprob, transmat, means, covars) -> 'SparseGaussianHMM':
+        """Set all parameters (transmat dense or sparse) and check them."""
+        self.startprob_ = np.asarray(startprob, dtype=float)
+        self.transmat_ = sp.csr_matrix(transmat, dtype=float)
+        self.transmat_.eliminate_zeros()
+        self.transmat_.sort_indices()
+        self.means_ = np.asarray(means, dtype=float)
+        self.covars_ = np.asarray(covars, dtype=float)
+        self._check()
+        return self
+
+    def _check(self) -> None:
+        if self.covariance_type not in COVARIANCE_TYPES:
+            raise ValueError(f'covariance_type must be one of {COVARIANCE_TYPES}, '
+                             f'got {self.covariance_type!r}')
+        k, d = self.means_.shape
+        if self.startprob_.shape != (k,) or self.transmat_.shape != (k, k):
+            raise ValueError(f'startprob {self.startprob_.shape} and transmat '
+                             f'{self.transmat_.shape} do not fit {k} states')
+        if not np.isclose(self.startprob_.sum(), 1.0) or np.any(self.startprob_ < 0):
+            raise ValueError(f'startprob must be a distribution, sums to '
+                             f'{self.startprob_.sum()}')
+        rows = np.asarray(self.transmat_.sum(axis=1)).ravel()
+        if not np.allclose(rows, 1.0) or np.any(self.transmat_.data < 0):
+            bad = np.flatnonzero(~np.isclose(rows, 1.0))[:5]
+            raise ValueError(f'transmat rows must sum to 1: rows {bad.tolist()} sum to '
+                             f'{rows[bad].tolist()}')
+        want = (k, d) if self.covariance_type == 'diag' else (k, d, d)
+        if self.covars_.shape != want:
+            raise ValueError(f'covars must have shape {want}, got {self.covars_.shape}')
+        if self.covariance_type == 'diag' and np.any(self.covars_ <= 0):
+            raise ValueError('diagonal covariances must be > 0')
+        if not all(np.all(np.isfinite(a)) for a in (self.startprob_, self.transmat_.data,
+                                                    self.means_, self.covars_)):
+            raise ValueError('parameters contain NaN or inf')
+
+    @property
+    def n_features(self) -> int:
+        return self.means_.shape[1]
+
+    # emissions ----------------------------------------------------------------------------
+    def log_emission(self, X: np.ndarray) -> np.ndarray:
+        """log N(x_t | mu_k, Sigma_k), shape (N, K)."""
+        X = np.asarray(X, dtype=float)
+        d = self.n_features
+        if self.covariance_type == 'diag':
+            prec = 1.0 / self.covars_
+            quad = ((X * X) @ prec.T - 2.0 * X @ (self.means_ * prec).T
+                    + np.sum(self.means_ ** 2 * prec, axis=1))
+            logdet = np.sum(np.log(self.covars_), axis=1)
+            return -0.5 * (d * _LOG_2PI + logdet + quad)
+        out = np.empty((len(X), len(self.means_)))
+        for k, (mu, cov) in enumerate(zip(self.means_, self.covars_)):
+            factor = cho_factor(cov, lower=True)
+            diff = X - mu
+            quad = np.einsum('ij,ij->i', diff, cho_solve(factor, diff.T).T)
+            logdet = 2.0 * np.sum(np.log(np.diag(factor[0])))
+            out[:, k] = -0.5 * (d * _LOG_2PI + logdet + quad)
+        return out
+
+    # inference ----------------------------------------------------------------------------
+    def _forward(self, logb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered posteriors alpha (N, K) (rows sum to 1) and log scale per step (N,)."""
+        n, k = logb.shape
+        alpha = np.empty((n, k))
+        log_scale = np.empty(n)
+        transpose = self.transmat_.T.tocsr()
+        predicted = self.startprob_
+        with np.errstate(divide='ignore'):
+            for t in range(n):
+                if t:
+                    predicted = transpose @ alpha[t - 1]
+                la = np.log(predicted) + logb[t]
+                top = la.max()
+                if not np.isfinite(top):
+                    raise FloatingPointError(f'sample {t} is impossible under the model')
+                a = np.exp(la - top)
+                total = a.sum()
+                alpha[t] = a / total
+                log_scale[t] = top + np.log(total)
+        return alpha, log_scale
+
+    def _backward(self, logb: np.ndarray,
+                  log_scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled backward variables beta (N, K) and e_t = b_t / scale_t (N, K)."""
+        n, k = logb.shape
+        # b_t(j) / scale_t; capped so a state the filter cannot be in does not overflow
+        e = np.exp(np.minimum(logb - log_scale[:, None], 700.0))
+        beta = np.empty((n, k))
+        beta[-1] = 1.0
+        for t in range(n - 2, -1, -1):
+            beta[t] = self.transmat_ @ (e[t + 1] * beta[t + 1])
+        return beta, e
+
+    def score_sequence(self, X: np.ndarray) -> float:
+        """Log-likelihood of one sequence."""
+        return float(self._forward(self.log_emission(X))[1].sum())
+
+    def score(self, X: np.ndarray, lengths: Sequence[int] | None = None) -> float:
+        """Total log-likelihood of all sequences."""
+        return sum(self.score_sequence(x) for x in split(X, lengths))
+
+    def filter(self, X: np.ndarray) -> np.ndarray:
+        """Forward filtering of one sequence: P(z_t | x_1..t), shape (N, K)."""
+        return self._forward(self.log_emission(X))[0]
+
+    def posteriors(self, X: np.ndarray, lengths: Sequence[int] | None = None) -> np.ndarray:
+        """Smoothed posteriors P(z_t | all of its sequence), shape (N, K)."""
+        out = []
+        for x in split(X, lengths):
+            logb = self.log_emission(x)
+            alpha, log_scale = self._forward(logb)
+            beta, _ = self._backward(logb, log_scale)
+            gamma = alpha * beta
+            out.append(gamma / gamma.sum(axis=1, keepdims=True))
+        return np.vstack(out)
+
+    def viterbi(self, X: np.ndarray) -> tuple[float, np.ndarray]:
+        """Most likely state path of one sequence: (log-probability, states (N,))."""
+        logb = self.log_emission(X)
+        n, k = logb.shape
+        csc = self.transmat_.tocsc()
+        csc.sort_indices()
+        cols = np.repeat(np.arange(k), np.diff(csc.indptr))   # transitions grouped by target
+        rows, log_a = csc.indices, np.log(csc.data)
+        targets = np.flatnonzero(np.diff(csc.indptr))          # states with a predecessor
+        starts = csc.indptr[targets]
+        index = np.arange(len(rows))
+        back = np.zeros((n, k), dtype=np.int64)
+        with np.errstate(divide='ignore'):
+            delta = np.log(self.startprob_) + logb[0]
+            for t in range(1, n):
+                cand = delta[rows] + log_a
+                best = np.full(k, -np.inf)
+                best[targets] = np.maximum.reduceat(cand, starts)
+                first = np.minimum.reduceat(np.where(cand == best[cols], index, len(rows)),
+                                            starts)
+                back[t, targets] = rows[first]
+                delta = best + logb[t]
+        path = np.empty(n, dtype=np.int64)
+        path[-1] = int(np.argmax(delta))
+        for t in range(n - 1, 0, -1):
+            path[t - 1] = back[t, path[t]]
+        return float(delta.max()), path
+
+    # learning -----------------------------------------------------------------------------
+    def _estep(self, X: np.ndarray, lengths) -> tuple[float, dict]:
+        k, d = self.means_.shape
+        coo = self.transmat_.tocoo()
+        rows, cols = coo.row, coo.col
+        stats = {'start': np.zeros(k), 'trans': np.zeros(len(rows)), 'post': np.zeros(k),
+                 'obs': np.zeros((k, d)),
+                 'obs2': np.zeros((k, d)) if self.covariance_type == 'diag'
+                 else np.zeros((k, d, d))}
+        # the data of coo follows csr order here (tocoo of a sorted csr keeps it)
+        a_data = coo.data
+        total = 0.0
+        for x in split(X, lengths):
+            logb = self.log_emission(x)
+            alpha, log_scale = self._forward(logb)
+            beta, e = self._backward(logb, log_scale)
+            total += log_scale.sum()
+            gamma = alpha * beta
+            gamma /= gamma.sum(axis=1, keepdims=True)
+            stats['start'] += gamma[0]
+            stats['post'] += gamma.sum(axis=0)
+            stats['obs'] += gamma.T @ x
+            if self.covariance_type == 'diag':
+                stats['obs2'] += gamma.T @ (x * x)
+            else:
+                stats['obs2'] += np.einsum('tk,ti,tj->kij', gamma, x, x)
+            w = e[1:] * beta[1:]
+            chunk = max(1, 4_000_000 // max(len(rows), 1))
+            for t0 in range(0, len(x) - 1, chunk):
+                t1 = min(t0 + chunk, len(x) - 1)
+                stats['trans'] += np.einsum('tn,tn->n', alpha[t0:t1][:, rows],
+                                            w[t0:t1][:, cols])
+        stats['trans'] *= a_data
+        return total, stats
+
+    def _mstep(self, stats: dict) -> None:
+        start = stats['start']
+        self.startprob_ = start / start.sum()
+        coo = self.transmat_.tocoo()
+        counts = sp.csr_matrix((stats['trans'], (coo.row, coo.col)), shape=self.transmat_.shape)
+        row_sums = np.asarray(counts.sum(axis=1)).ravel()
+        # a state never left (never visited) keeps its old row: nothing to learn from
+        keep = row_sums <= 0
+        counts = sp.diags(np.where(keep, 0.0, 1.0 / np.where(keep, 1.0, row_sums))) @ counts
+        if np.any(keep):
+            counts = counts + sp.diags(keep.astype(float)) @ self.transmat_
+        self.transmat_ = sp.csr_matrix(counts)
+        self.transmat_.sort_indices()
+        post = stats['post']
+        denom = np.maximum(post, 1e-300)[:, None]
+        visited = post > 0
+        means = np.where(visited[:, None], stats['obs'] / denom, self.means_)
+        if self.covariance_type == 'diag':
+            scatter = stats['obs2'] - 2 * means * stats['obs'] + means ** 2 * post[:, None]
+            covars = (self.covars_prior + scatter) / np.maximum(post, 1e-5)[:, None]
+            covars = np.where(visited[:, None], covars, self.covars_)
+        else:
+            outer = np.einsum('ki,kj->kij', stats['obs'], means)
+            scatter = (stats['obs2'] - outer - outer.transpose(0, 2, 1)
+                       + np.einsum('ki,kj->kij', means, means) * post[:, None, None])
+            covars = ((self.covars_prior * np.eye(self.n_features) + scatter)
+                      / np.maximum(post, 1e-5)[:, None, None])
+            covars = np.where(visited[:, None, None], covars, self.covars_)
+        self.means_, self.covars_ = means, covars
+
+    def em_step(self, X: np.ndarray, lengths: Sequence[int] | None = None) -> float:
+        """One EM iteration; returns the log-likelihood of the parameters before it."""
+        logprob, stats = self._estep(np.asarray(X, dtype=float), lengths)
+        self._mstep(stats)
+        return logprob
+
+    def fit(self, X: np.ndarray, lengths: Sequence[int] | None = None,
+            progress: Callable[[int, float, float], None] | None = None) -> 'SparseGaussianHMM':
+        """EM from the parameters set (see :func:`init_from_sequences`) until convergence.
+
+        ``progress(iteration, log_likelihood, seconds)`` is called after every iteration.
+        """
+        self._check()
+        self.monitor_ = Monitor(self.tol, self.n_iter)
+        for it in range(1, self.n_iter + 1):
+            t0 = time.perf_counter()
+            logprob = self.em_step(X, lengths)
+            self.monitor_.history.append(logprob)
+            self.monitor_.seconds.append(time.perf_counter() - t0)
+            if progress is not None:
+                progress(it, logprob, self.monitor_.seconds[-1])
+            if self.monitor_.converged:
+                break
+        self._check()
+        return self

@@ -1,0 +1,95 @@
+"""Initial parameters for :class:`SparseGaussianHMM` with a sparse, sensible structure.
+
+k-means (k-means++ seeding) on the standardised observations gives the states. Transitions
+come from temporal succession: the label pairs of consecutive samples in each sequence,
+counted. Self-loops are added, and links to each state's ``neighbours`` nearest states, with
+small pseudo-counts, so EM can move mass between states the demonstrations passed close to.
+EM keeps every zero at zero, so this structure is the free dynamics' support.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.cluster.vq import kmeans2
+from scipy.spatial import cKDTree
+
+from .hmm import SparseGaussianHMM, split
+
+
+def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, seed: int = 0,
+                        covariance_type: str = 'diag', neighbours: int = 4,
+                        self_count: float = 1.0, neighbour_count: float = 0.1,
+                        kmeans_iter: int = 10, covars_prior: float = 1e-6,
+                        pooled_weight: float = 2.0, min_covar: float = 1e-6,
+                        kmeans_init: str = 'points'
+                        ) -> SparseGaussianHMM:
+    """A SparseGaussianHMM with parameters initialised from the data.
+
+    Parameters
+    ----------
+    X : (N, D) observations; lengths : lengths of the sequences in X.
+    n_states : states asked for; clusters k-means leaves empty are dropped.
+    seed : seed of k-means.
+    neighbours, neighbour_count : links to the nearest states and their pseudo-count.
+    self_count : pseudo-count of each self-loop.
+    pooled_weight : weight (in samples) of the pooled within-cluster variance in each state's
+        initial variance, so states with few samples get sensible covariances.
+    min_covar : added to every initial variance (a dimension that never moves, such as a
+        joint held still in every demonstration, has none of its own).
+    """
+    X = np.asarray(X, dtype=float)
+    seqs = split(X, lengths)
+    if n_states > len(X):
+        raise ValueError(f'{n_states} states need at least as many samples, got {len(X)}')
+    scale = X.std(axis=0)
+    scale[scale == 0] = 1.0
+    Z = (X - X.mean(axis=0)) / scale
+    rng = np.random.default_rng(seed)
+    centers, labels = kmeans2(Z, n_states, iter=kmeans_iter, minit=kmeans_init, seed=rng,
+                              missing='warn')
+    used = np.unique(labels)
+    remap = -np.ones(n_states, dtype=int)
+    remap[used] = np.arange(len(used))
+    labels, centers = remap[labels], centers[used]
+    k, d = len(used), X.shape[1]
+
+    start = np.zeros(k)
+    pairs_from, pairs_to = [], []
+    offset = 0
+    for x in seqs:
+        lab = labels[offset:offset + len(x)]
+        offset += len(x)
+        start[lab[0]] += 1
+        pairs_from.append(lab[:-1])
+        pairs_to.append(lab[1:])
+    pairs_from, pairs_to = np.concatenate(pairs_from), np.concatenate(pairs_to)
+    counts = sp.csr_matrix((np.ones(len(pairs_from)), (pairs_from, pairs_to)), shape=(k, k))
+    tree = cKDTree(centers)
+    _, near = tree.query(centers, k=min(neighbours + 1, k))
+    near = np.atleast_2d(near)
+    extra = sp.csr_matrix((np.full(near.size, neighbour_count),
+                           (np.repeat(np.arange(k), near.shape[1]), near.ravel())), shape=(k, k))
+    counts = counts + extra + sp.identity(k) * self_count
+    row_sums = np.asarray(counts.sum(axis=1)).ravel()
+    transmat = sp.diags(1.0 / row_sums) @ counts
+
+    means = np.zeros((k, d))
+    np.add.at(means, labels, X)
+    n = np.bincount(labels, minlength=k).astype(float)
+    means /= n[:, None]
+    diff = X - means[labels]
+    if covariance_type == 'diag':
+        scatter = np.zeros((k, d))
+        np.add.at(scatter, labels, diff * diff)
+        pooled = scatter.sum(axis=0) / len(X)
+        covars = (scatter + pooled_weight * pooled) / (n + pooled_weight)[:, None] + min_covar
+    else:
+        scatter = np.zeros((k, d, d))
+        np.add.at(scatter, labels, np.einsum('ni,nj->nij', diff, diff))
+        pooled = scatter.sum(axis=0) / len(X)
+        covars = ((scatter + pooled_weight * pooled) / (n + pooled_weight)[:, None, None]
+                  + min_covar * np.eye(d))
+    model = SparseGaussianHMM(k, covariance_type, covars_prior=covars_prior)
+    return model.set_params(start / start.sum(), transmat, means, covars)

@@ -1,0 +1,161 @@
+"""SparseGaussianHMM against hmmlearn, EM's guarantees, Viterbi, bad parameters."""
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from klwind_ros.core.hmm import SparseGaussianHMM
+from klwind_ros.core.hmm_init import init_from_sequences
+
+hmmlearn = pytest.importorskip('hmmlearn.hmm', reason='hmmlearn is the reference (setup.sh)')
+
+
+def random_problem(rng, k, d, cov, n=(200, 300, 150)):
+    X = rng.normal(size=(sum(n), d))
+    X[len(X) // 3: 2 * len(X) // 3] += 1.5
+    start = rng.dirichlet(np.ones(k))
+    transmat = rng.dirichlet(np.ones(k), size=k)
+    means = rng.normal(size=(k, d))
+    if cov == 'diag':
+        covars = rng.uniform(0.5, 2.0, size=(k, d))
+    else:
+        a = rng.normal(size=(k, d, d)) * 0.3
+        covars = a @ a.transpose(0, 2, 1) + np.eye(d)
+    return X, list(n), start, transmat, means, covars
+
+
+def reference(k, cov, start, transmat, means, covars):
+    ref = hmmlearn.GaussianHMM(n_components=k, covariance_type=cov, n_iter=1, init_params='',
+                               params='stmc', covars_prior=0, covars_weight=1, means_weight=0,
+                               implementation='log')
+    ref.startprob_, ref.transmat_, ref.means_, ref.covars_ = start, transmat, means, covars
+    return ref
+
+
+def rel(a, b):
+    return np.max(np.abs(a - b)) / np.max(np.abs(a))
+
+
+@pytest.mark.parametrize('cov,k,d', [('diag', 50, 4), ('diag', 8, 14), ('full', 12, 3)])
+def test_loglik_and_one_em_step_equal_hmmlearn(cov, k, d):
+    rng = np.random.default_rng(k)
+    X, lengths, *params = random_problem(rng, k, d, cov)
+    ref = reference(k, cov, *params)
+    ours = SparseGaussianHMM(k, cov, covars_prior=0.0).set_params(*params)
+    assert ours.score(X, lengths) == pytest.approx(ref.score(X, lengths), rel=1e-6)
+    np.testing.assert_allclose(ours.posteriors(X, lengths), ref.predict_proba(X, lengths),
+                               atol=1e-8)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')     # hmmlearn warns that one iteration is few
+        ref.fit(X, lengths)
+    ours.em_step(X, lengths)
+    assert rel(ref.startprob_, ours.startprob_) < 1e-6
+    assert rel(ref.transmat_, ours.transmat_.toarray()) < 1e-6
+    assert rel(ref.means_, ours.means_) < 1e-6
+    assert rel(ref._covars_, ours.covars_) < 1e-6
+
+
+def test_viterbi_equals_hmmlearn_and_brute_force():
+    rng = np.random.default_rng(7)
+    X, lengths, *params = random_problem(rng, 5, 2, 'diag', n=(60,))
+    ours = SparseGaussianHMM(5).set_params(*params)
+    logprob, path = ours.viterbi(X)
+    ref_logprob, ref_path = reference(5, 'diag', *params).decode(X, algorithm='viterbi')
+    assert logprob == pytest.approx(ref_logprob, rel=1e-9)
+    np.testing.assert_array_equal(path, ref_path)
+    # brute force on a sparse 3-state chain over 6 samples
+    start = np.array([0.6, 0.4, 0.0])
+    trans = np.array([[0.7, 0.3, 0.0], [0.0, 0.5, 0.5], [0.2, 0.0, 0.8]])
+    model = SparseGaussianHMM(3).set_params(start, trans, rng.normal(size=(3, 2)),
+                                            np.ones((3, 2)))
+    x = rng.normal(size=(6, 2))
+    logb = model.log_emission(x)
+    best = max(itertools.product(range(3), repeat=6), key=lambda p: (
+        np.log(start[p[0]] + 1e-300) + logb[0, p[0]] + sum(
+            np.log(trans[a, b] + 1e-300) + logb[t + 1, b] for t, (a, b) in
+            enumerate(zip(p[:-1], p[1:])))))
+    assert tuple(model.viterbi(x)[1]) == best
+
+
+def sparse_problem(rng, k=40, d=3, n_seq=4, length=150):
+    """Data from a left-to-right chain with skips, and a sparse model to fit it."""
+    t = np.linspace(0, 1, length)
+    seqs = [np.c_[np.sin(2 * np.pi * (t + 0.05 * s)), np.cos(2 * np.pi * t), t]
+            + rng.normal(scale=0.05, size=(length, d)) for s in range(n_seq)]
+    X = np.vstack(seqs)
+    lengths = [length] * n_seq
+    return X, lengths
+
+
+def test_em_never_lowers_the_likelihood_and_keeps_zeros():
+    rng = np.random.default_rng(3)
+    X, lengths = sparse_problem(rng)
+    model = init_from_sequences(X, lengths, 40, seed=1)
+    pattern = model.transmat_.copy()
+    pattern.data[:] = 1
+    model.n_iter, model.tol = 15, -np.inf
+    model.fit(X, lengths)
+    history = np.array(model.monitor_.history)
+    assert len(history) == 15
+    assert np.all(np.diff(history) >= -1e-8 * np.abs(history[1:]))
+    assert history[-1] > history[0] + 10
+    support = model.transmat_.copy()
+    support.data[:] = 1
+    assert (support - support.multiply(pattern)).nnz == 0        # nothing outside the start
+    assert model.transmat_.nnz <= pattern.nnz
+    for array in (model.startprob_, model.transmat_.data, model.means_, model.covars_):
+        assert np.all(np.isfinite(array))
+    assert model.score(X, lengths) == pytest.approx(history[-1], rel=1e-3)
+
+
+def test_filter_and_posteriors_are_distributions():
+    rng = np.random.default_rng(4)
+    X, lengths = sparse_problem(rng)
+    model = init_from_sequences(X, lengths, 30, seed=0)
+    alpha = model.filter(X[:150])
+    gamma = model.posteriors(X, lengths)
+    np.testing.assert_allclose(alpha.sum(axis=1), 1.0)
+    np.testing.assert_allclose(gamma.sum(axis=1), 1.0)
+    assert model.score(X, lengths) == pytest.approx(
+        sum(model.score_sequence(x) for x in np.split(X, 4)))
+
+
+def test_far_away_data_does_not_underflow_to_nan():
+    """Emissions thousands of nats apart: the log-normalised filter stays finite."""
+    rng = np.random.default_rng(5)
+    means = rng.normal(size=(20, 14)) * 5
+    model = SparseGaussianHMM(20).set_params(
+        np.full(20, 0.05), sp.identity(20) * 0.5 + sp.diags(np.full(19, 0.5), 1)
+        + sp.csr_matrix(([0.5], ([19], [0])), shape=(20, 20)), means, np.full((20, 14), 1e-3))
+    x = means[[0, 1, 2, 3]] + 0.5
+    assert np.isfinite(model.score_sequence(x))
+    assert np.all(np.isfinite(model.posteriors(x)))
+
+
+def test_impossible_sequence_is_reported():
+    """Gaussians make every finite sample possible; one whose emission overflows is not."""
+    model = SparseGaussianHMM(2).set_params([1.0, 0.0], [[1.0, 0.0], [0.0, 1.0]],
+                                            [[0.0], [100.0]], [[1e-4], [1e-4]])
+    with pytest.raises(FloatingPointError, match='sample 0'), np.errstate(over='ignore'):
+        model.score_sequence(np.array([[1e200]]))      # its emission overflows to -inf
+
+
+@pytest.mark.parametrize('change,match', [
+    (lambda p: p.update(startprob=[0.5, 0.6]), 'startprob must be a distribution'),
+    (lambda p: p.update(transmat=[[0.5, 0.4], [0.0, 1.0]]), r'rows \[0\] sum to \[0.9'),
+    (lambda p: p.update(covars=[[1.0], [-1.0]]), 'must be > 0'),
+    (lambda p: p.update(covars=[[1.0, 1.0], [1.0, 1.0]]), r'shape \(2, 1\)'),
+    (lambda p: p.update(means=[[np.nan], [0.0]]), 'NaN'),
+])
+def test_bad_parameters_raise(change, match):
+    params = dict(startprob=[0.5, 0.5], transmat=[[0.5, 0.5], [0.0, 1.0]],
+                  means=[[0.0], [1.0]], covars=[[1.0], [1.0]])
+    change(params)
+    with pytest.raises(ValueError, match=match):
+        SparseGaussianHMM(2).set_params(**params)
+    with pytest.raises(ValueError, match='covariance_type'):
+        SparseGaussianHMM(2, 'tied').set_params(startprob=[0.5, 0.5],
+                                                transmat=[[0.5, 0.5], [0.0, 1.0]],
+                                                means=[[0.0], [1.0]], covars=[[1.0], [1.0]])
