@@ -18,7 +18,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'pin', 'example-robot-data',
-                      'mcap', 'rosbags'],
+                      'mcap', 'rosbags', 'matplotlib'],
     extras_require={'test': ['pytest', 'mcap-ros2-support']},
     zip_safe=True,
     maintainer='klwind_ros developers',
@@ -30,6 +30,7 @@ setup(
             'mock_baxter = klwind_ros.mock_baxter:main',
             'recorder = klwind_ros.recorder:main',
             'bag_tool = klwind_ros.bag_tool:main',
+            'trainer = klwind_ros.trainer:main',
         ],
     },
 )

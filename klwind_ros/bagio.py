@@ -138,12 +138,15 @@ def read_joint_states(path: str | os.PathLike, joints: Sequence[str],
     t_log, t_stamp, pos, vel = [], [], [], []
     velocity_complete = True
     read = skipped = 0
+    widest: list[str] = []
     for bm in iter_messages(path, [topic]):
         read += 1
         msg = bm.msg
         index = {n: i for i, n in enumerate(msg.name)}
         if not all(j in index for j in joints):
             skipped += 1
+            if len(msg.name) > len(widest):
+                widest = list(msg.name)
             continue
         idx = [index[j] for j in joints]
         position = np.asarray(msg.position, dtype=float)
@@ -161,7 +164,9 @@ def read_joint_states(path: str | os.PathLike, joints: Sequence[str],
     if read == 0:
         raise BagError(f'{path}: no {topic} messages')
     if not pos:
-        raise BagError(f'{path}: no {topic} message has all of {", ".join(joints)}')
+        missing = [j for j in joints if j not in widest]
+        raise BagError(f'{path}: no {topic} message has all of the joints asked for; '
+                       f'missing {", ".join(missing)}')
     return JointStateSeries(
         names=joints, log_time_ns=np.array(t_log, dtype=np.int64),
         stamp_ns=np.array(t_stamp, dtype=np.int64), position=np.array(pos),

@@ -14,7 +14,7 @@ import pytest
 
 from conftest import REPO, ros_args
 
-EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool')
+EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer')
 
 
 @pytest.fixture(scope='module')
@@ -53,6 +53,20 @@ def test_build_installs_executables_index_and_config(workspace):
     assert _prefix(env, ws) == install
 
 
+def test_ros2_run_trainer_inspects_a_model(workspace, tmp_path):
+    ws, install, env = workspace
+    exe = _prefix(env, tmp_path) / 'lib' / 'klwind_ros' / 'trainer'
+    demo = REPO / 'bags' / 'demo_00'
+    out = tmp_path / 'm.npz'
+    train = subprocess.run([str(exe), str(demo), '-o', str(out), '--states', '30',
+                            '--iterations', '2', '--ros-args'], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=300)
+    assert train.returncode == 0, train.stderr
+    shown = subprocess.run([str(exe), '--inspect', str(out)], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=60)
+    assert shown.returncode == 0 and 'klwind_ros.model version 1' in shown.stdout
+
+
 def test_ros2_run_contract_parameters_take_effect(workspace, tmp_path, rclpy_context):
     import rclpy
     from sensor_msgs.msg import JointState
@@ -74,7 +88,8 @@ def test_ros2_run_contract_parameters_take_effect(workspace, tmp_path, rclpy_con
     node.create_subscription(JointState, '/colcon_check', lambda m: got.append(m), 10)
     try:
         deadline = time.monotonic() + 30
-        while len(got) < 5 and time.monotonic() < deadline:
+        while (len([m for m in got if len(m.name) == 17]) < 3
+               and time.monotonic() < deadline):
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:
         node.destroy_node()

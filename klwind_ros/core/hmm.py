@@ -314,3 +314,37 @@ class SparseGaussianHMM:
                 break
         self._check()
         return self
+
+
+def prune(model: SparseGaussianHMM, keep: np.ndarray) -> SparseGaussianHMM:
+    """A copy of ``model`` with only the states where ``keep`` (K,) is true.
+
+    Rows are renormalised over the states kept; a state left with no successor gets a
+    self-loop, so the free dynamics stays a proper (absorbing there) Markov chain.
+    """
+    keep = np.asarray(keep, dtype=bool)
+    if not keep.any():
+        raise ValueError('pruning would remove every state')
+    idx = np.flatnonzero(keep)
+    sub = model.transmat_[idx][:, idx].tocsr()
+    row_sums = np.asarray(sub.sum(axis=1)).ravel()
+    dead = row_sums <= 0
+    sub = sp.diags(np.where(dead, 0.0, 1.0 / np.where(dead, 1.0, row_sums))) @ sub
+    sub = sub + sp.diags(dead.astype(float))
+    start = model.startprob_[idx]
+    if start.sum() <= 0:
+        raise ValueError('pruning would remove every start state')
+    out = SparseGaussianHMM(len(idx), model.covariance_type, model.n_iter, model.tol,
+                            model.covars_prior)
+    return out.set_params(start / start.sum(), sub, model.means_[idx], model.covars_[idx])
+
+
+def reachable(model: SparseGaussianHMM) -> np.ndarray:
+    """States reachable from a start state along non-zero transitions, (K,) bool."""
+    from scipy.sparse.csgraph import breadth_first_order
+    seen = np.zeros(len(model.startprob_), dtype=bool)
+    for s in np.flatnonzero(model.startprob_ > 0):
+        if not seen[s]:
+            seen[breadth_first_order(model.transmat_, s, directed=True,
+                                     return_predecessors=False)] = True
+    return seen

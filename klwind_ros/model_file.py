@@ -1,0 +1,114 @@
+"""The trained model file: a .npz of plain arrays and a JSON header (no pickles).
+
+Arrays: ``startprob`` (K,), the CSR transition matrix (``transmat_data``,
+``transmat_indices``, ``transmat_indptr``), ``means`` (K, D), ``covars`` (K, D) or (K, D, D),
+``state_gli`` and ``state_hand_distance_m`` (K,), ``state_occupancy`` (K,) and ``header``, a
+0-d unicode array holding the JSON header. The header holds the format and version, the
+creation parameters, library versions, data provenance (bags and their checksums), joint
+names, rate, limits, scene geometry and the GLI levels. Files are written atomically (a
+temporary file renamed into place), never over an existing file unless asked, and loaded
+with ``allow_pickle=False`` and checked.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from .core.hmm import SparseGaussianHMM
+
+FORMAT = 'klwind_ros.model'
+VERSION = 1
+
+
+@dataclass
+class TrainedModel:
+    """An HMM, its per-state features and its header."""
+
+    hmm: SparseGaussianHMM
+    state_gli: np.ndarray             # (K,) expected GLI per state
+    state_hand_distance_m: np.ndarray  # (K,) expected hand distance per state
+    state_occupancy: np.ndarray       # (K,) expected samples per state in the training data
+    header: dict
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_gli)
+
+    @property
+    def levels(self) -> dict:
+        return self.header['gli_levels']
+
+
+def save(model: TrainedModel, path: str | os.PathLike, force: bool = False) -> Path:
+    """Write ``model`` to ``path`` atomically; refuse an existing path unless ``force``."""
+    path = Path(path)
+    if path.suffix != '.npz':
+        raise ValueError(f'{path}: a model file must end in .npz')
+    if path.exists() and not force:
+        raise FileExistsError(f'{path}: exists already (use --force to replace it)')
+    hmm = model.hmm
+    header = dict(model.header, format=FORMAT, version=VERSION,
+                  covariance_type=hmm.covariance_type)
+    arrays = {
+        'header': np.array(json.dumps(header, sort_keys=True)),
+        'startprob': hmm.startprob_, 'transmat_data': hmm.transmat_.data,
+        'transmat_indices': hmm.transmat_.indices, 'transmat_indptr': hmm.transmat_.indptr,
+        'means': hmm.means_, 'covars': hmm.covars_, 'state_gli': model.state_gli,
+        'state_hand_distance_m': model.state_hand_distance_m,
+        'state_occupancy': model.state_occupancy}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix='.' + path.name + '.', suffix='.tmp', dir=path.parent)
+    try:
+        with os.fdopen(fd, 'wb') as out:
+            np.savez_compressed(out, **arrays)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | os.PathLike) -> TrainedModel:
+    """Read and check a model file; ValueError names the file and what is wrong."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f'{path}: no such model file')
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise ValueError(f'{path}: not a klwind_ros model file ({exc})') from None
+    try:
+        header = json.loads(str(arrays['header']))
+    except (KeyError, json.JSONDecodeError) as exc:
+        raise ValueError(f'{path}: no readable header ({exc})') from None
+    if header.get('format') != FORMAT:
+        raise ValueError(f'{path}: format {header.get("format")!r} is not {FORMAT!r}')
+    if header.get('version') != VERSION:
+        raise ValueError(f'{path}: format version {header.get("version")} is not supported '
+                         f'(this klwind_ros reads version {VERSION})')
+    missing = {'startprob', 'transmat_data', 'transmat_indices', 'transmat_indptr', 'means',
+               'covars', 'state_gli', 'state_hand_distance_m', 'state_occupancy'} - set(arrays)
+    if missing:
+        raise ValueError(f'{path}: arrays missing: {sorted(missing)}')
+    k = len(arrays['startprob'])
+    try:
+        transmat = sp.csr_matrix((arrays['transmat_data'], arrays['transmat_indices'],
+                                  arrays['transmat_indptr']), shape=(k, k))
+        hmm = SparseGaussianHMM(k, header['covariance_type']).set_params(
+            arrays['startprob'], transmat, arrays['means'], arrays['covars'])
+    except (ValueError, KeyError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+    for name in ('state_gli', 'state_hand_distance_m', 'state_occupancy'):
+        if arrays[name].shape != (k,) or not np.all(np.isfinite(arrays[name])):
+            raise ValueError(f'{path}: {name} must be {k} finite values')
+    return TrainedModel(hmm, arrays['state_gli'], arrays['state_hand_distance_m'],
+                        arrays['state_occupancy'], header)

@@ -1,0 +1,124 @@
+"""Demonstration bags -> training arrays (no ROS): right-arm positions and velocities at the
+model rate, with the GLI and hand distance of every sample.
+
+Per bag: the joint states on ``/robot/joint_states`` are merged by name; the messages with
+all seven right-arm joints are kept (the one-name gripper messages are skipped). Velocities
+come from the messages, or by central differences where the messages have none. Everything
+is resampled to ``rate_hz`` on a uniform grid of header-stamp time by linear interpolation.
+Where the bag has band polygons (``/klwind/band``), the GLI of each is computed with the
+object from FK and interpolated to the grid; the hand distance comes from FK at every sample.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import bagio
+from .band_series import read_band_series
+from .core.joints import LEFT_ARM, RIGHT_ARM
+from .core.kinematics import BaxterKinematics
+from .core.scene import SceneGeometry
+
+MIN_DURATION_S = 1.0
+
+
+@dataclass
+class Demo:
+    """One demonstration at the model rate."""
+
+    path: Path
+    sha256: str                   # of its .mcap file(s), for the model's provenance
+    t_s: np.ndarray               # (N,)
+    position: np.ndarray          # (N, 7) rad
+    velocity: np.ndarray          # (N, 7) rad/s
+    hand_distance_m: np.ndarray   # (N,)
+    gli: np.ndarray | None        # (N,), None without band polygons
+    velocity_source: str          # 'messages' or 'differences'
+
+    @property
+    def observations(self) -> np.ndarray:
+        """(N, 14): positions then velocities."""
+        return np.hstack([self.position, self.velocity])
+
+
+def bag_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    for mcap in bagio.mcap_files(path):
+        digest.update(mcap.read_bytes())
+    return digest.hexdigest()
+
+
+def load_demo(path: str | os.PathLike, rate_hz: float, geom: SceneGeometry,
+              kin: BaxterKinematics | None = None) -> Demo:
+    """Read, check and resample one demonstration bag.
+
+    Raises
+    ------
+    BagError
+        Naming the bag and the problem: not a bag, truncated, no joint states, missing
+        right-arm joints, non-finite positions, stamps going backwards, shorter than 1 s.
+    """
+    path = Path(path)
+    kin = kin or BaxterKinematics()
+    series = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
+    pos = series.position
+    if not np.all(np.isfinite(pos)):
+        bad = int(np.argwhere(~np.isfinite(pos))[0, 0])
+        raise bagio.BagError(f'{path}: non-finite joint positions in message {bad}')
+    t = series.stamp_ns.astype(np.float64) * 1e-9
+    if np.all(series.stamp_ns == 0):
+        t = series.log_time_ns.astype(np.float64) * 1e-9     # stamps unset: receive times
+    steps = np.diff(t)
+    if np.any(steps < 0):
+        bad = int(np.argmax(steps < 0)) + 1
+        raise bagio.BagError(f'{path}: timestamps go backwards at message {bad} '
+                             f'({steps[bad - 1] * 1e3:.3f} ms)')
+    keep = np.concatenate([[True], steps > 0])              # duplicate stamps: keep first
+    t, pos = t[keep], pos[keep]
+    duration = t[-1] - t[0]
+    if duration < MIN_DURATION_S:
+        raise bagio.BagError(f'{path}: demonstration lasts {duration:.3f} s, less than '
+                             f'{MIN_DURATION_S:g} s')
+    if series.velocity is not None and np.all(np.isfinite(series.velocity)):
+        vel, source = series.velocity[keep][:, :7], 'messages'
+    else:
+        vel, source = np.gradient(pos[:, :7], t, axis=0), 'differences'
+    grid = t[0] + np.arange(int(np.floor(duration * rate_hz)) + 1) / rate_hz
+    resample = lambda a: np.column_stack([np.interp(grid, t, a[:, j])  # noqa: E731
+                                          for j in range(a.shape[1])])
+    right, left, velocity = resample(pos[:, :7]), resample(pos[:, 7:]), resample(vel)
+    hand = np.array([kin.hand_distance(r, lft) for r, lft in zip(right, left)])
+    gli = None
+    if bagio.BAND_TOPIC in bagio.summarize(path)['topics']:
+        band = read_band_series(path, geom, kin)
+        gli = np.interp(grid, band.stamp_ns * 1e-9, band.gli)
+    return Demo(path, bag_sha256(path), grid - grid[0], right, velocity, hand, gli, source)
+
+
+def winding_levels(demos: list[Demo], plateau_rate: float = 0.05) -> dict:
+    """GLI levels of the hooked band, of one winding and of two, measured in the demos.
+
+    The demonstrations wind twice with a pause after the first winding (as the teacher does):
+    the hooked level is the GLI at the start, the double level the GLI at the end, and the
+    single level the GLI where it rests (rate below ``plateau_rate`` per s) between them.
+    Medians over demos.
+    """
+    hooked, single, double = [], [], []
+    for demo in demos:
+        g = demo.gli
+        start, end = np.median(g[:20]), np.median(g[-20:])
+        rate = np.abs(np.gradient(g, demo.t_s))
+        between = (rate < plateau_rate) & (g > start + 0.5) & (g < end - 0.5)
+        hooked.append(start)
+        double.append(end)
+        if np.any(between):
+            single.append(np.median(g[between]))
+    if not single:
+        raise ValueError('no demonstration rests between its first and its second winding: '
+                         'the single-winding level cannot be measured')
+    return {'hooked': float(np.median(hooked)), 'single': float(np.median(single)),
+            'double': float(np.median(double)), 'demos_with_single_plateau': len(single)}

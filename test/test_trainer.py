@@ -1,0 +1,160 @@
+"""trainer: bags -> model file; the paper's scale on the shipped demos; bad input."""
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from klwind_ros import bagio, model_file
+from klwind_ros.core.hmm import reachable
+from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES
+
+from conftest import REPO
+
+DEMOS = sorted((REPO / 'bags').glob('demo_*'))
+
+
+def run_trainer(*args, cwd=None):
+    return subprocess.run([sys.executable, '-m', 'klwind_ros.trainer', *map(str, args)],
+                          capture_output=True, text=True, timeout=600, cwd=cwd)
+
+
+def test_small_model_round_trip(tmp_path):
+    out = tmp_path / 'small.npz'
+    result = run_trainer(*DEMOS[:3], '-o', out, '--states', 120, '--iterations', 4)
+    assert result.returncode == 0, result.stderr
+    assert 'iteration   4: log-likelihood' in result.stdout
+    model = model_file.load(out)
+    hmm = model.hmm
+    assert 100 <= model.n_states <= 120
+    assert hmm.means_.shape == (model.n_states, 14)
+    with np.load(out, allow_pickle=False) as data:       # plain arrays only
+        assert all(data[k].dtype != object for k in data.files)
+        header = json.loads(str(data['header']))
+    assert header['format'] == 'klwind_ros.model' and header['version'] == 1
+    assert [d['sha256'] for d in header['data']] == [
+        __import__('klwind_ros.training_data', fromlist=['x']).bag_sha256(p) for p in DEMOS[:3]]
+    assert header['joint_names'][0] == 'right_s0' and header['rate_hz'] == 100.0
+    history = header['training']['log_likelihood']
+    assert len(history) == 4 and np.all(np.diff(history) > 0)
+    lv = model.levels
+    assert 2.0 < lv['single'] < 2.25 and 3.0 < lv['double'] < 3.2
+    assert model.state_gli.min() < lv['single'] < lv['double'] < model.state_gli.max() + 0.05
+    assert not list(tmp_path.glob('.*.tmp'))                # written atomically
+    # --inspect prints what it holds and plots
+    result = run_trainer('--inspect', out, '--plot', tmp_path / 'states.png')
+    assert result.returncode == 0 and 'GLI levels' in result.stdout
+    assert (tmp_path / 'states.png').stat().st_size > 10_000
+
+
+def test_never_overwrites_unless_forced(tmp_path):
+    out = tmp_path / 'm.npz'
+    out.write_bytes(b'precious')
+    result = run_trainer(DEMOS[0], '-o', out, '--states', 20, '--iterations', 1)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f'error: {out}: exists already (use --force to replace it)'
+    assert out.read_bytes() == b'precious'
+    result = run_trainer(DEMOS[0], '-o', out, '--states', 20, '--iterations', 1, '--force')
+    assert result.returncode == 0, result.stderr
+    assert model_file.load(out).n_states <= 20
+
+
+def test_paper_scale_on_the_shipped_demos(tmp_path):
+    """K = 2000, 14-dim, all ten demonstrations: finishes, every state reachable (or pruned),
+    no NaN, and the per-state GLI spans the single and double winding levels."""
+    out = tmp_path / 'paper.npz'
+    result = run_trainer(*DEMOS, '-o', out, '--states', 2000, '--iterations', 3)
+    assert result.returncode == 0, result.stderr
+    model = model_file.load(out)
+    hmm = model.hmm
+    assert model.n_states > 1900
+    assert reachable(hmm).all()
+    assert np.all(model.state_occupancy > 0)
+    for array in (hmm.startprob_, hmm.transmat_.data, hmm.means_, hmm.covars_,
+                  model.state_gli, model.state_hand_distance_m):
+        assert np.all(np.isfinite(array))
+    lv = model.levels
+    near_single = np.abs(model.state_gli - lv['single']) < 0.05
+    near_double = np.abs(model.state_gli - lv['double']) < 0.05
+    assert near_single.sum() > 50 and near_double.sum() > 50
+    assert model.state_gli.min() < lv['hooked'] + 0.05
+    assert model.header['training']['states_pruned'] >= 0
+
+
+def write_bag(path, n=300, rate_hz=100.0, names=BAXTER_JOINT_STATE_NAMES, position=None,
+              stamps=None):
+    with bagio.BagWriter(path) as bag:
+        bag.add_topic(bagio.JOINT_STATES_TOPIC, bagio.JOINT_STATE_TYPE)
+        for i in range(n):
+            log_time = int(1e18 + i * 1e9 / rate_hz)     # receive times always increase
+            stamp = int(stamps[i]) if stamps is not None else log_time
+            p = position[i] if position is not None else np.zeros(len(names))
+            bag.write(bagio.JOINT_STATES_TOPIC, log_time,
+                      bagio.joint_state_message(names, p, stamp_ns=stamp))
+    return path
+
+
+def _bad_inputs(tmp_path):
+    cases = {}
+    with bagio.BagWriter(tmp_path / 'empty') as bag:
+        bag.add_topic(bagio.JOINT_STATES_TOPIC, bagio.JOINT_STATE_TYPE)
+    cases['empty bag'] = (tmp_path / 'empty', 'no /robot/joint_states messages')
+    with bagio.BagWriter(tmp_path / 'chatter') as bag:
+        bag.add_topic('/chatter', 'std_msgs/msg/String')
+        bag.write('/chatter', 1, bagio.typestore().types['std_msgs/msg/String'](data='hi'))
+    cases['no joint states'] = (tmp_path / 'chatter', 'no /robot/joint_states messages')
+    names = [n for n in BAXTER_JOINT_STATE_NAMES if n != 'right_w2']
+    cases['missing right-arm joint'] = (write_bag(tmp_path / 'no_w2', names=names),
+                                        'missing right_w2')
+    pos = np.zeros((300, 17))
+    pos[123, 9] = np.nan
+    cases['NaN positions'] = (write_bag(tmp_path / 'nan', position=pos),
+                              'non-finite joint positions in message 123')
+    stamps = 1e18 + np.arange(300) * 1e7
+    stamps[200] -= 5e7
+    cases['timestamps backwards'] = (write_bag(tmp_path / 'back', stamps=stamps),
+                                     'timestamps go backwards at message 200')
+    cases['shorter than a second'] = (write_bag(tmp_path / 'short', n=50),
+                                      'less than 1 s')
+    data = next(DEMOS[0].glob('*.mcap')).read_bytes()
+    (tmp_path / 'truncated.mcap').write_bytes(data[:len(data) // 2])
+    cases['truncated mcap'] = (tmp_path / 'truncated.mcap', 'truncated.mcap')
+    (tmp_path / 'notes.txt').write_text('not a bag')
+    cases['not a bag'] = (tmp_path / 'notes.txt', 'notes.txt: not a bag')
+    cases['no band polygons'] = (write_bag(tmp_path / 'noband'), 'no /klwind/band')
+    return cases
+
+
+def test_bad_input_one_line_error_and_no_output(tmp_path):
+    for label, (bag, message) in _bad_inputs(tmp_path).items():
+        out = tmp_path / f'{label.replace(" ", "_")}.npz'
+        result = run_trainer(DEMOS[0], bag, '-o', out, '--states', 20, '--iterations', 1)
+        lines = result.stderr.strip().splitlines()
+        assert result.returncode == 2, (label, result.stderr)
+        assert len(lines) == 1 and lines[0].startswith('error: '), (label, result.stderr)
+        assert message in lines[0], (label, lines[0])
+        assert not out.exists(), label
+        assert not list(tmp_path.glob('.*.tmp')), label
+
+
+def test_model_file_checks(tmp_path):
+    out = tmp_path / 'm.npz'
+    assert run_trainer(DEMOS[0], '-o', out, '--states', 20, '--iterations', 1).returncode == 0
+    with np.load(out) as data:
+        arrays = {k: data[k] for k in data.files}
+    broken = dict(arrays, transmat_data=arrays['transmat_data'] * 1.5)
+    np.savez(tmp_path / 'bad_rows.npz', **broken)
+    with pytest.raises(ValueError, match='bad_rows.npz: transmat rows must sum to 1'):
+        model_file.load(tmp_path / 'bad_rows.npz')
+    header = json.loads(str(arrays['header']))
+    np.savez(tmp_path / 'future.npz', **dict(arrays, header=np.array(json.dumps(
+        dict(header, version=99)))))
+    with pytest.raises(ValueError, match='version 99 is not supported'):
+        model_file.load(tmp_path / 'future.npz')
+    np.savez(tmp_path / 'pickled.npz', header=np.array([{'a': 1}], dtype=object))
+    with pytest.raises(ValueError, match='pickled.npz: not a klwind_ros model file'):
+        model_file.load(tmp_path / 'pickled.npz')
+    shutil.copy(out, tmp_path / 'copy.npz')
+    assert model_file.load(tmp_path / 'copy.npz').n_states == model_file.load(out).n_states
