@@ -68,8 +68,11 @@ def train(args) -> model_file.TrainedModel:
     print(f'[2/4] initialising {args.states} states on {len(X)} samples (14-dim)', flush=True)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')           # k-means: empty clusters are dropped
+        # the GLI forms the states (it is no emission): see init_from_sequences
+        floor = np.repeat([args.min_std_position ** 2, args.min_std_velocity ** 2], 7)
         hmm = init_from_sequences(X, lengths, args.states, seed=args.seed,
-                                  covariance_type=args.covariance)
+                                  covariance_type=args.covariance, context=gli,
+                                  variance_floor=floor)
     print(f'      {hmm.means_.shape[0]} states, {hmm.transmat_.nnz} transitions', flush=True)
     print(f'[3/4] EM, at most {args.iterations} iterations', flush=True)
     hmm.n_iter, hmm.tol = args.iterations, args.tol
@@ -92,7 +95,9 @@ def train(args) -> model_file.TrainedModel:
         'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
         'parameters': {'states_requested': args.states, 'rate_hz': args.rate_hz,
                        'iterations': args.iterations, 'tol': args.tol, 'seed': args.seed,
-                       'covariance_type': args.covariance},
+                       'covariance_type': args.covariance,
+                       'min_std_position_rad': args.min_std_position,
+                       'min_std_velocity_rad_s': args.min_std_velocity},
         'versions': _versions(),
         'data': [{'bag': str(d.path), 'sha256': d.sha256, 'samples': len(d.t_s)}
                  for d in demos],
@@ -173,6 +178,11 @@ def main(argv=None) -> int:
                         help='stop when an iteration gains less log-likelihood than this')
     parser.add_argument('--covariance', choices=('diag', 'full'), default='diag')
     parser.add_argument('--seed', type=int, default=0, help='seed of the initialisation')
+    parser.add_argument('--min-std-position', type=float, default=0.005,
+                        help='least standard deviation of a state\'s joint positions, rad: '
+                        'the tracking and sensing noise to expect on the robot')
+    parser.add_argument('--min-std-velocity', type=float, default=0.1,
+                        help='least standard deviation of a state\'s joint velocities, rad/s')
     parser.add_argument('--scene', type=Path, help='scene YAML (default config/scene.yaml)')
     parser.add_argument('--force', action='store_true', help='replace an existing model file')
     parser.add_argument('--inspect', type=Path, metavar='MODEL', help='summarise a model')

@@ -134,6 +134,23 @@ def test_far_away_data_does_not_underflow_to_nan():
     assert np.all(np.isfinite(model.posteriors(x)))
 
 
+def test_a_state_visited_a_denormal_amount_keeps_its_parameters():
+    """A state 38 standard deviations from all data gets posteriors near 1e-314: EM must
+    treat it as not visited rather than divide by its denormal occupancy."""
+    rng = np.random.default_rng(6)
+    x = rng.normal(scale=0.01, size=(200, 1))
+    model = SparseGaussianHMM(3, covars_prior=0.0).set_params(
+        [0.5, 0.5, 0.0], [[0.8, 0.1, 0.1], [0.1, 0.8, 0.1], [0.3, 0.3, 0.4]],
+        [[-0.1], [0.1], [38.0]], [[1.0], [1.0], [1.0]])
+    posterior = model.posteriors(x)[:, 2]
+    assert 0 < posterior.max() < 1e-300                 # denormal, not zero
+    old_row = model.transmat_[2].toarray()
+    model.em_step(x)
+    np.testing.assert_array_equal(model.transmat_[2].toarray(), old_row)
+    assert model.means_[2, 0] == 38.0
+    assert np.all(np.isfinite(model.transmat_.data))
+
+
 def test_impossible_sequence_is_reported():
     """Gaussians make every finite sample possible; one whose emission overflows is not."""
     model = SparseGaussianHMM(2).set_params([1.0, 0.0], [[1.0, 0.0], [0.0, 1.0]],

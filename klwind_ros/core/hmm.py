@@ -20,6 +20,8 @@ import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve
 
 COVARIANCE_TYPES = ('diag', 'full')
+#: Occupancies (expected samples) below this are treated as a state not visited at all.
+NEGLIGIBLE = 1e-200
 _LOG_2PI = np.log(2 * np.pi)
 
 
@@ -60,6 +62,9 @@ class SparseGaussianHMM:
     covars_prior : added to the scatter before dividing by the occupancy, as hmmlearn's
         ``covars_prior`` with ``covars_weight=1``: a floor that keeps rarely visited states
         from collapsing (same units as the data squared).
+    min_covar : scalar or (D,), a floor on every state's variances (diagonal entries),
+        applied after each M-step: the measurement and tracking noise the model should
+        expect, however still the demonstrations were (0: none, as hmmlearn).
 
     Attributes (after ``set_params`` or ``fit``)
     ----------
@@ -71,12 +76,13 @@ class SparseGaussianHMM:
     """
 
     def __init__(self, n_states: int, covariance_type: str = 'diag', n_iter: int = 20,
-                 tol: float = 1e-2, covars_prior: float = 1e-6) -> None:
+                 tol: float = 1e-2, covars_prior: float = 1e-6, min_covar=0.0) -> None:
         self.n_states = n_states
         self.covariance_type = covariance_type
         self.n_iter = n_iter
         self.tol = tol
         self.covars_prior = covars_prior
+        self.min_covar = min_covar
 
     # parameters ---------------------------------------------------------------------------
     def set_params(self, startprob, transmat, means, covars) -> 'SparseGaussianHMM':
@@ -265,16 +271,17 @@ class SparseGaussianHMM:
         coo = self.transmat_.tocoo()
         counts = sp.csr_matrix((stats['trans'], (coo.row, coo.col)), shape=self.transmat_.shape)
         row_sums = np.asarray(counts.sum(axis=1)).ravel()
-        # a state never left (never visited) keeps its old row: nothing to learn from
-        keep = row_sums <= 0
+        # a state (all but) never visited keeps its old row: nothing to learn from, and a
+        # denormal row sum would overflow its reciprocal
+        keep = row_sums < NEGLIGIBLE
         counts = sp.diags(np.where(keep, 0.0, 1.0 / np.where(keep, 1.0, row_sums))) @ counts
         if np.any(keep):
             counts = counts + sp.diags(keep.astype(float)) @ self.transmat_
         self.transmat_ = sp.csr_matrix(counts)
         self.transmat_.sort_indices()
         post = stats['post']
-        denom = np.maximum(post, 1e-300)[:, None]
-        visited = post > 0
+        denom = np.maximum(post, NEGLIGIBLE)[:, None]
+        visited = post >= NEGLIGIBLE
         means = np.where(visited[:, None], stats['obs'] / denom, self.means_)
         if self.covariance_type == 'diag':
             scatter = stats['obs2'] - 2 * means * stats['obs'] + means ** 2 * post[:, None]
@@ -287,7 +294,16 @@ class SparseGaussianHMM:
             covars = ((self.covars_prior * np.eye(self.n_features) + scatter)
                       / np.maximum(post, 1e-5)[:, None, None])
             covars = np.where(visited[:, None, None], covars, self.covars_)
-        self.means_, self.covars_ = means, covars
+        self.means_, self.covars_ = means, self.floor_covars(covars)
+
+    def floor_covars(self, covars: np.ndarray) -> np.ndarray:
+        """Variances raised to at least ``min_covar``."""
+        floor = np.broadcast_to(np.asarray(self.min_covar, dtype=float), (covars.shape[1],))
+        if self.covariance_type == 'diag':
+            return np.maximum(covars, floor)
+        diag = np.einsum('kii->ki', covars)
+        return covars + np.einsum('ki,ij->kij', np.maximum(floor - diag, 0.0),
+                                  np.eye(len(floor)))
 
     def em_step(self, X: np.ndarray, lengths: Sequence[int] | None = None) -> float:
         """One EM iteration; returns the log-likelihood of the parameters before it."""
@@ -335,7 +351,7 @@ def prune(model: SparseGaussianHMM, keep: np.ndarray) -> SparseGaussianHMM:
     if start.sum() <= 0:
         raise ValueError('pruning would remove every start state')
     out = SparseGaussianHMM(len(idx), model.covariance_type, model.n_iter, model.tol,
-                            model.covars_prior)
+                            model.covars_prior, model.min_covar)
     return out.set_params(start / start.sum(), sub, model.means_[idx], model.covars_[idx])
 
 

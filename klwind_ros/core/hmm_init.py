@@ -1,10 +1,18 @@
 """Initial parameters for :class:`SparseGaussianHMM` with a sparse, sensible structure.
 
-k-means (k-means++ seeding) on the standardised observations gives the states. Transitions
-come from temporal succession: the label pairs of consecutive samples in each sequence,
-counted. Self-loops are added, and links to each state's ``neighbours`` nearest states, with
-small pseudo-counts, so EM can move mass between states the demonstrations passed close to.
-EM keeps every zero at zero, so this structure is the free dynamics' support.
+k-means on the standardised observations gives the states. Transitions come from temporal
+succession: the label pairs of consecutive samples in each sequence, counted. Self-loops are
+added, and links to each state's ``neighbours`` nearest states, with small pseudo-counts, so
+EM can move mass between states the demonstrations passed close to. EM keeps every zero at
+zero, so this structure is the free dynamics' support.
+
+``context`` (N, C) adds features used only to form the states, not as emissions: the GLI of
+each sample, for instance. The hooked band and the band wound once happen in the same poses;
+clustered on joints alone, one state would hold both, and a transition out of it would jump
+a winding without winding, which is exactly what the paper's free dynamics must not allow
+(only compatible, demonstrated transitions). With the GLI as context, states do not mix
+winding levels, and neighbour links whose context differs by more than
+``max_context_step`` are left out.
 """
 from __future__ import annotations
 
@@ -23,8 +31,9 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
                         self_count: float = 1.0, neighbour_count: float = 0.1,
                         kmeans_iter: int = 10, covars_prior: float = 1e-6,
                         pooled_weight: float = 2.0, min_covar: float = 1e-6,
-                        kmeans_init: str = 'points'
-                        ) -> SparseGaussianHMM:
+                        kmeans_init: str = 'points', context: np.ndarray | None = None,
+                        context_weight: float = 5.0, max_context_step: float = 0.1,
+                        variance_floor=0.0) -> SparseGaussianHMM:
     """A SparseGaussianHMM with parameters initialised from the data.
 
     Parameters
@@ -38,6 +47,10 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
         initial variance, so states with few samples get sensible covariances.
     min_covar : added to every initial variance (a dimension that never moves, such as a
         joint held still in every demonstration, has none of its own).
+    context, context_weight, max_context_step : see the module docstring; the context is
+        standardised and weighted by ``context_weight`` for the clustering.
+    variance_floor : scalar or (D,), the model's ``min_covar``: no variance below it, at
+        initialisation or after any EM step.
     """
     X = np.asarray(X, dtype=float)
     seqs = split(X, lengths)
@@ -46,6 +59,11 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
     scale = X.std(axis=0)
     scale[scale == 0] = 1.0
     Z = (X - X.mean(axis=0)) / scale
+    if context is not None:
+        context = np.asarray(context, dtype=float).reshape(len(X), -1)
+        c_scale = context.std(axis=0)
+        c_scale[c_scale == 0] = 1.0
+        Z = np.hstack([Z, context_weight * (context - context.mean(axis=0)) / c_scale])
     rng = np.random.default_rng(seed)
     centers, labels = kmeans2(Z, n_states, iter=kmeans_iter, minit=kmeans_init, seed=rng,
                               missing='warn')
@@ -69,8 +87,16 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
     tree = cKDTree(centers)
     _, near = tree.query(centers, k=min(neighbours + 1, k))
     near = np.atleast_2d(near)
-    extra = sp.csr_matrix((np.full(near.size, neighbour_count),
-                           (np.repeat(np.arange(k), near.shape[1]), near.ravel())), shape=(k, k))
+    src = np.repeat(np.arange(k), near.shape[1])
+    dst = near.ravel()
+    if context is not None:
+        mean_context = np.zeros((k, context.shape[1]))
+        np.add.at(mean_context, labels, context)
+        mean_context /= np.bincount(labels, minlength=k)[:, None]
+        close = np.all(np.abs(mean_context[src] - mean_context[dst]) <= max_context_step,
+                       axis=1)
+        src, dst = src[close], dst[close]
+    extra = sp.csr_matrix((np.full(len(src), neighbour_count), (src, dst)), shape=(k, k))
     counts = counts + extra + sp.identity(k) * self_count
     row_sums = np.asarray(counts.sum(axis=1)).ravel()
     transmat = sp.diags(1.0 / row_sums) @ counts
@@ -91,5 +117,6 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
         pooled = scatter.sum(axis=0) / len(X)
         covars = ((scatter + pooled_weight * pooled) / (n + pooled_weight)[:, None, None]
                   + min_covar * np.eye(d))
-    model = SparseGaussianHMM(k, covariance_type, covars_prior=covars_prior)
-    return model.set_params(start / start.sum(), transmat, means, covars)
+    model = SparseGaussianHMM(k, covariance_type, covars_prior=covars_prior,
+                              min_covar=variance_floor)
+    return model.set_params(start / start.sum(), transmat, means, model.floor_covars(covars))

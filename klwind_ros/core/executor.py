@@ -1,0 +1,123 @@
+"""The online side of latent KL control: belief filtering and position commands.
+
+Each control tick (at the model rate) with a new observation y_t (right-arm positions and
+velocities, 14):
+
+1. Filter the latent belief with the *controlled* transitions the last command assumed:
+   b_t proportional to (u_{t-1}^T b_{t-1}) * N(y_t | mu_k, Sigma_k), in the log domain. The
+   first tick uses a uniform prior, since the robot may start anywhere the demonstrations
+   went, not only where they started. With live GLI feedback (a measured GLI w_t from the
+   band polygon), the filter also weighs each state by N(w_t | gli_k, gli_sigma^2), where
+   gli_k is the state's expected GLI. Joint observations alone cannot tell the hooked band
+   from one wound once, since both happen in the same pose: the GLI is history.
+2. Command the expected joint positions ``lookahead`` ticks ahead under the policy:
+   q_cmd = (b_t u_t^h) mu[:, :7]. Why this rule: a position-controlled arm (Baxter's
+   POSITION_MODE, the mock's servo) tracks a target with a lag of about its time constant,
+   so a target h ticks ahead, with h about the lag times the rate, makes the arm move at the
+   demonstrated speed. The paper's latent KL source commands tau = K (y_u - y_p) for torque
+   control; for position control the expected position under control is the direct
+   analogue, and it is a convex combination of demonstrated poses.
+3. Make it safe (:class:`CommandLimiter`): inside the URDF limits, no joint faster than its
+   velocity limit times ``velocity_scale``, starting from the measured pose.
+
+After the horizon the executor holds its last command.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .hmm import SparseGaussianHMM
+from .kinematics import JointLimits
+from .klcontrol import KLPolicy
+
+
+@dataclass
+class CommandLimiter:
+    """Clamp commands into the limits and to a per-tick step of velocity_scale * vmax * dt,
+    measured from the previous command (the first from the measured pose)."""
+
+    limits: JointLimits
+    velocity_scale: float
+    dt_s: float
+    last: np.ndarray | None = None
+    clamped: int = 0
+
+    def start(self, measured: np.ndarray) -> None:
+        self.last = self.limits.clip(np.asarray(measured, dtype=float))
+
+    def __call__(self, target: np.ndarray) -> np.ndarray:
+        if self.last is None:
+            raise RuntimeError('CommandLimiter.start(measured) first')
+        step = self.limits.velocity * self.velocity_scale * self.dt_s
+        cmd = self.limits.clip(np.clip(target, self.last - step, self.last + step))
+        if not np.allclose(cmd, target, rtol=0, atol=1e-12):
+            self.clamped += 1
+        self.last = cmd
+        return cmd
+
+
+class LatentExecutor:
+    """Belief filter and command rule for a solved :class:`KLPolicy`.
+
+    Parameters
+    ----------
+    hmm : the trained HMM (its transitions are the policy's free dynamics).
+    policy : the solved control problem.
+    lookahead : ticks ahead the command looks (h above).
+    """
+
+    def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
+                 state_gli: np.ndarray | None = None, gli_sigma: float = 0.1) -> None:
+        self.hmm = hmm
+        self.policy = policy
+        self.lookahead = max(int(lookahead), 1)
+        self.state_gli = None if state_gli is None else np.asarray(state_gli, dtype=float)
+        self.gli_sigma = gli_sigma
+        self.belief: np.ndarray | None = None
+        self._last_u = None
+        self.t = 0
+
+    def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
+        return self.hmm.log_emission(np.asarray(y, dtype=float)[None, :])[0]
+
+    def update(self, y: np.ndarray, gli: float | None = None) -> np.ndarray:
+        """Filter the belief with observation y (14,) and, if given and the executor has the
+        states' GLI, the measured GLI; returns the belief (K,)."""
+        ll = self._log_likelihood(y)
+        if gli is not None and self.state_gli is not None and np.isfinite(gli):
+            ll = ll - 0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2
+        if self.belief is None:
+            prior = np.zeros_like(ll)
+        else:
+            with np.errstate(divide='ignore'):
+                prior = np.log(self._last_u.T @ self.belief)
+        la = prior + ll
+        top = la.max()
+        if not np.isfinite(top):          # the controlled chain cannot explain y: restart
+            la, top = ll, ll.max()
+        b = np.exp(la - top)
+        self.belief = b / b.sum()
+        return self.belief
+
+    def command(self) -> np.ndarray:
+        """Expected right-arm positions ``lookahead`` ticks ahead under the policy (7,), and
+        advance the time index."""
+        u = self.policy.transition(self.t)
+        ahead = self.belief
+        for _ in range(self.lookahead):
+            ahead = u.T @ ahead
+        self._last_u = u
+        self.t = min(self.t + 1, self.policy.horizon)
+        return ahead @ self.hmm.means_[:, :7]
+
+    def expected(self, feature: np.ndarray) -> float:
+        """Expectation of a per-state feature (K,) under the current belief."""
+        return float(self.belief @ feature)
+
+    def cost_to_go(self) -> float:
+        """Expected cost-to-go under the belief at the current time index."""
+        v = self.policy.value[min(self.t, self.policy.horizon)]
+        finite = np.isfinite(v)
+        return float(self.belief[finite] @ v[finite]) if finite.any() else float('inf')

@@ -1,0 +1,116 @@
+"""Finite-horizon KL control in the latent space of the HMM (paper Sec. II, design notes 7).
+
+Free dynamics P (the HMM's sparse transition matrix), running cost q(k) and terminal cost g(k)
+per latent state. In the log domain (z = exp(-v) underflows at K = 2000, T = 1000):
+
+    v_T = g,    v_t(k) = q(k) - log sum_k' P[k, k'] exp(-v_{t+1}(k')),
+
+and the optimal policy, which only takes transitions that P allows,
+
+    u_t(k' | k) = P[k, k'] exp(-v_{t+1}(k')) / exp(q(k) - v_t(k)).
+
+A state none of whose successors has a finite cost-to-go gets v = +inf (never NaN); its row of
+the policy keeps the free dynamics, since no choice is better than another there.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+
+def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, hand_ref_m: float,
+                    gli_ref: float, weight_hand: float, weight_gli: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's Eq. (6)-(7) per latent state: q = w_H (H_ref - H)^2, g = w_w (w_ref - w)^2,
+    from the states' expected hand distance (m) and GLI."""
+    q = weight_hand * (hand_ref_m - np.asarray(state_hand_distance_m)) ** 2
+    g = weight_gli * (gli_ref - np.asarray(state_gli)) ** 2
+    return q, g
+
+
+def _row_logsumexp(matrix: sp.csr_matrix, values: np.ndarray) -> np.ndarray:
+    """log sum_j exp(values[j]) over the non-zeros of each row (values at the columns), with
+    -inf for rows whose entries are all -inf or that have none."""
+    k = matrix.shape[0]
+    out = np.full(k, -np.inf)
+    nonempty = np.flatnonzero(np.diff(matrix.indptr))
+    if not len(nonempty):
+        return out
+    starts = matrix.indptr[nonempty]
+    top = np.maximum.reduceat(values, starts)
+    finite = np.isfinite(top)
+    row_of = np.repeat(np.arange(k), np.diff(matrix.indptr))
+    row_top = np.full(k, -np.inf)
+    row_top[nonempty] = top
+    shifted = np.exp(values - np.where(np.isfinite(row_top[row_of]), row_top[row_of], 0.0))
+    shifted[~np.isfinite(row_top[row_of])] = 0.0
+    sums = np.add.reduceat(shifted, starts)
+    with np.errstate(divide='ignore'):
+        out[nonempty] = np.where(finite, top + np.log(np.where(finite, sums, 1.0)), -np.inf)
+    return out
+
+
+@dataclass
+class KLPolicy:
+    """The solved control problem: cost-to-go v (T + 1, K) and what the policy needs."""
+
+    transmat: sp.csr_matrix        # free dynamics P (K, K)
+    log_p: np.ndarray              # log of P's non-zeros, CSR order
+    running_cost: np.ndarray       # q (K,)
+    value: np.ndarray              # v (T + 1, K); v[T] = g
+
+    @property
+    def horizon(self) -> int:
+        return self.value.shape[0] - 1
+
+    def transition(self, t: int) -> sp.csr_matrix:
+        """u_t as a sparse matrix with P's sparsity (rows sum to 1), 0 <= t < T."""
+        t = min(max(t, 0), self.horizon - 1)
+        p = self.transmat
+        cols = p.indices
+        vals = self.log_p - self.value[t + 1][cols]
+        norm = _row_logsumexp(p, vals)
+        row_of = np.repeat(np.arange(p.shape[0]), np.diff(p.indptr))
+        dead = ~np.isfinite(norm[row_of])
+        data = np.where(dead, p.data, np.exp(vals - np.where(dead, 0.0, norm[row_of])))
+        return sp.csr_matrix((data, cols, p.indptr), shape=p.shape)
+
+    def desirability(self) -> np.ndarray:
+        """z = exp(-v), (T + 1, K), for inspection (underflows to 0 where v is large)."""
+        return np.exp(-self.value)
+
+
+def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
+          horizon: int) -> KLPolicy:
+    """Backward pass in the log domain; O(T nnz)."""
+    p = sp.csr_matrix(transmat)
+    p.sort_indices()
+    q = np.asarray(running_cost, dtype=float)
+    g = np.asarray(terminal_cost, dtype=float)
+    k = p.shape[0]
+    if q.shape != (k,) or g.shape != (k,) or horizon < 1:
+        raise ValueError(f'costs must be ({k},) and horizon >= 1, got {q.shape}, {g.shape}, '
+                         f'{horizon}')
+    if np.any(np.isnan(q)) or np.any(np.isnan(g)):
+        raise ValueError('costs contain NaN')
+    log_p = np.log(p.data)
+    value = np.empty((horizon + 1, k))
+    value[horizon] = g
+    cols = p.indices
+    for t in range(horizon - 1, -1, -1):
+        value[t] = q - _row_logsumexp(p, log_p - value[t + 1][cols])
+    return KLPolicy(p, log_p, q, value)
+
+
+def solve_plain(transmat, running_cost, terminal_cost, horizon: int) -> np.ndarray:
+    """Reference: the linear Bellman equation z_t = exp(-q) P z_{t+1} in the plain domain,
+    returning v = -log z (T + 1, K). Underflows for large problems; for tests."""
+    p = np.asarray(sp.csr_matrix(transmat).toarray())
+    z = np.empty((horizon + 1, p.shape[0]))
+    z[horizon] = np.exp(-np.asarray(terminal_cost, dtype=float))
+    for t in range(horizon - 1, -1, -1):
+        z[t] = np.exp(-np.asarray(running_cost, dtype=float)) * (p @ z[t + 1])
+    with np.errstate(divide='ignore'):
+        return -np.log(z)

@@ -1,0 +1,128 @@
+"""Latent KL control (core): log domain vs plain, sparsity, terminal cost, safety limiter."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from klwind_ros.core.executor import CommandLimiter, LatentExecutor
+from klwind_ros.core.hmm import SparseGaussianHMM
+from klwind_ros.core.kinematics import BaxterKinematics
+from klwind_ros.core.klcontrol import quadratic_costs, solve, solve_plain
+
+
+def random_sparse_chain(rng, k=25, per_row=4):
+    rows, cols = [], []
+    for i in range(k):
+        succ = rng.choice(k, size=per_row, replace=False)
+        succ = np.union1d(succ, [i, (i + 1) % k])
+        rows += [i] * len(succ)
+        cols += succ.tolist()
+    data = rng.uniform(0.1, 1.0, size=len(rows))
+    p = sp.csr_matrix((data, (rows, cols)), shape=(k, k))
+    return sp.diags(1.0 / np.asarray(p.sum(axis=1)).ravel()) @ p
+
+
+def test_log_domain_equals_plain_domain():
+    rng = np.random.default_rng(0)
+    p = random_sparse_chain(rng)
+    q, g = rng.uniform(0, 0.5, 25), rng.uniform(0, 3, 25)
+    policy = solve(p, q, g, horizon=40)
+    np.testing.assert_allclose(policy.value, solve_plain(p, q, g, 40), rtol=1e-10)
+    np.testing.assert_allclose(policy.desirability()[0],
+                               np.exp(-solve_plain(p, q, g, 40)[0]), rtol=1e-10)
+
+
+def test_large_problem_does_not_underflow():
+    rng = np.random.default_rng(1)
+    p = random_sparse_chain(rng, k=300)
+    q, g = rng.uniform(0, 5, 300), rng.uniform(0, 50, 300)
+    policy = solve(p, q, g, horizon=1000)
+    assert np.all(np.isfinite(policy.value))
+    assert np.all(policy.desirability()[0] == 0)        # plain z would have underflowed
+
+
+def test_policy_only_uses_allowed_transitions():
+    rng = np.random.default_rng(2)
+    p = sp.csr_matrix(random_sparse_chain(rng))
+    policy = solve(p, rng.uniform(0, 1, 25), rng.uniform(0, 4, 25), horizon=20)
+    for t in (0, 7, 19):
+        u = policy.transition(t)
+        np.testing.assert_array_equal(u.indices, p.indices)
+        np.testing.assert_array_equal(u.indptr, p.indptr)
+        assert np.all(u.data > 0)
+        np.testing.assert_allclose(np.asarray(u.sum(axis=1)).ravel(), 1.0)
+
+
+def test_terminal_cost_moves_probability_toward_cheap_states():
+    rng = np.random.default_rng(3)
+    p = random_sparse_chain(rng)
+    g = rng.uniform(0, 4, 25)
+    policy = solve(p, np.zeros(25), g, horizon=15)
+    free = controlled = np.full(25, 1 / 25)
+    for t in range(15):
+        free = p.T @ free
+        controlled = policy.transition(t).T @ controlled
+    assert controlled @ g < free @ g - 0.3
+    # the cheapest reachable state gains probability
+    assert controlled[np.argmin(g)] > free[np.argmin(g)]
+
+
+def test_states_with_no_finite_cost_to_go():
+    p = sp.csr_matrix(np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]]))
+    g = np.array([0.0, 1.0, np.inf])                     # state 2 is forbidden at the end
+    policy = solve(p, np.zeros(3), g, horizon=5)
+    assert np.isinf(policy.value[:, 2]).all() and np.isfinite(policy.value[:, :2]).all()
+    u = policy.transition(0).toarray()
+    assert not np.any(np.isnan(u))
+    np.testing.assert_allclose(u[2], [0.0, 0.0, 1.0])    # no better choice: free dynamics
+    assert u[1, 2] == 0.0                                 # never into the forbidden state
+    with pytest.raises(ValueError, match='NaN'):
+        solve(p, np.zeros(3), np.array([0.0, np.nan, 0.0]), horizon=5)
+
+
+def test_quadratic_costs():
+    q, g = quadratic_costs([0.2, 0.35], [2.0, 3.0], 0.35, 2.9, 10.0, 2.0)
+    np.testing.assert_allclose(q, [10 * 0.15 ** 2, 0.0])
+    np.testing.assert_allclose(g, [2 * 0.81, 2 * 0.01])
+
+
+def test_limiter_keeps_random_commands_safe():
+    """Randomised: limits, speed, first command from the measured pose."""
+    limits = BaxterKinematics().arm_limits('right')
+    rng = np.random.default_rng(4)
+    dt, scale = 0.01, 0.5
+    for _ in range(20):
+        measured = rng.uniform(limits.lower, limits.upper)
+        limiter = CommandLimiter(limits, scale, dt)
+        limiter.start(measured)
+        previous = measured
+        for k in range(50):
+            target = rng.uniform(limits.lower - 1, limits.upper + 1)
+            cmd = limiter(target)
+            assert np.all(limits.contains(cmd))
+            assert np.all(np.abs(cmd - previous) <= limits.velocity * scale * dt + 1e-12)
+            previous = cmd
+    assert limiter.clamped > 0
+
+
+def test_executor_commands_follow_the_controlled_chain():
+    """A 1-D chain of states along a line: with the terminal cost at the far end the command
+    moves toward it, step by step."""
+    k = 30
+    p = sp.diags([np.full(k, 0.5), np.full(k - 1, 0.5)], [0, 1]).tolil()
+    p[k - 1, k - 1] = 1.0
+    p = sp.csr_matrix(p)
+    means = np.zeros((k, 14))
+    means[:, 0] = np.linspace(0, 1, k)
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, np.full((k, 14), 1e-3))
+    g = 50 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
+    policy = solve(p, np.zeros(k), g, horizon=100)
+    ex = LatentExecutor(hmm, policy, lookahead=3)
+    y = means[0].copy()
+    commands = []
+    for _ in range(60):
+        ex.update(y)
+        cmd = ex.command()
+        commands.append(cmd[0])
+        y[0] = cmd[0]                                     # a perfect position servo
+    assert np.all(np.diff(commands) >= -1e-9)
+    assert commands[-1] > 0.9
