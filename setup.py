@@ -31,6 +31,7 @@ setup(
             'recorder = klwind_ros.recorder:main',
             'bag_tool = klwind_ros.bag_tool:main',
             'trainer = klwind_ros.trainer:main',
+            'planner = klwind_ros.planner:main',
         ],
     },
 )

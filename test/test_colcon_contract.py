@@ -14,7 +14,7 @@ import pytest
 
 from conftest import REPO, ros_args
 
-EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer')
+EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner')
 
 
 @pytest.fixture(scope='module')

@@ -88,17 +88,23 @@ def load_scene(path: str | Path) -> SceneGeometry:
     except (OSError, yaml.YAMLError) as exc:
         raise ValueError(f'{path}: cannot read scene geometry: {exc}') from None
     data = (data or {}).get('scene', data) or {}
+    try:
+        return scene_from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+
+
+def scene_from_dict(data: dict) -> SceneGeometry:
+    """A SceneGeometry from a plain dict (a YAML file's or a model header's)."""
     known = {f.name for f in dataclasses.fields(SceneGeometry)} - {'extra'}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ValueError(f'{path}: unknown scene keys {unknown}')
+        raise ValueError(f'unknown scene keys {unknown}')
+    data = dict(data)
     for key in ('tool_vertices_m', 'middle_offset_m'):
         if key in data:
             data[key] = tuple(tuple(v) if isinstance(v, list) else v for v in data[key])
-    try:
-        return SceneGeometry(**data)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'{path}: {exc}') from None
+    return SceneGeometry(**data)
 
 
 def rod_axis(right_pose: np.ndarray, geom: SceneGeometry) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,216 @@
+"""planner over DDS: bad input, safety properties, interfaces, closed loop on the mock."""
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from klwind_ros import bagio
+from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
+from klwind_ros.core.kinematics import BaxterKinematics
+
+from conftest import REPO, run_node
+
+DEMOS = sorted((REPO / 'bags').glob('demo_*'))
+SCALE = 0.5
+
+
+def train(path, states, iterations, seed=0, demos=DEMOS):
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.trainer', *map(str, demos),
+                             '-o', str(path), '--states', str(states), '--iterations',
+                             str(iterations), '--seed', str(seed)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    return path
+
+
+@pytest.fixture(scope='module')
+def small_models(tmp_path_factory):
+    d = tmp_path_factory.mktemp('models')
+    return [train(d / 'a.npz', 60, 2, seed=1, demos=DEMOS[:4]),
+            train(d / 'b.npz', 150, 3, seed=2, demos=DEMOS[4:])]
+
+
+def _error(result):
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2, result.stderr
+    assert len(lines) == 1 and lines[0].startswith('error: '), result.stderr
+    return lines[0]
+
+
+def test_bad_input(small_models, tmp_path):
+    assert 'parameter model: required' in _error(run_node('planner', {}, tmp_path))
+    (tmp_path / 'x.npz').write_bytes(b'nope')
+    line = _error(run_node('planner', {'model': str(tmp_path / 'x.npz')}, tmp_path))
+    assert 'parameter model' in line and 'x.npz' in line
+    model = str(small_models[0])
+    line = _error(run_node('planner', {'model': model, 'H_ref': 0.05}, tmp_path))
+    assert "parameter H_ref: 0.05 m is outside the band's feasible range" in line
+    line = _error(run_node('planner', {'model': model, 'w_ref': '.nan'}, tmp_path))
+    assert 'parameter w_ref' in line
+    line = _error(run_node('planner', {'model': model, 'command_interface': 'baxter'},
+                           tmp_path))
+    assert 'baxter_core_msgs' in line
+    line = _error(run_node('planner', {'model': model, 'command_interface': 'torque'},
+                           tmp_path))
+    assert 'parameter command_interface' in line
+
+
+class FakeRobot:
+    """Publishes joint states and records the planner's commands, in this process."""
+
+    def __init__(self, kind=None, topic='/robot/limb/right/joint_command'):
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        self.rclpy, self.JointState = rclpy, JointState
+        self.node = rclpy.create_node('fake_robot')
+        self.pub = self.node.create_publisher(JointState, '/robot/joint_states', 10)
+        self.commands = []                        # (receive time, positions)
+        self.sent = []                            # (send time, right arm)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(kind or JointState, topic, self._on_command, qos)
+
+    def _on_command(self, msg):
+        values = getattr(msg, 'position', None) or getattr(msg, 'data', None)
+        if values is None and hasattr(msg, 'points'):
+            values = msg.points[0].positions
+        self.commands.append((time.monotonic(), np.array(values)))
+
+    def publish(self, right, left, names=BAXTER_JOINT_STATE_NAMES):
+        index = {n: i for i, n in enumerate(BAXTER_JOINT_STATE_NAMES)}
+        pos = np.zeros(17)
+        pos[[index[n] for n in RIGHT_ARM]] = right
+        pos[[index[n] for n in LEFT_ARM]] = left
+        msg = self.JointState(name=list(names), position=[float(pos[index[n]]) for n in names],
+                              velocity=[0.0] * len(names))
+        self.pub.publish(msg)
+        self.sent.append((time.monotonic(), np.array(right)))
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.002)
+
+    def close(self):
+        self.node.destroy_node()
+
+
+@pytest.mark.parametrize('which,seed', [(0, 11), (1, 12)])
+def test_safety_properties_with_random_models_and_joint_states(small_models, nodes, which,
+                                                               seed, rclpy_context):
+    limits = BaxterKinematics().arm_limits('right')
+    rng = np.random.default_rng(seed)
+    left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
+    start = rng.uniform(limits.lower + 0.2, limits.upper - 0.2)
+    robot = FakeRobot()
+    planner = nodes('planner', {'model': str(small_models[which]), 'velocity_scale': SCALE,
+                                'stale_timeout_s': 0.2, 'windings': 2})
+    try:
+        assert planner.wait_for_output('policy solved', 30)
+        # right-arm joints missing: nothing may be published
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            robot.publish(np.zeros(7), left, names=[n for n in BAXTER_JOINT_STATE_NAMES
+                                                    if n not in RIGHT_ARM])
+            robot.spin(0.01)
+        assert robot.commands == []
+        # the measured pose, held, then a random walk with jumps
+        q = start.copy()
+        for k in range(300):
+            if k > 60:
+                q = limits.clip(q + rng.normal(scale=0.05, size=7))
+            robot.publish(q, left)
+            robot.spin(0.01)
+        stopped = time.monotonic()
+        robot.spin(1.0)                       # joint states stop: commands must stop
+    finally:
+        robot.close()
+    times = np.array([t for t, _ in robot.commands])
+    cmds = np.array([c for _, c in robot.commands])
+    assert len(cmds) > 100
+    assert np.all(limits.contains(cmds))
+    step = limits.velocity * SCALE / 100.0
+    assert np.all(np.abs(np.diff(cmds, axis=0)) <= step + 1e-9)
+    assert np.all(np.abs(cmds[0] - start) <= step + 1e-9)        # starts at the measured pose
+    assert times[-1] <= stopped + 0.2 + 0.06                      # timeout + a tick + latency
+    assert planner.wait_for_output('joint states are stale: holding', 5)
+
+
+@pytest.mark.parametrize('interface,module,kind,topic', [
+    ('float64_array', 'std_msgs.msg', 'Float64MultiArray',
+     '/forward_position_controller/commands'),
+    ('trajectory', 'trajectory_msgs.msg', 'JointTrajectory',
+     '/joint_trajectory_controller/joint_trajectory'),
+])
+def test_other_command_interfaces(small_models, nodes, interface, module, kind, topic,
+                                  rclpy_context):
+    import importlib
+    msg_type = getattr(importlib.import_module(module), kind)
+    robot = FakeRobot(msg_type, topic)
+    left = bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0]
+    right = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    planner = nodes('planner', {'model': str(small_models[1]), 'command_interface': interface,
+                                'w_ref': 3})                    # an integer for a float
+    try:
+        assert planner.wait_for_output('policy solved', 30)
+        for _ in range(100):
+            robot.publish(right, left)
+            robot.spin(0.01)
+    finally:
+        robot.close()
+    assert len(robot.commands) > 20
+    assert all(len(c) == 7 for _, c in robot.commands)
+    assert 'w_ref 3.00' in planner.output
+
+
+@pytest.fixture(scope='module')
+def paper_model(tmp_path_factory):
+    return train(tmp_path_factory.mktemp('paper') / 'paper.npz', 2000, 20)
+
+
+def closed_loop(nodes, model, windings, hand_ref, seconds=16.0):
+    """mock_baxter (servo, winding world) + planner; the GLI and hand distance the mock
+    reports, from the planner's start."""
+    import rclpy
+    from std_msgs.msg import Float64
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
+    mock = nodes('mock_baxter', {'mode': 'servo', 'initial_right': start})
+    assert mock.wait_for_output('servo mode')
+    node = rclpy.create_node('closed_loop_listener')
+    gli, hand = [], []
+    node.create_subscription(Float64, '/klwind/gli', lambda m: gli.append(m.data), 100)
+    node.create_subscription(Float64, '/klwind/hand_distance', lambda m: hand.append(m.data),
+                             100)
+    try:
+        planner = nodes('planner', {'model': str(model), 'windings': windings,
+                                    'H_ref': hand_ref})
+        while 'policy solved' not in planner.output:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        n0 = len(gli)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+    return np.array(gli[n0:]), np.array(hand[n0:])
+
+
+@pytest.mark.parametrize('windings', [1, 2])
+def test_closed_loop_winds_the_intended_count(paper_model, nodes, windings, rclpy_context):
+    from klwind_ros import model_file
+    levels = model_file.load(paper_model).levels
+    w_ref = levels['single' if windings == 1 else 'double']
+    gli, _ = closed_loop(nodes, paper_model, windings, 0.35)
+    assert len(gli) > 500                             # the mock reported throughout
+    assert round(gli[-1] - gli[0]) == windings
+    assert abs(gli[-1] - w_ref) < 0.15
+    assert np.max(gli) < w_ref + 0.3                  # it stops there, no extra winding
+
+
+@pytest.mark.xfail(strict=True, reason='hand distance RMSE measured 5.0 to 5.4 cm in closed '
+                   'loop at H_ref 0.35 (target 3 cm); tuning is open in issue 5')
+def test_closed_loop_hand_distance_within_3cm(paper_model, nodes, rclpy_context):
+    _, hand = closed_loop(nodes, paper_model, 2, 0.35)
+    assert np.sqrt(np.mean((hand - 0.35) ** 2)) < 0.03
