@@ -41,6 +41,55 @@ def start_node(module: str, params: dict, log: Path, env: dict) -> subprocess.Po
                                 env=env)
 
 
+def stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> int:
+    """SIGINT, then wait; kill if it does not end. Returns the exit status."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
+def wait_for_line(log: Path, text: str, timeout_s: float, proc: subprocess.Popen) -> None:
+    """Wait until ``text`` appears in a node's log; RuntimeError naming the log otherwise."""
+    import time
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if log.exists() and text in log.read_text():
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    raise RuntimeError(f'{log.name}: no "{text}" within {timeout_s:g} s, see {log}')
+
+
+def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float,
+                start_right: list, planner_params: dict) -> Path:
+    """mock_baxter (servo, winding world) and the planner, recorded by the recorder:
+    joint states, band polygons and commands into ``out_dir/name``; returns the bag."""
+    import time
+    logs = {n: out_dir / f'{name}_{n}.log' for n in ('recorder', 'mock', 'planner')}
+    recorder = start_node('recorder', {
+        'output_dir': str(out_dir), 'bag_name': name,
+        'topics': ['/klwind/band', '/robot/limb/right/joint_command']}, logs['recorder'], env)
+    mock = start_node('mock_baxter', {'mode': 'servo', 'initial_right': start_right},
+                      logs['mock'], env)
+    planner = None
+    try:
+        wait_for_line(logs['mock'], 'servo mode', 60, mock)
+        planner = start_node('planner', {'model': str(model), **planner_params},
+                             logs['planner'], env)
+        wait_for_line(logs['planner'], 'policy solved', 120, planner)
+        time.sleep(seconds)
+    finally:
+        codes = [stop(p) for p in (planner, mock) if p is not None] + [stop(recorder)]
+    if codes[-1] != 0:
+        raise RuntimeError(f'recorder failed, see {logs["recorder"]}')
+    return out_dir / name
+
+
 def record_replay(source: Path, out_dir: Path, name: str, env: dict, timeout_s: float,
                   recorder_params: dict | None = None, mock_params: dict | None = None) -> Path:
     """Replay the bag ``source`` with mock_baxter while the recorder writes ``out_dir/name``;
