@@ -45,6 +45,7 @@ INTERFACES = {
     'trajectory': '/joint_trajectory_controller/joint_trajectory',
 }
 POSITION_MODE = 1
+HAND_MARGIN_M = 0.05
 
 
 class Planner(Node):
@@ -62,7 +63,8 @@ class Planner(Node):
         levels = self.model.levels
         h_range = self.model.header.get('hand_distance_range_m', [0.0, np.inf])
         self.geom = scene_from_dict(self.model.header['scene'])
-        self.hand_range = (max(self.geom.rest_length_m, h_range[0]), h_range[1])
+        # taut (at least the rest length) and at most 5 cm beyond what was demonstrated
+        self.hand_range = (self.geom.rest_length_m, h_range[1] + HAND_MARGIN_M)
         self.w_ref = declare(self, 'w_ref', 2.9, 'Target GLI at the end of the horizon.',
                              float_range=(-100.0, 100.0))
         self.windings = declare(self, 'windings', 0, 'Windings to reach (1 or 2): sets w_ref to '
@@ -136,7 +138,8 @@ class Planner(Node):
         lo, hi = self.hand_range
         if not lo <= hand_ref <= hi:
             raise ConfigError(f'parameter H_ref: {hand_ref} m is outside the band\'s feasible '
-                              f'range [{lo:.3f}, {hi:.3f}] m (rest length, demonstrated)')
+                              f'range [{lo:.3f}, {hi:.3f}] m (rest length to 5 cm beyond '
+                              'the largest demonstrated)')
 
     def _make_publisher(self, interface: str, topic: str) -> None:
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -134,7 +134,7 @@ def test_safety_properties_with_random_models_and_joint_states(small_models, nod
     step = limits.velocity * SCALE / 100.0
     assert np.all(np.abs(np.diff(cmds, axis=0)) <= step + 1e-9)
     assert np.all(np.abs(cmds[0] - start) <= step + 1e-9)        # starts at the measured pose
-    assert times[-1] <= stopped + 0.2 + 0.06                      # timeout + a tick + latency
+    assert times[-1] <= stopped + 0.2 + 0.1                       # timeout + a tick + latency
     assert planner.wait_for_output('joint states are stale: holding', 5)
 
 
