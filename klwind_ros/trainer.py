@@ -35,6 +35,22 @@ from .training_data import load_demo, winding_levels
 MIN_OCCUPANCY = 1e-3
 
 
+def state_features(hmm, X, lengths, gli, hand):
+    """Expected samples, GLI and hand distance per state, from the posteriors of each
+    sequence in turn (all posteriors at once are N x K: 1.6 GB at 1 kHz)."""
+    k = hmm.means_.shape[0]
+    occupancy, gli_sum, hand_sum = np.zeros(k), np.zeros(k), np.zeros(k)
+    start = 0
+    for n in lengths:
+        gamma = hmm.posteriors(X[start:start + n])
+        occupancy += gamma.sum(axis=0)
+        gli_sum += gamma.T @ gli[start:start + n]
+        hand_sum += gamma.T @ hand[start:start + n]
+        start += n
+    safe = np.maximum(occupancy, 1e-300)
+    return occupancy, gli_sum / safe, hand_sum / safe
+
+
 def _versions() -> dict:
     out = {'klwind_ros': __version__}
     for dist in ('numpy', 'scipy', 'pin', 'rosbags'):
@@ -80,15 +96,12 @@ def train(args) -> model_file.TrainedModel:
         f'      iteration {i:3d}: log-likelihood {ll:14.1f}  {s:6.2f} s', flush=True))
     print('[4/4] pruning, per-state GLI and hand distance, winding levels', flush=True)
     history, seconds = list(hmm.monitor_.history), list(hmm.monitor_.seconds)
-    gamma = hmm.posteriors(X, lengths)
-    keep = (gamma.sum(axis=0) >= MIN_OCCUPANCY) & reachable(hmm)
+    occupancy, _, _ = state_features(hmm, X, lengths, gli, hand)
+    keep = (occupancy >= MIN_OCCUPANCY) & reachable(hmm)
     pruned = int((~keep).sum())
     if pruned:
         hmm = prune(hmm, keep)
-        gamma = hmm.posteriors(X, lengths)
-    occupancy = gamma.sum(axis=0)
-    state_gli = gamma.T @ gli / occupancy
-    state_hand = gamma.T @ hand / occupancy
+    occupancy, state_gli, state_hand = state_features(hmm, X, lengths, gli, hand)
     levels = winding_levels(demos)
     limits = kin.arm_limits('right')
     header = {
