@@ -116,10 +116,15 @@ def test_safety_properties_with_random_models_and_joint_states(small_models, nod
                                                     if n not in RIGHT_ARM])
             robot.spin(0.01)
         assert robot.commands == []
-        # the measured pose, held, then a random walk with jumps
+        # the measured pose, held until the planner commands (discovery can take seconds on
+        # a busy host) and 0.3 s more, then a random walk with jumps
         q = start.copy()
-        for k in range(300):
-            if k > 60:
+        deadline = time.monotonic() + 20
+        while not robot.commands and time.monotonic() < deadline:
+            robot.publish(q, left)
+            robot.spin(0.01)
+        for k in range(270):
+            if k > 30:
                 q = limits.clip(q + rng.normal(scale=0.05, size=7))
             robot.publish(q, left)
             robot.spin(0.01)
@@ -155,7 +160,8 @@ def test_other_command_interfaces(small_models, nodes, interface, module, kind, 
                                 'w_ref': 3})                    # an integer for a float
     try:
         assert planner.wait_for_output('policy solved', 30)
-        for _ in range(100):
+        deadline = time.monotonic() + 20          # discovery can take seconds on a busy host
+        while len(robot.commands) <= 20 and time.monotonic() < deadline:
             robot.publish(right, left)
             robot.spin(0.01)
     finally:
