@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Point32, PolygonStamped
+from geometry_msgs.msg import Point, PolygonStamped
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA, Float64, String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -30,14 +30,6 @@ FRAME_ID = 'base'
 VERTEX_QUANTUM_M = 2.0 ** -13
 BAND_TOPIC = bagio.BAND_TOPIC
 OBJECT_TOPIC = '/klwind/object'
-
-
-def polygon_message(points: np.ndarray, stamp: Time, frame_id: str = FRAME_ID) -> PolygonStamped:
-    msg = PolygonStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.polygon.points = [Point32(x=float(x), y=float(y), z=float(z)) for x, y, z in points]
-    return msg
 
 
 def polygon_points(msg: PolygonStamped) -> np.ndarray:
