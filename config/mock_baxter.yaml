@@ -6,13 +6,19 @@ mock_baxter:
     # servo mode
     publish_rate_hz: 100.0           # Hz, 1 to 1000 (the real robot: 100 Hz by default)
     command_topic: /robot/limb/right/joint_command   # sensor_msgs/JointState names + positions
-    # the winding scene: rod pointing down at the tool, hand distance 0.22 m (rad, s0..w2)
-    initial_right: [0.964, -0.994, 0.119, 1.753, -0.089, 0.817, 0.0]
+    # the demonstrations' start: rod pointing down at the tool, hand distance 0.29 m (rad, s0..w2)
+    initial_right: [0.9847, -0.9955, 0.0971, 1.7551, -0.3685, 0.4501, 0.0]
     initial_left: [-0.4929, -0.0783, -0.5989, 1.3891, -0.3813, 0.4769, 0.0]   # holds the tool
     time_constant_s: 0.05            # s, first-order lag of the position servo
     velocity_scale: 1.0              # fraction of the URDF velocity limits
     command_timeout_s: 0.2           # s, hold when commands stop (as the real robot)
     publish_grippers: true           # one-name gripper messages at 10 Hz, as the real robot
+    # disturbances for robustness studies (servo mode; all off by default)
+    position_noise_rad: 0.0          # rad, std of noise on the published right-arm positions
+    noise_seed: 0
+    command_latency_s: 0.0           # s, commands take effect this much later
+    push_at_s: 0.0                   # s after the first command (0: no push)
+    push_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # rad, the step of the push
     # winding world (both modes)
     winding: true                    # publish /klwind/band, /klwind/gli, ... (winding_topics)
     scene_file: ''                   # default: the package's config/scene.yaml

@@ -34,13 +34,18 @@ class BandSeries:
 
 
 def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
-                     kin: BaxterKinematics | None = None) -> BandSeries:
+                     kin: BaxterKinematics | None = None,
+                     skip_unpaired: bool = False) -> BandSeries:
     """GLI and hand distance of every band polygon in the bag at ``path``.
+
+    ``skip_unpaired`` leaves out polygons whose joint state is not in the bag (a live
+    recording can start on a band message whose joint state came just before it subscribed).
 
     Raises
     ------
     BagError
-        If the bag has no band polygons, or one whose stamp matches no joint state.
+        If the bag has no band polygons, or (unless skip_unpaired) one whose stamp matches
+        no joint state.
     """
     kin = kin or BaxterKinematics()
     joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
@@ -49,6 +54,8 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
     for m in bagio.iter_messages(path, [BAND_TOPIC]):
         stamp = m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec
         if stamp not in rows_by_stamp:
+            if skip_unpaired:
+                continue
             raise bagio.BagError(f'{path}: band polygon at {stamp} ns has no joint state '
                                  'with that stamp')
         stamps.append(stamp)

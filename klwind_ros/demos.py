@@ -67,7 +67,7 @@ def write_source(demo: Demonstration, path: Path, start_ns: int) -> Path:
 def levels(demo: Demonstration) -> dict:
     """GLI when hooked, after the first and after the second winding (from the pauses)."""
     p = demo.params
-    t_pause = p['start_hold_s'] + p['turn1_s'] + 0.5 * p['pause_s']
+    t_pause = p['start_hold_s'] + p['approach_s'] + p['turn1_s'] + 0.5 * p['pause_s']
     i_pause = int(np.searchsorted(demo.t_s, t_pause))
     return {'hooked': float(demo.gli[0]), 'single': float(demo.gli[i_pause]),
             'double': float(demo.gli[-1])}
@@ -85,11 +85,18 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=0, help='first seed tried')
     parser.add_argument('--scene', type=Path, default=None, help='scene YAML (default: '
                         'config/scene.yaml)')
+    parser.add_argument('--only', type=int, nargs='+', metavar='J',
+                        help='make only these members of the set (demo_J), the first from '
+                        '--seed: the seed demos.json lists for demo_J remakes it')
     parser.add_argument('--force', action='store_true', help='replace existing demo bags')
     parser.add_argument('--domain-id', type=int, help='ROS domain (default: a private one)')
     args = parser.parse_args(argv)
     geom = load_scene(args.scene or config_path('scene.yaml'))
-    names = [f'demo_{k:02d}' for k in range(args.count)]
+    indices = list(range(args.count)) if args.only is None else args.only
+    if any(not 0 <= j < args.count for j in indices):
+        print(f'error: --only {args.only}: not all in 0..{args.count - 1}', file=sys.stderr)
+        return 2
+    names = [f'demo_{k:02d}' for k in indices]
     existing = [n for n in names if (args.out / n).exists()]
     if existing and not args.force:
         print(f'error: {args.out / existing[0]}: exists already (use --force to replace)',
@@ -105,7 +112,7 @@ def main(argv=None) -> int:
               f'{demo.hand_distance_m.max():.2f} m: {verdict}', flush=True)
 
     print(f'[1/2] teaching {args.count} demonstrations from seed {args.seed}')
-    demos = generate_set(args.count, geom, args.seed, progress=progress)
+    demos = generate_set(args.count, geom, args.seed, progress=progress, indices=indices)
     print(f'[2/2] recording them through mock_baxter -> recorder into {args.out}/')
     env = node_env(args.domain_id)
     manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK,
@@ -114,7 +121,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix='klwind_demos_') as tmp:
         tmp = Path(tmp)
         env.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
-        for k, (name, demo) in enumerate(zip(names, demos)):
+        for k, name, demo in zip(indices, names, demos):
             source = write_source(demo, tmp / f'{name}_source', EPOCH_NS + k * 100_000_000_000)
             staged = record_replay(source, tmp, name, env, timeout_s=120,
                                    recorder_params=RECORDER, mock_params=MOCK)

@@ -22,6 +22,7 @@ Run: ``ros2 run klwind_ros mock_baxter --ros-args --params-file config/mock_baxt
 from __future__ import annotations
 
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ from .core.joints import (BAXTER_JOINT_STATE_NAMES, LEFT_ARM, LEFT_GRIPPER, RIGH
 from .core.kinematics import BaxterKinematics
 from .core.scene import load_scene
 from .core.servo import ArmServo
-from .core.teacher import LEFT_HOLD, RIGHT_BASE
+from .core.teacher import LEFT_HOLD, START_RIGHT
 from .nodeutil import ConfigError, StopNode, config_path, declare, run
 from .winding_topics import WindingTopics
 
@@ -177,9 +178,9 @@ class MockBaxter(Node):
     def _init_servo(self) -> None:
         rate = declare(self, 'publish_rate_hz', 100.0, 'Servo: joint-state rate, Hz.',
                        float_range=(1.0, 1000.0))
-        q_right = declare(self, 'initial_right', list(RIGHT_BASE),
+        q_right = declare(self, 'initial_right', list(START_RIGHT),
                           'Servo: initial right arm (s0 s1 e0 e1 w0 w1 w2), rad; default: '
-                          'the winding scene, rod pointing down at the tool.')
+                          'the demonstrations\' start, rod pointing down at the tool.')
         q_left = declare(self, 'initial_left', list(LEFT_HOLD),
                          'Servo: left arm pose (held), rad; default: holding the tool.')
         tau = declare(self, 'time_constant_s', 0.05, 'Servo: first-order lag, s.',
@@ -194,6 +195,28 @@ class MockBaxter(Node):
                                         'Servo: publish one-name gripper messages at 10 Hz.')
         command_topic = declare(self, 'command_topic', '/robot/limb/right/joint_command',
                                 'Servo: right-arm position commands (sensor_msgs/JointState).')
+        # disturbances, for robustness studies: all off by default
+        self.noise_rad = declare(self, 'position_noise_rad', 0.0,
+                                 'Servo: std of Gaussian noise on the published right-arm '
+                                 'positions, rad (sensor noise; 0: none).',
+                                 float_range=(0.0, 0.1))
+        self._rng = np.random.default_rng(declare(self, 'noise_seed', 0,
+                                                  'Servo: seed of the position noise.'))
+        self.latency_s = declare(self, 'command_latency_s', 0.0,
+                                 'Servo: commands take effect this much later, s.',
+                                 float_range=(0.0, 1.0))
+        self.push_at_s = declare(self, 'push_at_s', 0.0,
+                                 'Servo: push the right arm this long after the first '
+                                 'command, s (0: no push).', float_range=(0.0, 3600.0))
+        self.push_rad = np.asarray(declare(self, 'push_rad', [0.0] * 7,
+                                           'Servo: the push, a step of the right-arm joints '
+                                           '(s0..w2), rad; the arm stays where pushed.'))
+        if self.push_rad.shape != (7,) or not np.all(np.isfinite(self.push_rad)):
+            raise ConfigError(f'parameter push_rad: expected 7 finite angles (rad), got '
+                              f'{self.push_rad.tolist()}')
+        self._pending = deque()
+        self._first_command = None
+        self.pushed = False
         for name, q in (('initial_right', q_right), ('initial_left', q_left)):
             if len(q) != 7 or not np.all(np.isfinite(q)):
                 raise ConfigError(f'parameter {name}: expected 7 finite angles (rad), got {q}')
@@ -219,6 +242,12 @@ class MockBaxter(Node):
                                f'commands on {command_topic}')
 
     def _on_command(self, msg: JointState) -> None:
+        if self.latency_s > 0:
+            self._pending.append((time.monotonic() + self.latency_s, msg))
+            return
+        self._apply_command(msg)
+
+    def _apply_command(self, msg: JointState) -> None:
         try:
             report = self.servo.set_target(list(msg.name), list(msg.position))
         except ValueError as exc:
@@ -226,6 +255,8 @@ class MockBaxter(Node):
             self.get_logger().warning(f'command rejected: {exc}', throttle_duration_sec=1.0)
             return
         self._last_command = time.monotonic()
+        if self._first_command is None:
+            self._first_command = self._last_command
         self._holding = False
         if report is not None:
             self.clamped_commands += 1
@@ -239,6 +270,13 @@ class MockBaxter(Node):
         now = time.monotonic()
         dt = 0.0 if self._last_tick is None else min(now - self._last_tick, 0.1)
         self._last_tick = now
+        while self._pending and self._pending[0][0] <= now:
+            self._apply_command(self._pending.popleft()[1])
+        if (self.push_at_s > 0 and not self.pushed and self._first_command is not None
+                and now - self._first_command >= self.push_at_s):
+            self.servo.displace(self.push_rad)
+            self.pushed = True
+            self.get_logger().info(f'pushed the right arm by {self.push_rad.tolist()} rad')
         if (not self._holding and self._last_command is not None
                 and now - self._last_command > self.command_timeout_s):
             self.servo.hold()
@@ -248,6 +286,8 @@ class MockBaxter(Node):
         position = np.zeros(len(BAXTER_JOINT_STATE_NAMES))
         velocity = np.zeros_like(position)
         position[self._right_idx] = q
+        if self.noise_rad > 0:
+            position[self._right_idx] += self._rng.normal(0.0, self.noise_rad, len(q))
         velocity[self._right_idx] = self.servo.velocity
         position[self._left_idx] = self.q_left
         stamp = self.get_clock().now().to_msg()

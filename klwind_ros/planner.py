@@ -5,7 +5,9 @@
 At start it loads the model (the trainer's .npz) and solves the finite-horizon KL control
 problem (horizon T ticks at the model rate). The costs are weight_hand * (H_ref - H)^2 per
 tick and weight_gli * (w_ref - w)^2 at the end, per latent state, from the states' expected
-hand distance and GLI. ``windings:=1|2`` sets w_ref to the model's measured level instead.
+hand distance and GLI; with ``settle_ticks`` the terminal cost also runs over the last ticks,
+so the target is reached that long before the end (see core.klcontrol.solve for why).
+``windings:=1|2`` sets w_ref to the model's measured level instead.
 Each tick it filters the latent belief with the joint states and the measured GLI (from the
 band polygon on ``band_topic`` where one is published) and publishes a right-arm position
 command. See :mod:`klwind_ros.core.executor` for the rule and why.
@@ -76,14 +78,21 @@ class Planner(Node):
         self.weight_hand = declare(self, 'weight_hand', 50.0,
                                    'Running cost weight on (H_ref - H)^2, per m^2.',
                                    float_range=(0.0, 1e6))
-        self.weight_gli = declare(self, 'weight_gli', 200.0,
+        self.weight_gli = declare(self, 'weight_gli', 2000.0,
                                   'Terminal cost weight on (w_ref - w)^2.',
                                   float_range=(0.0, 1e6))
+        self.settle_ticks = declare(self, 'settle_ticks', 150,
+                                    'Reach w_ref this many ticks before the end of the '
+                                    'horizon and hold it (0: the paper\'s problem).',
+                                    int_range=(0, 100000))
         self.lookahead = declare(self, 'lookahead', 15, 'Command this many ticks ahead.',
                                  int_range=(1, 1000))
         self.gli_sigma = declare(self, 'gli_sigma', 0.1,
                                  'Trust in the measured GLI (std of its likelihood).',
                                  float_range=(1e-3, 100.0))
+        self.observe_velocities = declare(self, 'observe_velocities', False,
+                                          'Filter the belief with the joint velocities too '
+                                          '(default: positions only, see core.executor).')
         self.velocity_scale = declare(self, 'velocity_scale', 0.5,
                                       'Fraction of the URDF velocity limits commands may use.',
                                       float_range=(1e-3, 1.0))
@@ -101,6 +110,7 @@ class Planner(Node):
                               'Joint states of the robot.')
         band_topic = declare(self, 'band_topic', BAND_TOPIC,
                              'Measured band polygon (geometry_msgs/PolygonStamped).')
+        self.w_ref = self._target_gli(self.windings, self.w_ref)
         self._check_refs(self.w_ref, self.hand_ref)
         self._make_publisher(interface, topic or INTERFACES[interface])
         self.kin = BaxterKinematics()
@@ -129,10 +139,13 @@ class Planner(Node):
             f'T {self.horizon} at {self.rate_hz:g} Hz, {interface} on {self._topic}')
 
     # set-up -------------------------------------------------------------------------------
+    def _target_gli(self, windings: int, w_ref: float) -> float:
+        """w_ref, or the model's measured level when ``windings`` (1 or 2) is set."""
+        if windings:
+            return float(self.model.levels['single' if windings == 1 else 'double'])
+        return float(w_ref)
+
     def _check_refs(self, w_ref: float, hand_ref: float) -> None:
-        if self.windings:
-            self.w_ref = w_ref = self.model.levels['single' if self.windings == 1
-                                                   else 'double']
         if not np.isfinite(w_ref):
             raise ConfigError(f'parameter w_ref: must be finite, got {w_ref}')
         lo, hi = self.hand_range
@@ -165,18 +178,20 @@ class Planner(Node):
         t0 = time.perf_counter()
         q, g = quadratic_costs(self.model.state_hand_distance_m, self.model.state_gli,
                                self.hand_ref, self.w_ref, self.weight_hand, self.weight_gli)
-        self.policy = solve(self.model.hmm.transmat_, q, g, self.horizon)
+        self.policy = solve(self.model.hmm.transmat_, q, g, self.horizon,
+                            min(self.settle_ticks, self.horizon))
         self.latent = LatentExecutor(self.model.hmm, self.policy, self.lookahead,
-                                     self.model.state_gli, self.gli_sigma)
+                                     self.model.state_gli, self.gli_sigma,
+                                     self.observe_velocities)
         self.limiter = CommandLimiter(self.limits, self.velocity_scale, 1.0 / self.rate_hz)
         self.get_logger().info(f'policy solved in {time.perf_counter() - t0:.2f} s')
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         values = {p.name: p.value for p in params}
-        w_ref = values.get('w_ref', self.w_ref)
-        hand = values.get('H_ref', self.hand_ref)
         try:
-            w_ref, hand = float(w_ref), float(hand)
+            w_ref = self._target_gli(values.get('windings', self.windings),
+                                     values.get('w_ref', self.get_parameter('w_ref').value))
+            hand = float(values.get('H_ref', self.hand_ref))
             self._check_refs(w_ref, hand)
         except (ConfigError, TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
@@ -190,7 +205,8 @@ class Planner(Node):
             if name in names:
                 setattr(self, attr, self.get_parameter(name).value)
         if names & {'w_ref', 'H_ref', 'windings', 'weight_hand', 'weight_gli'}:
-            self._check_refs(float(self.w_ref), float(self.hand_ref))
+            self.w_ref = self._target_gli(self.windings, self.get_parameter('w_ref').value)
+            self._check_refs(self.w_ref, float(self.hand_ref))
             self._solve()
 
     # messages -----------------------------------------------------------------------------

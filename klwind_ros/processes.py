@@ -66,16 +66,18 @@ def wait_for_line(log: Path, text: str, timeout_s: float, proc: subprocess.Popen
 
 
 def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float,
-                start_right: list, planner_params: dict) -> Path:
+                start_right: list, planner_params: dict, mock_params: dict | None = None) -> Path:
     """mock_baxter (servo, winding world) and the planner, recorded by the recorder:
     joint states, band polygons and commands into ``out_dir/name``; returns the bag."""
     import time
     logs = {n: out_dir / f'{name}_{n}.log' for n in ('recorder', 'mock', 'planner')}
     recorder = start_node('recorder', {
         'output_dir': str(out_dir), 'bag_name': name,
-        'topics': ['/klwind/band', '/robot/limb/right/joint_command']}, logs['recorder'], env)
-    mock = start_node('mock_baxter', {'mode': 'servo', 'initial_right': start_right},
-                      logs['mock'], env)
+        'topics': ['/klwind/band', '/robot/limb/right/joint_command', '/klwind/planner/step',
+                   '/klwind/gli', '/klwind/hand_distance', '/klwind/events']},
+        logs['recorder'], env)
+    mock = start_node('mock_baxter', {'mode': 'servo', 'initial_right': start_right,
+                                      **(mock_params or {})}, logs['mock'], env)
     planner = None
     try:
         wait_for_line(logs['mock'], 'servo mode', 60, mock)

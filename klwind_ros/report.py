@@ -9,17 +9,21 @@ from .core.scene import rod_polyline
 
 
 def print_cases(results: list[dict]) -> None:
-    print('\n| case | windings wanted / reached | w_ref | final GLI | abs(w_T - w_ref) | '
-          'hand distance RMSE (m) | events | commands | outside limits |')
-    print('|---|---|---|---|---|---|---|---|---|')
+    print('\n| case | condition | windings wanted / reached | w_ref | final GLI | '
+          'abs(w_T - w_ref) | H_ref (m) | hand distance RMSE (m) | events | commands | '
+          'clamped | outside limits | verdict |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     for r in results:
-        print(f'| {r["name"]} | {r["windings_wanted"]} / {r["windings_reached"]} | '
-              f'{r["w_ref"]:.2f} | {r["gli_final"]:.3f} | {r["gli_error"]:.3f} | '
-              f'{r["hand_rmse_m"]:.3f} | {r["events"]} | {r["commands"]} | '
-              f'{r["outside_limits"]} |')
+        print(f'| {r["name"]} | {r.get("condition", "")} | {r["windings_wanted"]} / '
+              f'{r["windings_reached"]} | {r["w_ref"]:.2f} | {r["gli_final"]:.3f} | '
+              f'{r["gli_error"]:.3f} | {r["hand_ref_m"]:.2f} | {r["hand_rmse_m"]:.3f} | '
+              f'{r["events"]} | {r["commands"]} | {r.get("clamped", "")} | '
+              f'{r["outside_limits"]} | {r.get("verdict", "")} |')
 
 
-def plot_cases(results: list[dict], out: Path, geom) -> tuple[Path, Path]:
+def plot_cases(results: list[dict], out: Path, geom, prefix: str = '') -> tuple[Path, Path]:
+    """Fig. 6 style (GLI and hand distance over time, all cases) and Fig. 7 style (band and
+    object at the end of each case) PNGs in ``out``; returns their paths."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -27,8 +31,10 @@ def plot_cases(results: list[dict], out: Path, geom) -> tuple[Path, Path]:
     fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for r in results:
         label = f'w_ref {r["w_ref"]:.2f}, H_ref {r["hand_ref_m"]:.2f} m'
+        if r.get('condition', 'grid') != 'grid':
+            label = r['condition']
         line, = axes[0].plot(r['t_s'], r['gli'], label=label)
-        axes[1].plot(r['t_s'], r['hand'], color=line.get_color())
+        axes[1].plot(r.get('hand_t_s', r['t_s']), r['hand'], color=line.get_color())
         axes[1].axhline(r['hand_ref_m'], color=line.get_color(), ls=':', lw=0.8)
         axes[0].axhline(r['w_ref'], color=line.get_color(), ls=':', lw=0.8)
     axes[0].set_ylabel('GLI')
@@ -39,20 +45,23 @@ def plot_cases(results: list[dict], out: Path, geom) -> tuple[Path, Path]:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig6 = out / 'fig6_gli_hand_distance.png'
+    fig6 = out / f'{prefix + "_" if prefix else ""}fig6_gli_hand_distance.png'
     fig.savefig(fig6, dpi=100)
     plt.close(fig)
 
     kin = BaxterKinematics()
-    fig = plt.figure(figsize=(4.5 * len(results), 4.5))
+    cols = min(3, len(results))
+    rows = -(-len(results) // cols)
+    fig = plt.figure(figsize=(4.5 * cols, 4.6 * rows))
     for i, r in enumerate(results):
-        ax = fig.add_subplot(1, len(results), i + 1, projection='3d')
+        ax = fig.add_subplot(rows, cols, i + 1, projection='3d')
         q = r['joints'].position[r['rod_pose_row']]
         rod = rod_polyline(kin.gripper_poses(q[:7], q[7:])[0], geom)
         band = np.vstack([r['band'], r['band'][:1]])
         ax.plot(*band.T, color='tab:blue', lw=1.5, label='band')
         ax.plot(*rod.T, color='tab:red', lw=4, label='object')
-        ax.set_title(f'{r["name"]}\nGLI {r["gli_final"]:.2f}', fontsize=9)
+        title = r['name'] if r.get('condition', 'grid') == 'grid' else r['condition']
+        ax.set_title(f'{title}\nGLI {r["gli_final"]:.2f}', fontsize=9)
         ax.set_box_aspect((1, 1, 1))
         center, span = rod.mean(axis=0), 0.2
         ax.set_xlim(center[0] - span, center[0] + span)
@@ -61,7 +70,7 @@ def plot_cases(results: list[dict], out: Path, geom) -> tuple[Path, Path]:
         if i == 0:
             ax.legend(fontsize=8)
     fig.tight_layout()
-    fig7 = out / 'fig7_band_and_object.png'
+    fig7 = out / f'{prefix + "_" if prefix else ""}fig7_band_and_object.png'
     fig.savefig(fig7, dpi=100)
     plt.close(fig)
     return fig6, fig7

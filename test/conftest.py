@@ -117,6 +117,25 @@ def make_source_bag(path: Path, n: int = 1000, rate_hz: float = 1000.0, seed: in
     return position
 
 
+DEMOS = sorted((REPO / 'bags').glob('demo_*'))
+
+
+def train(path, states, iterations, seed=0, demos=DEMOS):
+    """Train with the trainer CLI; returns the model path."""
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.trainer', *map(str, demos),
+                             '-o', str(path), '--states', str(states), '--iterations',
+                             str(iterations), '--seed', str(seed)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    return path
+
+
+@pytest.fixture(scope='session')
+def paper_model(tmp_path_factory):
+    """The paper's model: K = 2000 states from the ten shipped demonstrations (about 1 min)."""
+    return train(tmp_path_factory.mktemp('paper') / 'paper.npz', 2000, 20)
+
+
 @pytest.fixture(scope='session')
 def rclpy_context():
     """rclpy initialised once for in-process test nodes."""

@@ -71,7 +71,7 @@ def test_gli_continuous_two_levels_and_no_events(recorded):
         rise = g[-1] - g[0]
         assert np.max(np.abs(np.diff(g))) <= 0.02 * rise, entry['name']
         p = entry['params']
-        pause = p['start_hold_s'] + p['turn1_s'] + 0.5 * p['pause_s']
+        pause = p['start_hold_s'] + p['approach_s'] + p['turn1_s'] + 0.5 * p['pause_s']
         single = g[np.searchsorted(rec.t_s, pause)]
         singles.append(single)
         doubles.append(g[-1])
@@ -83,11 +83,15 @@ def test_gli_continuous_two_levels_and_no_events(recorded):
     assert min(doubles) - max(singles) > 0.8
 
 
-def test_hand_distances_spread(recorded):
-    lows = [recorded[n].hand_distance_m.min() for n in NAMES]
-    highs = [recorded[n].hand_distance_m.max() for n in NAMES]
-    assert min(lows) < 0.16 and max(highs) > 0.44
-    assert all(hi - lo > 0.08 for lo, hi in zip(lows, highs))   # within each demo too
+def test_common_start_and_hand_distances_spread(recorded):
+    """All start at the same pose (0.29 m) and wind at hand distances that cover the paper's
+    H_ref grid: none more than 2 cm from 0.20, 0.35 or 0.45 m."""
+    starts = np.array([recorded[n].hand_distance_m[0] for n in NAMES])
+    assert np.ptp(starts) < 0.01 and abs(starts.mean() - 0.29) < 0.01
+    winding = np.array([np.median(recorded[n].hand_distance_m[-300:]) for n in NAMES])
+    assert np.all(np.diff(winding) > 0.015)                 # stratified, in order
+    for hand_ref in (0.20, 0.35, 0.45):
+        assert np.abs(winding - hand_ref).min() < 0.02, hand_ref
 
 
 def test_regenerated_from_its_seed_bit_for_bit(tmp_path):
@@ -95,7 +99,8 @@ def test_regenerated_from_its_seed_bit_for_bit(tmp_path):
     first demonstration: the same bytes as the shipped bag."""
     from klwind_ros import demos
     entry = MANIFEST['demos'][0]
-    code = demos.main(['--out', str(tmp_path), '--count', '1', '--seed', str(entry['seed'])])
+    code = demos.main(['--out', str(tmp_path), '--count', '10', '--only', '0',
+                       '--seed', str(entry['seed'])])
     assert code == 0
     mcap = tmp_path / 'demo_00' / 'demo_00.mcap'
     assert hashlib.sha256(mcap.read_bytes()).hexdigest() == entry['mcap_sha256']

@@ -176,3 +176,18 @@ def test_bad_parameters_raise(change, match):
         SparseGaussianHMM(2, 'tied').set_params(startprob=[0.5, 0.5],
                                                 transmat=[[0.5, 0.5], [0.0, 1.0]],
                                                 means=[[0.0], [1.0]], covars=[[1.0], [1.0]])
+
+
+@pytest.mark.parametrize('cov', ['diag', 'full'])
+def test_log_emission_of_a_subset_is_the_marginal(cov):
+    from scipy.stats import multivariate_normal
+    rng = np.random.default_rng(11)
+    X, _, start, transmat, means, covars = random_problem(rng, 4, 5, cov, n=(20,))
+    model = SparseGaussianHMM(4, covariance_type=cov).set_params(start, transmat, means,
+                                                                 covars)
+    dims = [0, 2, 3]
+    got = model.log_emission(X[:, dims], dims=dims)
+    for k in range(4):
+        full = np.diag(covars[k]) if cov == 'diag' else covars[k]
+        ref = multivariate_normal(means[k, dims], full[np.ix_(dims, dims)]).logpdf(X[:, dims])
+        np.testing.assert_allclose(got[:, k], ref, rtol=1e-10)

@@ -126,3 +126,48 @@ def test_executor_commands_follow_the_controlled_chain():
         y[0] = cmd[0]                                     # a perfect position servo
     assert np.all(np.diff(commands) >= -1e-9)
     assert commands[-1] > 0.9
+
+
+def test_executor_filters_on_positions_unless_told_otherwise():
+    """The position-only filter equals the HMM's marginal density of the first 7 features,
+    and ignores the velocities; with observe_velocities it uses all 14."""
+    rng = np.random.default_rng(4)
+    k = 12
+    p = sp.csr_matrix(rng.dirichlet(np.ones(k), size=k))
+    means, covars = rng.normal(size=(k, 14)), rng.uniform(0.1, 1.0, size=(k, 14))
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, covars)
+    policy = solve(p, np.zeros(k), np.zeros(k), horizon=5)
+    y = rng.normal(size=14)
+    positions = LatentExecutor(hmm, policy)._log_likelihood(y)
+    np.testing.assert_allclose(positions, hmm.log_emission(y[None, :7], dims=range(7))[0],
+                               rtol=1e-12)
+    y2 = y.copy()
+    y2[7:] += 5.0
+    np.testing.assert_array_equal(LatentExecutor(hmm, policy)._log_likelihood(y2), positions)
+    both = LatentExecutor(hmm, policy, observe_velocities=True)._log_likelihood(y)
+    np.testing.assert_allclose(both, hmm.log_emission(y[None, :])[0], rtol=1e-12)
+
+
+def test_settle_reaches_the_terminal_target_earlier():
+    """With settle = S the terminal cost also runs over the last S steps: the policy gets to
+    the low-cost end of a chain S steps earlier and stays; settle = 0 is the plain problem."""
+    k, horizon = 30, 120
+    p = sp.diags([np.full(k, 0.5), np.full(k - 1, 0.5)], [0, 1]).tolil()
+    p[k - 1, k - 1] = 1.0
+    p = sp.csr_matrix(p)
+    g = 20.0 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
+    q = np.zeros(k)
+    np.testing.assert_array_equal(solve(p, q, g, horizon, settle=0).value,
+                                  solve(p, q, g, horizon).value)
+
+    def expected_cost(policy, t_end):
+        b = np.zeros(k)
+        b[0] = 1.0
+        for t in range(t_end):
+            b = policy.transition(t).T @ b
+        return b @ g
+
+    plain, settled = solve(p, q, g, horizon), solve(p, q, g, horizon, settle=40)
+    assert expected_cost(settled, horizon - 40) < 0.5 * expected_cost(plain, horizon - 40)
+    with pytest.raises(ValueError, match='settle'):
+        solve(p, q, g, horizon, settle=horizon + 1)

@@ -118,3 +118,58 @@ def test_malformed_commands_are_rejected(servo_run):
     mock, client = servo_run
     client.spin_for(0.5, (['right_s0', 'left_s0'], [0.1, 0.1]))
     assert mock.wait_for_output('command rejected', 5)
+
+
+def _start(nodes, params):
+    mock = nodes('mock_baxter', {'mode': 'servo', 'publish_rate_hz': 200.0,
+                                 'initial_right': list(NEUTRAL_ARM), 'winding': False,
+                                 **params})
+    assert mock.wait_for_output('servo mode')
+    client = Client()
+    deadline = time.monotonic() + 20
+    while not client.main and time.monotonic() < deadline:
+        client.spin_for(0.1)
+    assert client.main, 'no joint states from the mock'
+    return mock, client
+
+
+def test_disturbances_noise_and_push(nodes, rclpy_context):
+    """position_noise_rad adds noise of that size to the published positions; push_rad moves
+    the arm push_at_s after the first command, and the servo pulls it back to the command."""
+    push = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
+    mock, client = _start(nodes, {'position_noise_rad': 0.004, 'push_at_s': 1.0,
+                                  'push_rad': push})
+    try:
+        client.main.clear()
+        client.spin_for(0.9, (RIGHT_ARM, NEUTRAL_ARM))
+        _, q, _ = client.right()
+        noise = q - np.array(NEUTRAL_ARM)
+        assert np.std(noise) == pytest.approx(0.004, rel=0.2)
+        assert abs(np.mean(noise)) < 0.001
+        client.main.clear()
+        client.spin_for(1.5, (RIGHT_ARM, NEUTRAL_ARM))
+        _, q, _ = client.right()
+        off = q - np.array(NEUTRAL_ARM)
+        assert off[:, 0].max() > 0.12 and off[:, 3].min() < -0.08        # pushed
+        assert np.abs(off[-20:]).max() < 0.02                             # and back
+        assert mock.wait_for_output('pushed the right arm')
+    finally:
+        client.node.destroy_node()
+
+
+def test_disturbance_command_latency(nodes, rclpy_context):
+    """command_latency_s: the arm starts to move that much after the command is sent."""
+    mock, client = _start(nodes, {'command_latency_s': 0.3})
+    try:
+        target = np.array(NEUTRAL_ARM) + [0.3, 0, 0, 0, 0, 0, 0]
+        client.main.clear()
+        sent = time.monotonic()
+        moved = None
+        while time.monotonic() - sent < 2.0 and moved is None:
+            client.spin_for(0.01, (RIGHT_ARM, target))
+            if client.main and abs(client.main[-1][2][
+                    BAXTER_JOINT_STATE_NAMES.index('right_s0')] - NEUTRAL_ARM[0]) > 0.01:
+                moved = time.monotonic() - sent
+        assert moved is not None and 0.25 < moved < 0.6
+    finally:
+        client.node.destroy_node()

@@ -6,7 +6,7 @@ import numpy as np
 from klwind_ros.core.gli import gli
 from klwind_ros.core.kinematics import BaxterKinematics
 from klwind_ros.core.scene import load_scene, rod_polyline
-from klwind_ros.core.teacher import LEFT_HOLD, RIGHT_BASE
+from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
 from klwind_ros.nodeutil import config_path
 
 
@@ -40,13 +40,13 @@ def test_servo_mock_publishes_the_band_state(nodes, rclpy_context):
     assert got['band'][-1].header.frame_id == 'base'
     geom = load_scene(config_path('scene.yaml'))
     kin = BaxterKinematics()
-    right_pose, left_pose = kin.gripper_poses(RIGHT_BASE, LEFT_HOLD)
+    right_pose, left_pose = kin.gripper_poses(START_RIGHT, LEFT_HOLD)
     # the object is the rod of the configured start pose (vertices on a 0.12 mm grid)
     np.testing.assert_allclose(rod, rod_polyline(right_pose, geom), atol=1e-4)
     assert abs(got['gli'][-1].data - gli(band, rod, closed_a=True)) < 2e-3
     assert 0.9 < got['gli'][-1].data < 1.25                  # hooked, not wound
     assert got['phi'][-1].data == 0.0
-    assert abs(got['hand'][-1].data - kin.hand_distance(RIGHT_BASE, LEFT_HOLD)) < 1e-9
+    assert abs(got['hand'][-1].data - kin.hand_distance(START_RIGHT, LEFT_HOLD)) < 1e-9
     markers = got['markers'][-1].markers
     assert [m.color.b > 0.5 for m in markers] == [True, False]   # band blue, object red
     assert len(markers[0].points) == len(band) + 1             # closed line strip

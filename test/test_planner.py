@@ -1,6 +1,4 @@
 """planner over DDS: bad input, safety properties, interfaces, closed loop on the mock."""
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -10,25 +8,15 @@ from klwind_ros import bagio
 from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from klwind_ros.core.kinematics import BaxterKinematics
 
-from conftest import REPO, run_node
+from conftest import DEMOS, run_node, train
 
-DEMOS = sorted((REPO / 'bags').glob('demo_*'))
 SCALE = 0.5
-
-
-def train(path, states, iterations, seed=0, demos=DEMOS):
-    result = subprocess.run([sys.executable, '-m', 'klwind_ros.trainer', *map(str, demos),
-                             '-o', str(path), '--states', str(states), '--iterations',
-                             str(iterations), '--seed', str(seed)],
-                            capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
-    return path
 
 
 @pytest.fixture(scope='module')
 def small_models(tmp_path_factory):
     d = tmp_path_factory.mktemp('models')
-    return [train(d / 'a.npz', 60, 2, seed=1, demos=DEMOS[:4]),
+    return [train(d / 'a.npz', 60, 2, seed=1, demos=DEMOS[2:6]),
             train(d / 'b.npz', 150, 3, seed=2, demos=DEMOS[4:])]
 
 
@@ -171,36 +159,35 @@ def test_other_command_interfaces(small_models, nodes, interface, module, kind, 
     assert 'w_ref 3.00' in planner.output
 
 
-@pytest.fixture(scope='module')
-def paper_model(tmp_path_factory):
-    return train(tmp_path_factory.mktemp('paper') / 'paper.npz', 2000, 20)
-
-
-def closed_loop(nodes, model, windings, hand_ref, seconds=16.0):
+def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
     """mock_baxter (servo, winding world) + planner; the GLI and hand distance the mock
-    reports, from the planner's start."""
+    reports, from the planner's first command (as the main job measures)."""
     import rclpy
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
     start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
     mock = nodes('mock_baxter', {'mode': 'servo', 'initial_right': start})
     assert mock.wait_for_output('servo mode')
     node = rclpy.create_node('closed_loop_listener')
-    gli, hand = [], []
-    node.create_subscription(Float64, '/klwind/gli', lambda m: gli.append(m.data), 100)
-    node.create_subscription(Float64, '/klwind/hand_distance', lambda m: hand.append(m.data),
-                             100)
+    gli, hand, commanded = [], [], []
+    node.create_subscription(Float64, '/klwind/gli',
+                             lambda m: commanded and gli.append(m.data), 100)
+    node.create_subscription(Float64, '/klwind/hand_distance',
+                             lambda m: commanded and hand.append(m.data), 100)
+    node.create_subscription(JointState, '/robot/limb/right/joint_command',
+                             lambda m: commanded.append(1), 100)
     try:
-        planner = nodes('planner', {'model': str(model), 'windings': windings,
-                                    'H_ref': hand_ref})
-        while 'policy solved' not in planner.output:
+        nodes('planner', {'model': str(model), 'windings': windings, 'H_ref': hand_ref})
+        deadline = time.monotonic() + 60
+        while not commanded and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
-        n0 = len(gli)
+        assert commanded, 'the planner never commanded'
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
         node.destroy_node()
-    return np.array(gli[n0:]), np.array(hand[n0:])
+    return np.array(gli), np.array(hand)
 
 
 @pytest.mark.parametrize('windings', [1, 2])
@@ -215,8 +202,46 @@ def test_closed_loop_winds_the_intended_count(paper_model, nodes, windings, rclp
     assert np.max(gli) < w_ref + 0.3                  # it stops there, no extra winding
 
 
-@pytest.mark.xfail(strict=True, reason='hand distance RMSE measured 5.0 to 5.4 cm in closed '
-                   'loop at H_ref 0.35 (target 3 cm); tuning is open in issue 5')
-def test_closed_loop_hand_distance_within_3cm(paper_model, nodes, rclpy_context):
-    _, hand = closed_loop(nodes, paper_model, 2, 0.35)
-    assert np.sqrt(np.mean((hand - 0.35) ** 2)) < 0.03
+@pytest.mark.parametrize('hand_ref', [0.20, 0.45])
+def test_closed_loop_hand_distance_within_3cm(paper_model, nodes, hand_ref, rclpy_context):
+    """Over DDS at the grid's short and long hand distances (0.35 m is in the core grid
+    test and the main job); the run starts at 0.29 m."""
+    gli, hand = closed_loop(nodes, paper_model, 2, hand_ref)
+    assert np.sqrt(np.mean((hand - hand_ref) ** 2)) < 0.03
+    assert round(gli[-1] - gli[0]) == 2
+
+
+def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclpy_context):
+    """A new H_ref outside the feasible range is refused with the reason; windings:=1 is taken
+    and re-solves the policy."""
+    import rclpy
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    planner = nodes('planner', {'model': str(small_models[1])})
+    assert planner.wait_for_output('policy solved', 30)
+    node = rclpy.create_node('parameter_test_client')
+    try:
+        client = node.create_client(SetParameters, '/planner/set_parameters')
+        assert client.wait_for_service(timeout_sec=20)
+
+        def set_one(name, value):
+            if isinstance(value, float):
+                pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+            else:
+                pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+            future = client.call_async(SetParameters.Request(
+                parameters=[Parameter(name=name, value=pv)]))
+            rclpy.spin_until_future_complete(node, future, timeout_sec=20)
+            return future.result().results[0]
+
+        refused = set_one('H_ref', 0.05)
+        assert not refused.successful
+        assert "H_ref: 0.05 m is outside the band's feasible range" in refused.reason
+        taken = set_one('windings', 1)
+        assert taken.successful, taken.reason
+        deadline = time.monotonic() + 20
+        while planner.output.count('policy solved') < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert planner.output.count('policy solved') == 2
+    finally:
+        node.destroy_node()

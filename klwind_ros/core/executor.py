@@ -4,7 +4,13 @@ Each control tick (at the model rate) with a new observation y_t (right-arm posi
 velocities, 14):
 
 1. Filter the latent belief with the *controlled* transitions the last command assumed:
-   b_t proportional to (u_{t-1}^T b_{t-1}) * N(y_t | mu_k, Sigma_k), in the log domain. The
+   b_t proportional to (u_{t-1}^T b_{t-1}) * N(q_t | mu_k, Sigma_k), in the log domain, with
+   the marginal density of the joint positions q_t. Velocities are left out by default: a
+   position servo tracking these commands does not move with the teacher's speed profile
+   (it lags, and the lookahead below speeds it up), so its velocities are evidence against
+   the very states it is passing through. With them, the belief jumped to a neighbouring
+   branch of the demonstrations near the start, and the arm wound at the hand distance of
+   that branch (3.6 cm instead of 0.8 cm off H_ref = 0.35 m in the core simulation). The
    first tick uses a uniform prior, since the robot may start anywhere the demonstrations
    went, not only where they started. With live GLI feedback (a measured GLI w_t from the
    band polygon), the filter also weighs each state by N(w_t | gli_k, gli_sigma^2), where
@@ -58,6 +64,9 @@ class CommandLimiter:
         return cmd
 
 
+POSITIONS = 7   # the observation's first 7 features: right-arm joint positions, rad
+
+
 class LatentExecutor:
     """Belief filter and command rule for a solved :class:`KLPolicy`.
 
@@ -66,21 +75,39 @@ class LatentExecutor:
     hmm : the trained HMM (its transitions are the policy's free dynamics).
     policy : the solved control problem.
     lookahead : ticks ahead the command looks (h above).
+    state_gli : (K,) expected GLI per state, for the GLI feedback (None: no GLI feedback).
+    gli_sigma : standard deviation of the measured GLI around a state's GLI.
+    observe_velocities : filter with the joint velocities too (default: positions only).
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
-                 state_gli: np.ndarray | None = None, gli_sigma: float = 0.1) -> None:
+                 state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
+                 observe_velocities: bool = False) -> None:
         self.hmm = hmm
         self.policy = policy
         self.lookahead = max(int(lookahead), 1)
         self.state_gli = None if state_gli is None else np.asarray(state_gli, dtype=float)
         self.gli_sigma = gli_sigma
+        self.observe_velocities = bool(observe_velocities)
+        self._position_model = None
+        if not self.observe_velocities and hmm.covariance_type == 'diag':
+            # the positions' marginal, precomputed: the filter runs every tick
+            var = hmm.covars_[:, :POSITIONS]
+            self._position_model = (hmm.means_[:, :POSITIONS].copy(), 1.0 / var,
+                                    -0.5 * (POSITIONS * np.log(2 * np.pi)
+                                            + np.log(var).sum(axis=1)))
         self.belief: np.ndarray | None = None
         self._last_u = None
         self.t = 0
 
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
-        return self.hmm.log_emission(np.asarray(y, dtype=float)[None, :])[0]
+        y = np.asarray(y, dtype=float)
+        if self.observe_velocities:
+            return self.hmm.log_emission(y[None, :])[0]
+        if self._position_model is not None:
+            mu, prec, const = self._position_model
+            return const - 0.5 * (((y[:POSITIONS] - mu) ** 2) * prec).sum(axis=1)
+        return self.hmm.log_emission(y[None, :POSITIONS], dims=range(POSITIONS))[0]
 
     def update(self, y: np.ndarray, gli: float | None = None) -> np.ndarray:
         """Filter the belief with observation y (14,) and, if given and the executor has the

@@ -126,18 +126,25 @@ class SparseGaussianHMM:
         return self.means_.shape[1]
 
     # emissions ----------------------------------------------------------------------------
-    def log_emission(self, X: np.ndarray) -> np.ndarray:
-        """log N(x_t | mu_k, Sigma_k), shape (N, K)."""
+    def log_emission(self, X: np.ndarray, dims=None) -> np.ndarray:
+        """log N(x_t | mu_k, Sigma_k), shape (N, K). With ``dims`` (indices), the marginal
+        density of those features of X (N, len(dims)) instead."""
         X = np.asarray(X, dtype=float)
-        d = self.n_features
+        means, covars = self.means_, self.covars_
+        if dims is not None:
+            dims = np.asarray(dims, dtype=int)
+            means = means[:, dims]
+            covars = (covars[:, dims] if self.covariance_type == 'diag'
+                      else covars[:, dims[:, None], dims[None, :]])
+        d = means.shape[1]
         if self.covariance_type == 'diag':
-            prec = 1.0 / self.covars_
-            quad = ((X * X) @ prec.T - 2.0 * X @ (self.means_ * prec).T
-                    + np.sum(self.means_ ** 2 * prec, axis=1))
-            logdet = np.sum(np.log(self.covars_), axis=1)
+            prec = 1.0 / covars
+            quad = ((X * X) @ prec.T - 2.0 * X @ (means * prec).T
+                    + np.sum(means ** 2 * prec, axis=1))
+            logdet = np.sum(np.log(covars), axis=1)
             return -0.5 * (d * _LOG_2PI + logdet + quad)
-        out = np.empty((len(X), len(self.means_)))
-        for k, (mu, cov) in enumerate(zip(self.means_, self.covars_)):
+        out = np.empty((len(X), len(means)))
+        for k, (mu, cov) in enumerate(zip(means, covars)):
             factor = cho_factor(cov, lower=True)
             diff = X - mu
             quad = np.einsum('ij,ij->i', diff, cho_solve(factor, diff.T).T)

@@ -83,16 +83,23 @@ class KLPolicy:
 
 
 def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
-          horizon: int) -> KLPolicy:
-    """Backward pass in the log domain; O(T nnz)."""
+          horizon: int, settle: int = 0) -> KLPolicy:
+    """Backward pass in the log domain; O(T nnz).
+
+    ``settle`` > 0 adds the terminal cost to the running cost of the last ``settle`` steps,
+    so the policy must reach the terminal target that many steps before the end and stay
+    there. Without it, the policy is free to reach the target at the very last step, and it
+    did: in closed loop on the mock it made the second winding in the last second of the
+    horizon, which 30 ms of command latency was enough to miss (GLI 2.76 instead of 3.07).
+    The paper's problem is settle = 0."""
     p = sp.csr_matrix(transmat)
     p.sort_indices()
     q = np.asarray(running_cost, dtype=float)
     g = np.asarray(terminal_cost, dtype=float)
     k = p.shape[0]
-    if q.shape != (k,) or g.shape != (k,) or horizon < 1:
-        raise ValueError(f'costs must be ({k},) and horizon >= 1, got {q.shape}, {g.shape}, '
-                         f'{horizon}')
+    if q.shape != (k,) or g.shape != (k,) or horizon < 1 or not 0 <= settle <= horizon:
+        raise ValueError(f'costs must be ({k},), horizon >= 1 and 0 <= settle <= horizon, '
+                         f'got {q.shape}, {g.shape}, {horizon}, {settle}')
     if np.any(np.isnan(q)) or np.any(np.isnan(g)):
         raise ValueError('costs contain NaN')
     log_p = np.log(p.data)
@@ -100,7 +107,8 @@ def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.n
     value[horizon] = g
     cols = p.indices
     for t in range(horizon - 1, -1, -1):
-        value[t] = q - _row_logsumexp(p, log_p - value[t + 1][cols])
+        cost = q + g if t >= horizon - settle else q
+        value[t] = cost - _row_logsumexp(p, log_p - value[t + 1][cols])
     return KLPolicy(p, log_p, q, value)
 
 

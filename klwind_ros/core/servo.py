@@ -86,6 +86,12 @@ class ArmServo:
         """Stop where the arm is."""
         self.target = self.q.copy()
 
+    def displace(self, offset_rad) -> None:
+        """An external push: the arm jumps by ``offset_rad`` (n,), rad (within the limits),
+        and stays there until the next command."""
+        self.q = self.limits.clip(self.q + np.asarray(offset_rad, dtype=float))
+        self.target = self.q.copy()
+
     def step(self, dt_s: float) -> np.ndarray:
         """Advance by ``dt_s`` seconds and return the new positions (n,)."""
         if dt_s <= 0:

@@ -2,15 +2,20 @@
 
 Each demonstration, about 10 s, is built like this:
 
-1. hold the start pose;
-2. stir one turn: the rod direction circles a cone around the vertical through the wrist,
+1. hold the common start pose (the band hooked on the rod);
+2. approach: move the wrist up or down to the height of this demonstration, which sets the
+   hand distance;
+3. stir one turn: the rod direction circles a cone around the vertical through the wrist,
    which winds the band once (the winding world);
-3. pause while the wrist moves up or down, so the hand distance changes and the second turn
-   happens elsewhere in joint space;
-4. stir the second turn;
-5. hold.
+4. pause, while the wrist drifts by up to 1 cm;
+5. stir the second turn;
+6. hold.
 
-The seed draws the timing, the cone angle, the wrist heights, the start azimuth and a small,
+All demonstrations start from the same pose and branch out to their heights, as a teacher's
+trials start from the same home pose. So the free dynamics has one start and a branch per
+hand distance, and the planner picks the branch its running cost asks for. In a set
+(:func:`generate_set`) the hand distances are stratified over HAND_RANGE_M (0.18 to 0.50 m).
+The seed draws the timing, the cone angle, the hand distance within its stratum, and a small,
 smooth tremor. The wrist centre (the w1 joint) and the rod direction are the IK task
 (:mod:`klwind_ros.core.ik`), with a posture task in the null space. The right arm's w1 joint
 stays clear of its limits when the wrist stirs rather than the whole arm. Joint positions are
@@ -38,6 +43,16 @@ CONE_AXIS = (0.0, 0.0, -1.0)
 #: The left arm holding the tool (TeacherSetup's tool pose), rad, s0 s1 e0 e1 w0 w1 w2.
 LEFT_HOLD = (-0.4929, -0.0783, -0.5989, 1.3891, -0.3813, 0.4769, 0.0)
 QUANTUM_RAD = 2.0 ** -12
+#: Every demonstration starts here: wrist at the base pose, rod tilted START_CONE_DEG from the
+#: cone axis at azimuth START_AZIMUTH_RAD (the band hooked, GLI at its hooked level).
+START_CONE_DEG = 23.0
+START_AZIMUTH_RAD = 0.0
+#: That start pose of the right arm (the IK solution, to 1e-4 rad), rad, s0 s1 e0 e1 w0 w1 w2:
+#: hand distance 0.291 m. The mock Baxter starts here by default.
+START_RIGHT = (0.9847, -0.9955, 0.0971, 1.7551, -0.3685, 0.4501, 0.0)
+#: Hand distances the demonstrations wind at, m: around the paper's H_ref grid (0.20, 0.35,
+#: 0.45 m). The start pose has 0.29 m.
+HAND_RANGE_M = (0.18, 0.50)
 
 
 @dataclass(frozen=True)
@@ -104,48 +119,85 @@ def left_arm_pose(kin: BaxterKinematics, setup: TeacherSetup) -> np.ndarray:
     return r.q
 
 
+def _cone_direction(alpha_rad, psi_rad) -> np.ndarray:
+    """Rod direction on the stirring cone: alpha from CONE_AXIS at azimuth psi, (..., 3)."""
+    alpha, psi = np.asarray(alpha_rad)[..., None], np.asarray(psi_rad)[..., None]
+    c = np.asarray(CONE_AXIS)
+    e1 = np.array([1.0, 0.0, 0.0])
+    e2 = np.cross(c, e1)
+    return np.cos(alpha) * c + np.sin(alpha) * (np.cos(psi) * e1 + np.sin(psi) * e2)
+
+
+def wrist_height_for(hand_m: float, cone_deg: float, kin: BaxterKinematics,
+                     setup: TeacherSetup = TeacherSetup(), tolerance_m: float = 5e-4) -> float:
+    """Wrist height above the start pose, m, at which a turn on a cone of ``cone_deg`` keeps
+    the hand distance at ``hand_m`` on average (bisection; hand distance grows with height
+    over the teacher's range, 0.15 to 0.52 m for -0.25 to 0.25 m)."""
+    ik = ArmIK(kin, 'right', setup.right_base, position_frame='right_w1')
+    wrist0, _ = ik.forward(np.asarray(setup.right_base))
+    left = left_arm_pose(kin, setup)
+    directions = _cone_direction(np.radians(cone_deg), np.linspace(0, 2 * np.pi, 12, False))
+
+    def mean_hand(dz):
+        q, hands = np.asarray(setup.right_base, dtype=float), []
+        for u in directions:
+            q = ik.solve(q, wrist0 + [0.0, 0.0, dz], u, iterations=40, tolerance=1e-7).q
+            hands.append(kin.hand_distance(q, left))
+        return np.mean(hands)
+
+    lo, hi = -0.25, 0.25
+    if not mean_hand(lo) <= hand_m <= mean_hand(hi):
+        raise ValueError(f'hand distance {hand_m} m is outside the teacher\'s reach '
+                         f'({mean_hand(lo):.3f} to {mean_hand(hi):.3f} m)')
+    while hi - lo > tolerance_m:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if mean_hand(mid) < hand_m else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(),
-             kin: BaxterKinematics | None = None) -> Demonstration:
-    """One demonstration from ``seed`` (deterministic)."""
+             kin: BaxterKinematics | None = None,
+             hand_range_m: tuple = HAND_RANGE_M) -> Demonstration:
+    """One demonstration from ``seed`` (deterministic), winding at a hand distance drawn
+    from ``hand_range_m`` (m)."""
     kin = kin or BaxterKinematics()
     rng = np.random.default_rng(seed)
     p = {
-        'start_hold_s': rng.uniform(0.5, 0.8),
+        'start_hold_s': rng.uniform(0.3, 0.5),
+        'approach_s': rng.uniform(0.6, 0.8),
         'turn1_s': rng.uniform(3.0, 3.6),
-        'pause_s': rng.uniform(1.0, 1.4),
+        'pause_s': rng.uniform(0.8, 1.2),
         'turn2_s': rng.uniform(3.0, 3.6),
         'cone_deg': rng.uniform(20.0, 27.0),
-        'psi0_rad': rng.uniform(0, 2 * np.pi),
-        'wrist_dz1_m': rng.uniform(-0.22, 0.18),
+        'hand_target_m': rng.uniform(*hand_range_m),
     }
-    # the second turn at a clearly different height: the turns differ in joint space
-    dz2 = rng.uniform(-0.22, 0.18)
-    while abs(dz2 - p['wrist_dz1_m']) < 0.12:
-        dz2 = rng.uniform(-0.22, 0.18)
-    p['wrist_dz2_m'] = dz2
+    p['wrist_dz1_m'] = wrist_height_for(p['hand_target_m'], p['cone_deg'], kin, setup)
+    # a small change of height between the turns, as a teacher's hand drifts
+    p['wrist_dz2_m'] = p['wrist_dz1_m'] + rng.uniform(-0.01, 0.01)
+    p['psi0_rad'] = START_AZIMUTH_RAD
     p['end_hold_s'] = max(0.4, 10.0 + rng.uniform(-0.3, 0.3) - p['start_hold_s']
-                          - p['turn1_s'] - p['pause_s'] - p['turn2_s'])
-    duration = (p['start_hold_s'] + p['turn1_s'] + p['pause_s'] + p['turn2_s']
-                + p['end_hold_s'])
+                          - p['approach_s'] - p['turn1_s'] - p['pause_s'] - p['turn2_s'])
+    duration = (p['start_hold_s'] + p['approach_s'] + p['turn1_s'] + p['pause_s']
+                + p['turn2_s'] + p['end_hold_s'])
     n = int(round(duration * setup.rate_hz))
     t = np.arange(n) / setup.rate_hz
-    t1 = p['start_hold_s']
+    t0 = p['start_hold_s']
+    t1 = t0 + p['approach_s']
     t2 = t1 + p['turn1_s']
     t3 = t2 + p['pause_s']
     t4 = t3 + p['turn2_s']
     psi = p['psi0_rad'] + 2 * np.pi * (_cruise((t - t1) / (t2 - t1))
                                        + _cruise((t - t3) / (t4 - t3)))
-    dz = p['wrist_dz1_m'] + (dz2 - p['wrist_dz1_m']) * _min_jerk((t - t2) / (t3 - t2))
-    alpha = np.radians(p['cone_deg']) + _tremor(rng, t, np.radians(0.8), 1)[:, 0]
+    approach = _min_jerk((t - t0) / (t1 - t0))
+    dz = (p['wrist_dz1_m'] * approach
+          + (p['wrist_dz2_m'] - p['wrist_dz1_m']) * _min_jerk((t - t2) / (t3 - t2)))
+    cone = START_CONE_DEG + (p['cone_deg'] - START_CONE_DEG) * approach
+    alpha = np.radians(cone) + _tremor(rng, t, np.radians(0.8), 1)[:, 0]
 
     ik = ArmIK(kin, 'right', setup.right_base, position_frame='right_w1')
     wrist0, _ = ik.forward(np.asarray(setup.right_base))
-    c = np.asarray(CONE_AXIS)
-    e1 = np.array([1.0, 0.0, 0.0])
-    e2 = np.cross(c, e1)
     wrist = wrist0 + dz[:, None] * np.array([0.0, 0.0, 1.0]) + _tremor(rng, t, 0.002, 3)
-    u = (np.cos(alpha)[:, None] * c + np.sin(alpha)[:, None]
-         * (np.cos(psi)[:, None] * e1 + np.sin(psi)[:, None] * e2))
+    u = _cone_direction(alpha, psi)
     q = np.asarray(setup.right_base, dtype=float)
     right = np.empty((n, 7))
     worst = 0.0
@@ -197,17 +249,28 @@ def check(demo: Demonstration, kin: BaxterKinematics, max_gli_step: float = 0.02
 
 def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
                  setup: TeacherSetup = TeacherSetup(), max_tries: int = 100,
-                 progress=None) -> list[Demonstration]:
+                 progress=None, indices=None) -> list[Demonstration]:
     """``count`` demonstrations that pass :func:`check`, from seeds base_seed, base_seed + 1,
-    ... A teacher redoes a demonstration that fails; here the next seed is drawn (the seeds
-    used are in each demonstration's ``seed``), so the set is deterministic."""
+    ... The j-th winds at a hand distance in the middle half of the j-th of ``count`` equal
+    parts of HAND_RANGE_M, so the set covers the range evenly.
+    A teacher redoes a demonstration that fails; here the next seed is drawn for the same
+    part (the seeds used are in each demonstration's ``seed``), so the set is deterministic.
+    ``indices`` (default: all) makes only those members of the set, the first from
+    base_seed: with the seed demos.json lists for member j, ``indices=[j]`` remakes it."""
     kin = BaxterKinematics()
+    edges = np.linspace(*HAND_RANGE_M, count + 1)
+    width = edges[1] - edges[0]
+    todo = list(range(count) if indices is None else indices)
+    if any(not 0 <= j < count for j in todo):
+        raise ValueError(f'indices {todo} are not all in [0, {count})')
     demos, seed = [], base_seed
-    while len(demos) < count:
+    while len(demos) < len(todo):
         if seed - base_seed >= max_tries:
-            raise RuntimeError(f'only {len(demos)} of {count} demonstrations passed in '
+            raise RuntimeError(f'only {len(demos)} of {len(todo)} demonstrations passed in '
                                f'{max_tries} tries')
-        demo = generate(seed, geom, setup, kin)
+        j = todo[len(demos)]
+        part = (float(edges[j] + width / 4), float(edges[j + 1] - width / 4))
+        demo = generate(seed, geom, setup, kin, part)
         problems = check(demo, kin)
         if progress is not None:
             progress(demo, problems)

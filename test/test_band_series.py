@@ -1,0 +1,39 @@
+"""read_band_series: band polygons paired with the joint state of the same stamp."""
+import numpy as np
+import pytest
+
+from klwind_ros import bagio
+from klwind_ros.band_series import read_band_series
+from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
+from klwind_ros.core.scene import load_scene
+from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
+
+from conftest import REPO
+
+
+def test_unpaired_polygon_is_an_error_or_skipped(tmp_path):
+    """A polygon whose joint state is not in the bag (a live recording that subscribed to
+    the joint states a moment late) raises by default, and is left out with skip_unpaired."""
+    geom = load_scene(REPO / 'config' / 'scene.yaml')
+    index = {n: i for i, n in enumerate(BAXTER_JOINT_STATE_NAMES)}
+    position = np.zeros(len(BAXTER_JOINT_STATE_NAMES))
+    position[[index[n] for n in RIGHT_ARM]] = START_RIGHT
+    position[[index[n] for n in LEFT_ARM]] = LEFT_HOLD
+    band = np.array([[0.6, -0.1, -0.2], [0.6, -0.2, -0.1], [0.7, -0.15, -0.15]])
+    t0 = 1_800_000_000_000_000_000
+    path = tmp_path / 'bag'
+    with bagio.BagWriter(path) as bag:
+        bag.add_topic(bagio.JOINT_STATES_TOPIC, bagio.JOINT_STATE_TYPE)
+        bag.add_topic(bagio.BAND_TOPIC, 'geometry_msgs/msg/PolygonStamped')
+        bag.write_raw(bagio.BAND_TOPIC, t0, bagio.polygon_stamped_cdr(band, t0, 'base'))
+        for k in range(1, 4):
+            t = t0 + k * 10_000_000
+            bag.write(bagio.JOINT_STATES_TOPIC, t, bagio.joint_state_message(
+                BAXTER_JOINT_STATE_NAMES, position, np.zeros_like(position),
+                np.zeros_like(position), stamp_ns=t))
+            bag.write_raw(bagio.BAND_TOPIC, t, bagio.polygon_stamped_cdr(band, t, 'base'))
+    with pytest.raises(bagio.BagError, match='has no joint state with that stamp'):
+        read_band_series(path, geom)
+    series = read_band_series(path, geom, skip_unpaired=True)
+    assert len(series.gli) == 3
+    assert series.stamp_ns[0] == t0 + 10_000_000

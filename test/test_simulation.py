@@ -1,0 +1,91 @@
+"""The paper's grid and the robustness rows in the core closed loop (no DDS, deterministic).
+
+The model is the paper's (K = 2000 from the ten shipped demonstrations). Each run is the
+planner's core (solve, executor, limiter) against the mock's core (servo, winding world),
+so these tests say what the method does; test_planner.py and test_pipeline.py show the same
+over DDS.
+"""
+import numpy as np
+import pytest
+
+from klwind_ros import bagio, model_file
+from klwind_ros.core.joints import RIGHT_ARM
+from klwind_ros.core.kinematics import BaxterKinematics
+from klwind_ros.core.klcontrol import quadratic_costs, solve
+from klwind_ros.core.scene import load_scene
+from klwind_ros.core.simulation import Disturbance, simulate
+from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
+
+from conftest import DEMOS, REPO
+
+SCALE = 0.5
+GEOM = load_scene(REPO / 'config' / 'scene.yaml')
+KIN = BaxterKinematics()
+
+
+def run(model_path, windings, hand_ref, disturbance=Disturbance(), weight_gli=2000.0,
+        observe_velocities=False):
+    m = model_file.load(model_path)
+    w_ref = m.levels['single' if windings == 1 else 'double']
+    q, g = quadratic_costs(m.state_hand_distance_m, m.state_gli, hand_ref, w_ref, 50.0,
+                           weight_gli)
+    policy = solve(m.hmm.transmat_, q, g, 1000, settle=150)
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    result = simulate(m.hmm, policy, GEOM, start, np.array(LEFT_HOLD),
+                      float(m.header['rate_hz']), 13.0, m.state_gli, 15,
+                      velocity_scale=SCALE, disturbance=disturbance, kin=KIN,
+                      observe_velocities=observe_velocities)
+    return result, w_ref, m.levels
+
+
+def assert_meets_targets(result, windings, w_ref, levels, hand_ref):
+    assert result.windings(levels) == windings
+    assert abs(result.gli[-1] - w_ref) <= 0.15
+    assert result.hand_rmse_m(hand_ref) <= 0.03
+    assert not result.events
+    limits = KIN.arm_limits('right')
+    assert limits.contains(result.commands).all()
+    step = np.abs(np.diff(result.commands, axis=0))
+    assert np.all(step <= limits.velocity * SCALE * 0.01 + 1e-12)
+
+
+def test_start_pose_is_the_demonstrations_start():
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    assert np.abs(start - np.array(START_RIGHT)).max() < 0.02       # tremor, quantisation
+    assert abs(KIN.hand_distance(START_RIGHT, LEFT_HOLD) - 0.291) < 1e-3
+
+
+@pytest.mark.parametrize('windings', [1, 2])
+@pytest.mark.parametrize('hand_ref', [0.20, 0.35, 0.45])
+def test_paper_grid(paper_model, windings, hand_ref):
+    result, w_ref, levels = run(paper_model, windings, hand_ref)
+    assert_meets_targets(result, windings, w_ref, levels, hand_ref)
+
+
+@pytest.mark.parametrize('windings,hand_ref,disturbance', [
+    (2, 0.30, Disturbance()),                                       # held-out H_ref
+    (2, 0.35, Disturbance(noise_rad=0.005, seed=3)),
+    (2, 0.35, Disturbance(latency_s=0.03)),
+    (2, 0.35, Disturbance(push_time_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))),
+], ids=['held-out H_ref', 'noise 5 mrad', 'latency 30 ms', 'push'])
+def test_robustness(paper_model, windings, hand_ref, disturbance):
+    result, w_ref, levels = run(paper_model, windings, hand_ref, disturbance)
+    assert_meets_targets(result, windings, w_ref, levels, hand_ref)
+
+
+def test_the_push_moves_the_arm(paper_model):
+    """The push is real: the arm leaves its path by about the push, then comes back."""
+    push = Disturbance(push_time_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))
+    pushed, _, _ = run(paper_model, 2, 0.35, push)
+    calm, _, _ = run(paper_model, 2, 0.35)
+    tick = 400
+    assert pushed.right[tick, 0] - calm.right[tick, 0] > 0.1
+    assert np.abs(pushed.right[-1] - calm.right[-1]).max() < 0.1
+
+
+def test_velocities_in_the_filter_pick_the_wrong_branch(paper_model):
+    """Why the executor filters on positions only (core.executor): with velocities the belief
+    leaves the branch the policy chose, and the hand distance misses H_ref = 0.35 m."""
+    with_v, _, _ = run(paper_model, 2, 0.35, observe_velocities=True)
+    without, _, _ = run(paper_model, 2, 0.35)
+    assert with_v.hand_rmse_m(0.35) > 2 * without.hand_rmse_m(0.35)
