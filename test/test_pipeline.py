@@ -15,7 +15,7 @@ def test_reduced_pipeline_end_to_end(tmp_path):
         capture_output=True, text=True, timeout=600, cwd=REPO)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     text = result.stdout
-    assert '| recorded_demo_00 | 10026 of 10026 | yes |' in text
+    assert '| demo_00 | 10026 of 10026 | yes |' in text
     row = next(line for line in text.splitlines() if line.startswith('| closed_loop_w2_H0.20'))
     cells = [c.strip() for c in row.strip('|').split('|')]
     assert cells[2] == '2 / 2'                                    # the winding count reached

@@ -195,17 +195,18 @@ def test_closed_loop_winds_the_intended_count(paper_model, nodes, windings, rclp
     from klwind_ros import model_file
     levels = model_file.load(paper_model).levels
     w_ref = levels['single' if windings == 1 else 'double']
-    gli, _ = closed_loop(nodes, paper_model, windings, 0.35)
+    gli, hand = closed_loop(nodes, paper_model, windings, 0.35)
     assert len(gli) > 500                             # the mock reported throughout
     assert round(gli[-1] - gli[0]) == windings
     assert abs(gli[-1] - w_ref) < 0.15
     assert np.max(gli) < w_ref + 0.3                  # it stops there, no extra winding
+    assert np.sqrt(np.mean((hand - 0.35) ** 2)) < 0.03
 
 
 @pytest.mark.parametrize('hand_ref', [0.20, 0.45])
 def test_closed_loop_hand_distance_within_3cm(paper_model, nodes, hand_ref, rclpy_context):
-    """Over DDS at the grid's short and long hand distances (0.35 m is in the core grid
-    test and the main job); the run starts at 0.29 m."""
+    """Over DDS at the grid's short and long hand distances (0.35 m is in the test above);
+    the run starts at 0.29 m."""
     gli, hand = closed_loop(nodes, paper_model, 2, hand_ref)
     assert np.sqrt(np.mean((hand - hand_ref) ** 2)) < 0.03
     assert round(gli[-1] - gli[0]) == 2
