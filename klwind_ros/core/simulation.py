@@ -29,8 +29,7 @@ SERVO_RATE_HZ = 1000.0
 class Disturbance:
     """What the loop is disturbed with.
 
-    noise_rad : std of Gaussian noise on the measured joint positions, rad (velocities get
-        the matching finite-difference noise).
+    noise_rad : std of Gaussian noise on the measured joint positions, rad.
     latency_s : commands reach the servo this much later, s (rounded to servo steps).
     push_time_s, push_rad : at push_time_s the arm's position jumps by push_rad (7,), rad.
     seed : RNG seed of the noise.
@@ -92,15 +91,13 @@ def simulate(hmm: SparseGaussianHMM, policy: KLPolicy, geom: SceneGeometry,
     names = limits.names
     state = world.update(*kin.gripper_poses(servo.q, left))
     out_t, out_gli, out_hand, out_q, out_cmd, events = [], [], [], [], [], []
-    noisy_prev = None
     for tick in range(ticks):
         if tick == push_tick:
             servo.displace(disturbance.push_rad)
-        measured = servo.q + rng.normal(0.0, disturbance.noise_rad, 7) \
+        # as mock_baxter: the noise is on the reported positions, not the velocities
+        measured = servo.q + rng.normal(0.0, disturbance.noise_rad, len(servo.q)) \
             if disturbance.noise_rad > 0 else servo.q.copy()
-        velocity = servo.velocity if noisy_prev is None or disturbance.noise_rad == 0 \
-            else servo.velocity + (measured - servo.q - noisy_prev) * rate_hz
-        noisy_prev = measured - servo.q
+        velocity = servo.velocity
         if limiter.last is None:
             limiter.start(measured)
         if executor.t < policy.horizon:
