@@ -38,7 +38,7 @@ from .core.kinematics import BaxterKinematics
 from .core.klcontrol import quadratic_costs, solve
 from .core.scene import rod_polyline, scene_from_dict
 from .nodeutil import ConfigError, declare, run
-from .winding_topics import BAND_TOPIC, polygon_points
+from .winding_topics import BAND_TOPIC, polygon_points, scene_markers
 
 INTERFACES = {
     'joint_state': '/robot/limb/right/joint_command',
@@ -47,6 +47,7 @@ INTERFACES = {
     'trajectory': '/joint_trajectory_controller/joint_trajectory',
 }
 POSITION_MODE = 1
+MARKER_RATE_HZ = 10.0
 HAND_MARGIN_M = 0.05
 
 
@@ -130,6 +131,10 @@ class Planner(Node):
         self._pub_gli = self.create_publisher(Float64, '/klwind/planner/gli', 10)
         self._pub_gli_source = self.create_publisher(String, '/klwind/planner/gli_source', 10)
         self._pub_hand = self.create_publisher(Float64, '/klwind/planner/hand_distance', 10)
+        from visualization_msgs.msg import MarkerArray
+        self._pub_markers = self.create_publisher(MarkerArray, '/klwind/planner/markers', 10)
+        self._marker_every = max(int(round(self.rate_hz / MARKER_RATE_HZ)), 1)
+        self._ticks = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.create_timer(1.0 / self.rate_hz, self._on_control_tick)
@@ -222,7 +227,11 @@ class Planner(Node):
         if self._band is None or len(self._band) < 3:
             return None
         pose, = self.kin.frame_poses(['right_gripper'], right=right)
-        return gli_of(self._band, rod_polyline(pose, self.geom), closed_a=True)
+        rod = rod_polyline(pose, self.geom)
+        if self._ticks % self._marker_every == 0:
+            self._pub_markers.publish(scene_markers(self._band, rod,
+                                                    self.get_clock().now().to_msg()))
+        return gli_of(self._band, rod, closed_a=True)
 
     # control ------------------------------------------------------------------------------
     def _on_control_tick(self) -> None:
@@ -241,6 +250,7 @@ class Planner(Node):
         if velocity is None:
             velocity = np.zeros(7)
         measured = self._measured_gli(right)
+        self._ticks += 1
         if self.limiter.last is None:
             self.limiter.start(right)
         if self.latent.t < self.policy.horizon:

@@ -32,8 +32,10 @@ node = rclpy.create_node('joint_command_listener')
 got = []
 node.create_subscription(JointCommand, '/robot/limb/right/joint_command', got.append,
                          QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-print('listening', flush=True)
 end = time.monotonic() + 60
+while node.count_publishers('/robot/limb/right/joint_command') == 0 and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print('matched', flush=True)
 while len(got) < 30 and time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)
 for m in got:
@@ -82,6 +84,10 @@ def test_baxter_interface_publishes_position_mode_joint_commands(built, tmp_path
     right = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
     left = bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0]
     try:
+        # joint states only once the listener has the planner's publisher: the first command
+        # it then receives is the planner's first
+        assert listener.stdout.readline().strip() == 'matched'
+        time.sleep(0.5)
         end = time.monotonic() + 60
         while listener.poll() is None and time.monotonic() < end:
             pub.publish(JointState(name=list(RIGHT_ARM + LEFT_ARM),

@@ -106,9 +106,14 @@ def test_holds_when_commands_stop(servo_run):
     target[2] = 2.5                                   # e0: 3.3 s away at 0.75 rad/s
     client.spin_for(0.5, (RIGHT_ARM, target))
     client.main.clear()
-    client.spin_for(1.5)                              # no commands
+    deadline = time.monotonic() + 15                  # no commands, 1.5 s of joint states
+    while time.monotonic() < deadline:                # (a loaded host delivers them late)
+        client.spin_for(0.1)
+        if client.main and client.main[-1][0] - client.main[0][0] > 1.5:
+            break
     t, q, _ = client.right()
     late = t > t[0] + 0.6                             # well after the 0.3 s timeout
+    assert late.sum() > 10
     assert np.ptp(q[late, 2]) < 1e-9
     assert q[-1, 2] < 1.5
     assert 'holding position' in mock.output

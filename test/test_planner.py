@@ -161,7 +161,8 @@ def test_other_command_interfaces(small_models, nodes, interface, module, kind, 
 
 def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
     """mock_baxter (servo, winding world) + planner; the GLI and hand distance the mock
-    reports, from the planner's first command (as the main job measures)."""
+    reports, from the planner's first command (as the main job measures), and the planner's
+    marker messages."""
     import rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
@@ -176,6 +177,10 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
                              lambda m: commanded and hand.append(m.data), 100)
     node.create_subscription(JointState, '/robot/limb/right/joint_command',
                              lambda m: commanded.append(1), 100)
+    from visualization_msgs.msg import MarkerArray
+    markers = []
+    node.create_subscription(MarkerArray, '/klwind/planner/markers',
+                             lambda m: markers.append(m), 100)
     try:
         nodes('planner', {'model': str(model), 'windings': windings, 'H_ref': hand_ref})
         deadline = time.monotonic() + 60
@@ -187,7 +192,7 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
         node.destroy_node()
-    return np.array(gli), np.array(hand)
+    return np.array(gli), np.array(hand), markers
 
 
 @pytest.mark.parametrize('windings', [1, 2])
@@ -195,19 +200,24 @@ def test_closed_loop_winds_the_intended_count(paper_model, nodes, windings, rclp
     from klwind_ros import model_file
     levels = model_file.load(paper_model).levels
     w_ref = levels['single' if windings == 1 else 'double']
-    gli, hand = closed_loop(nodes, paper_model, windings, 0.35)
+    gli, hand, markers = closed_loop(nodes, paper_model, windings, 0.35)
     assert len(gli) > 500                             # the mock reported throughout
     assert round(gli[-1] - gli[0]) == windings
     assert abs(gli[-1] - w_ref) < 0.15
     assert np.max(gli) < w_ref + 0.3                  # it stops there, no extra winding
     assert np.sqrt(np.mean((hand - 0.35) ** 2)) < 0.03
+    # the planner's band and object markers (10 Hz): a closed band, a 7-segment object
+    assert len(markers) > 50
+    band, rod = markers[-1].markers
+    assert len(band.points) >= 4 and band.points[0] == band.points[-1]
+    assert len(rod.points) == 8
 
 
 @pytest.mark.parametrize('hand_ref', [0.20, 0.45])
 def test_closed_loop_hand_distance_within_3cm(paper_model, nodes, hand_ref, rclpy_context):
     """Over DDS at the grid's short and long hand distances (0.35 m is in the test above);
     the run starts at 0.29 m."""
-    gli, hand = closed_loop(nodes, paper_model, 2, hand_ref)
+    gli, hand, _ = closed_loop(nodes, paper_model, 2, hand_ref)
     assert np.sqrt(np.mean((hand - hand_ref) ** 2)) < 0.03
     assert round(gli[-1] - gli[0]) == 2
 
