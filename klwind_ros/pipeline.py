@@ -242,14 +242,16 @@ def evaluate_case(bag: Path, name: str, windings: int, hand_ref: float, model_pa
                   geom, kin) -> dict:
     """The closed-loop measures of one case, from its bag, from the planner's first command."""
     from . import model_file
-    levels = model_file.load(model_path).levels
+    from .core.simulation import windings_at
+    model = model_file.load(model_path)
+    levels = model.levels
     w_ref = levels['single' if windings == 1 else 'double']
     commands = list(bagio.iter_messages(bag, ['/robot/limb/right/joint_command']))
     if not commands:
         raise RuntimeError(f'{bag}: the planner published no command')
     # The planner's tick 0: from its step counter (it publishes t + 1 after the command of
     # tick t), since the recorder may match the command topic a few messages late.
-    rate_hz = float(model_file.load(model_path).header['rate_hz'])
+    rate_hz = float(model.header['rate_hz'])
     steps = list(bagio.iter_messages(bag, [STEP_TOPIC]))
     first = commands[0].log_time_ns
     if steps:
@@ -274,9 +276,7 @@ def evaluate_case(bag: Path, name: str, windings: int, hand_ref: float, model_pa
     limits = kin.arm_limits('right')
     step = limits.velocity * VELOCITY_SCALE / rate_hz
     clamped = int(np.any(np.abs(np.diff(cmd, axis=0)) >= step * (1 - 1e-6), axis=1).sum())
-    # the nearest of the model's measured levels: hooked (0), single (1), double (2)
-    windings_reached = int(np.argmin([abs(gli[-1] - levels[n])
-                                      for n in ('hooked', 'single', 'double')]))
+    windings_reached = windings_at(gli[-1], levels)
     rmse = float(np.sqrt(np.mean((hand - hand_ref) ** 2)))
     short = [f'{windings_reached} windings'] if windings_reached != windings else []
     if abs(gli[-1] - w_ref) > TARGETS['gli_error']:

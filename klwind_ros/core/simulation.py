@@ -42,6 +42,13 @@ class Disturbance:
     seed: int = 0
 
 
+def windings_at(gli: float, levels: dict) -> int:
+    """Windings a GLI stands for: 0, 1 or 2, whichever of the model's measured levels
+    (``levels['hooked']``, ``['single']``, ``['double']``) is nearest."""
+    names = ('hooked', 'single', 'double')
+    return int(np.argmin([abs(gli - levels[n]) for n in names]))
+
+
 @dataclass
 class Run:
     """One closed-loop run, sampled each control tick: t_s (N,), gli (N,), hand_m (N,),
@@ -56,9 +63,8 @@ class Run:
     clamped: int = 0
 
     def windings(self, levels: dict) -> int:
-        """Windings reached at the end: the nearest of the hooked/single/double levels."""
-        names = ['hooked', 'single', 'double']
-        return int(np.argmin([abs(self.gli[-1] - levels[n]) for n in names]))
+        """Windings reached at the end (see :func:`windings_at`)."""
+        return windings_at(self.gli[-1], levels)
 
     def hand_rmse_m(self, hand_ref_m: float) -> float:
         return float(np.sqrt(np.mean((self.hand_m - hand_ref_m) ** 2)))
