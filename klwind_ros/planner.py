@@ -223,15 +223,14 @@ class Planner(Node):
     def _on_band(self, msg) -> None:
         self._band = polygon_points(msg)
 
-    def _measured_gli(self, right: np.ndarray) -> float | None:
+    def _measured_gli(self, right: np.ndarray) -> tuple[float | None, np.ndarray | None]:
+        """GLI of the measured band and the object at ``right``, and the object polyline;
+        (None, None) without a band polygon."""
         if self._band is None or len(self._band) < 3:
-            return None
+            return None, None
         pose, = self.kin.frame_poses(['right_gripper'], right=right)
         rod = rod_polyline(pose, self.geom)
-        if self._ticks % self._marker_every == 0:
-            self._pub_markers.publish(scene_markers(self._band, rod,
-                                                    self.get_clock().now().to_msg()))
-        return gli_of(self._band, rod, closed_a=True)
+        return gli_of(self._band, rod, closed_a=True), rod
 
     # control ------------------------------------------------------------------------------
     def _on_control_tick(self) -> None:
@@ -249,7 +248,10 @@ class Planner(Node):
         velocity = self.merger.velocities(RIGHT_ARM)
         if velocity is None:
             velocity = np.zeros(7)
-        measured = self._measured_gli(right)
+        measured, rod = self._measured_gli(right)
+        if rod is not None and self._ticks % self._marker_every == 0:
+            self._pub_markers.publish(scene_markers(self._band, rod,
+                                                    self.get_clock().now().to_msg()))
         self._ticks += 1
         if self.limiter.last is None:
             self.limiter.start(right)

@@ -50,18 +50,24 @@ class Client:
         return t, q, np.array([m[3][idx] for m in self.main])
 
 
-@pytest.fixture
-def servo_run(nodes, rclpy_context):
+def start_mock(nodes, params):
+    """mock_baxter in servo mode at 200 Hz from NEUTRAL_ARM (plus ``params``) and a client
+    that has heard its joint states."""
     mock = nodes('mock_baxter', {'mode': 'servo', 'publish_rate_hz': 200.0,
-                                 'initial_right': list(NEUTRAL_ARM),
-                                 'velocity_scale': SCALE, 'time_constant_s': 0.05,
-                                 'command_timeout_s': 0.3})
+                                 'initial_right': list(NEUTRAL_ARM), **params})
     assert mock.wait_for_output('servo mode')
     client = Client()
     deadline = time.monotonic() + 20
     while not client.main and time.monotonic() < deadline:
         client.spin_for(0.1)
     assert client.main, 'no joint states from the mock'
+    return mock, client
+
+
+@pytest.fixture
+def servo_run(nodes, rclpy_context):
+    mock, client = start_mock(nodes, {'velocity_scale': SCALE, 'time_constant_s': 0.05,
+                                      'command_timeout_s': 0.3})
     yield mock, client
     client.node.destroy_node()
 
@@ -125,25 +131,12 @@ def test_malformed_commands_are_rejected(servo_run):
     assert mock.wait_for_output('command rejected', 5)
 
 
-def _start(nodes, params):
-    mock = nodes('mock_baxter', {'mode': 'servo', 'publish_rate_hz': 200.0,
-                                 'initial_right': list(NEUTRAL_ARM), 'winding': False,
-                                 **params})
-    assert mock.wait_for_output('servo mode')
-    client = Client()
-    deadline = time.monotonic() + 20
-    while not client.main and time.monotonic() < deadline:
-        client.spin_for(0.1)
-    assert client.main, 'no joint states from the mock'
-    return mock, client
-
-
 def test_disturbances_noise_and_push(nodes, rclpy_context):
     """position_noise_rad adds noise of that size to the published positions; push_rad moves
     the arm push_at_s after the first command, and the servo pulls it back to the command."""
     push = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
-    mock, client = _start(nodes, {'position_noise_rad': 0.004, 'push_at_s': 1.0,
-                                  'push_rad': push})
+    mock, client = start_mock(nodes, {'winding': False, 'position_noise_rad': 0.004,
+                                      'push_at_s': 1.0, 'push_rad': push})
     try:
         client.main.clear()
         client.spin_for(0.9, (RIGHT_ARM, NEUTRAL_ARM))
@@ -164,7 +157,7 @@ def test_disturbances_noise_and_push(nodes, rclpy_context):
 
 def test_disturbance_command_latency(nodes, rclpy_context):
     """command_latency_s: the arm starts to move that much after the command is sent."""
-    mock, client = _start(nodes, {'command_latency_s': 0.3})
+    mock, client = start_mock(nodes, {'winding': False, 'command_latency_s': 0.3})
     try:
         target = np.array(NEUTRAL_ARM) + [0.3, 0, 0, 0, 0, 0, 0]
         client.main.clear()
