@@ -16,9 +16,12 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
-    ],
+        # the shipped demonstrations: the default model is trained from them
+        ('share/' + package_name + '/bags', ['bags/demos.json', 'bags/README.md']),
+    ] + [('share/' + package_name + '/' + d, glob(d + '/*'))
+         for d in sorted(glob('bags/demo_*'))],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'pin', 'example-robot-data',
-                      'mcap', 'rosbags', 'matplotlib'],
+                      'mcap', 'rosbags', 'matplotlib', 'mujoco'],
     extras_require={'test': ['pytest', 'mcap-ros2-support']},
     zip_safe=True,
     maintainer='klwind_ros developers',

@@ -16,15 +16,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-import numpy as np  # noqa: E402
-
-from klwind_ros import bagio, model_file  # noqa: E402
-from klwind_ros.core.joints import RIGHT_ARM  # noqa: E402
-from klwind_ros.core.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.klcontrol import quadratic_costs, solve  # noqa: E402
-from klwind_ros.core.scene import load_scene  # noqa: E402
-from klwind_ros.core.simulation import simulate  # noqa: E402
-from klwind_ros.core.teacher import LEFT_HOLD  # noqa: E402
+from klwind_ros.core.control.config import PlannerConfig  # noqa: E402
+from klwind_ros.core.robot.joints import RIGHT_ARM  # noqa: E402
+from klwind_ros.core.simulation import run_model  # noqa: E402
+from klwind_ros.data import bagio, model_file  # noqa: E402
 
 
 def main() -> int:
@@ -33,28 +28,21 @@ def main() -> int:
     parser.add_argument('--seconds', type=float, default=13.0)
     args = parser.parse_args()
     m = model_file.load(args.model)
-    geom = load_scene(REPO / 'config' / 'scene.yaml')
-    kin = BaxterKinematics()
     start = bagio.read_joint_states(REPO / 'bags' / 'demo_00', RIGHT_ARM).position[0]
-    rate = float(m.header['rate_hz'])
-    print(f'model {args.model}: K = {m.n_states}, {m.hmm.transmat_.nnz} transitions')
+    print(f'model {args.model}: K = {m.n_states}, {m.hmm.transmat_.nnz} transitions; '
+          f'planner defaults {PlannerConfig()}')
     print('| case | windings | abs(w_T - w_ref) | RMSE (cm) | solve (s) | run (s) | '
           'simulated / wall |')
     print('|---|---|---|---|---|---|---|')
     for windings in (1, 2):
         for hand_ref in (0.20, 0.35, 0.45):
-            w_ref = m.levels['single' if windings == 1 else 'double']
-            q, g = quadratic_costs(m.state_hand_distance_m, m.state_gli, hand_ref, w_ref,
-                                   50.0, 2000.0)
             t0 = time.perf_counter()
-            policy = solve(m.hmm.transmat_, q, g, 1000, settle=150)
-            t1 = time.perf_counter()
-            run = simulate(m.hmm, policy, geom, start, np.array(LEFT_HOLD), rate,
-                           args.seconds, m.state_gli, 15, kin=kin)
-            t2 = time.perf_counter()
+            run, c = run_model(m, PlannerConfig(windings=windings, H_ref=hand_ref),
+                               args.seconds, start_right=start)
+            wall = time.perf_counter() - t0 - c.solve_seconds_
             print(f'| {windings}:{hand_ref:.2f} | {run.windings(m.levels)} | '
-                  f'{abs(run.gli[-1] - w_ref):.3f} | {100 * run.hand_rmse_m(hand_ref):.1f} | '
-                  f'{t1 - t0:.2f} | {t2 - t1:.2f} | {args.seconds / (t2 - t1):.1f} |',
+                  f'{abs(run.gli[-1] - c.w_ref_):.3f} | {100 * run.hand_rmse_m(hand_ref):.1f} | '
+                  f'{c.solve_seconds_:.2f} | {wall:.2f} | {args.seconds / wall:.1f} |',
                   flush=True)
     return 0
 

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from klwind_ros.core.gli import gli  # noqa: E402
+from klwind_ros.core.band.gli import gli  # noqa: E402
 
 
 def gli_loop(curve_a: np.ndarray, curve_b: np.ndarray) -> float:

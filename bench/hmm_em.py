@@ -23,9 +23,9 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-from klwind_ros import bagio  # noqa: E402
-from klwind_ros.core.hmm_init import init_from_sequences  # noqa: E402
-from klwind_ros.core.joints import RIGHT_ARM  # noqa: E402
+from klwind_ros.core.learning.hmm_init import init_from_sequences  # noqa: E402
+from klwind_ros.core.robot.joints import RIGHT_ARM  # noqa: E402
+from klwind_ros.data import bagio  # noqa: E402
 
 
 def load(step: int):

@@ -2,9 +2,9 @@
 
   .venv/bin/python bench/planner_timing.py MODEL.npz [--seconds 10]
 
-1. Backward pass: klcontrol.solve at the model's K and T = 1000 (best of 3).
-2. Control tick: LatentExecutor.update + command + CommandLimiter, the planner's work per tick,
-   on 1000 observations of a demonstration (percentiles).
+1. Backward pass: Controller.retarget (the solve) with the planner's defaults (best of 3).
+2. Control tick: Controller.tick (check, belief filter, command, limiter), the planner's work
+   per tick, on 1000 observations of a demonstration (percentiles).
 3. Jitter: mock_baxter (servo) and the planner node run for ``--seconds`` in their own
    processes; the intervals between the planner's commands as received by a subscriber in
    this process (100 Hz nominal; DDS delivery included).
@@ -22,11 +22,10 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-from klwind_ros import bagio, model_file  # noqa: E402
-from klwind_ros.core.executor import CommandLimiter, LatentExecutor  # noqa: E402
-from klwind_ros.core.joints import RIGHT_ARM  # noqa: E402
-from klwind_ros.core.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.klcontrol import quadratic_costs, solve  # noqa: E402
+from klwind_ros.core.control.config import PlannerConfig  # noqa: E402
+from klwind_ros.core.control.controller import Controller  # noqa: E402
+from klwind_ros.core.robot.joints import RIGHT_ARM  # noqa: E402
+from klwind_ros.data import bagio, model_file  # noqa: E402
 
 
 def main() -> int:
@@ -36,32 +35,28 @@ def main() -> int:
     args = parser.parse_args()
     model = model_file.load(args.model)
     k, nnz = model.n_states, model.hmm.transmat_.nnz
-    q, g = quadratic_costs(model.state_hand_distance_m, model.state_gli, 0.35,
-                           model.levels['double'], 50.0, 200.0)
-    solve_s = min(_timed(lambda: solve(model.hmm.transmat_, q, g, 1000)) for _ in range(3))
-    policy = solve(model.hmm.transmat_, q, g, 1000)
+    config = PlannerConfig(windings=2, H_ref=0.35)          # the planner's defaults
+    controller = Controller(model, config)
+    solve_s = min(_timed(lambda: controller.retarget(config)) for _ in range(3))
 
     demo = bagio.read_joint_states(REPO / 'bags' / 'demo_00', RIGHT_ARM)
     obs = np.hstack([demo.position, demo.velocity])[::10][:1000]
-    ex = LatentExecutor(model.hmm, policy, 15, model.state_gli, 0.1)
-    limiter = CommandLimiter(BaxterKinematics().arm_limits('right'), 0.5, 0.01)
-    limiter.start(obs[0, :7])
     ticks = []
     for y in obs:
         t0 = time.perf_counter()
-        ex.update(y, 2.0)
-        limiter(ex.command())
+        controller.tick(y[:7], y[7:], 2.0)
         ticks.append(time.perf_counter() - t0)
     ticks = np.array(ticks[1:]) * 1e3
     p50, p99, worst = np.percentile(ticks, 50), np.percentile(ticks, 99), ticks.max()
 
     intervals = _jitter(args.model, args.seconds)
-    print(f'planner timing, K = {k}, {nnz} transitions, T = 1000, {os.cpu_count()} cores')
+    print(f'planner timing, K = {k}, {nnz} transitions, T = {config.horizon}, settle '
+          f'{config.settle_ticks}, {os.cpu_count()} cores')
     print('| measure | value | target |')
     print('|---|---|---|')
-    print(f'| backward pass (K = {k}, T = 1000) | {solve_s:.3f} s | <= 1 s |')
-    print(f'| control tick p50 / p99 / max | {p50:.2f} / {p99:.2f} / {worst:.2f} ms '
-          '| p99 <= 2 ms |')
+    print(f'| backward pass (K = {k}, T = {config.horizon}) | {solve_s:.3f} s | <= 1 s |')
+    print(f'| control tick (Controller.tick) p50 / p99 / max | {p50:.2f} / {p99:.2f} / '
+          f'{worst:.2f} ms | p99 <= 2 ms |')
     if len(intervals):
         iv = intervals * 1e3
         print(f'| command interval at 100 Hz over {args.seconds:g} s: mean / std / p1 / p99 / '
@@ -78,7 +73,8 @@ def _timed(fn) -> float:
 
 def _jitter(model: Path, seconds: float) -> np.ndarray:
     import tempfile
-    from klwind_ros.processes import node_env, start_node
+
+    from klwind_ros.job.processes import node_env, start_node
     env = node_env(None, Path(tempfile.mkdtemp(prefix='klwind_bench_log_')))
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     import rclpy

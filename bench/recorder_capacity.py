@@ -23,8 +23,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from klwind_ros import bagio  # noqa: E402
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES  # noqa: E402
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES  # noqa: E402
+from klwind_ros.data import bagio  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:

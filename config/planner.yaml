@@ -1,21 +1,25 @@
 # Parameters of the planner (ros2 run klwind_ros planner --ros-args --params-file ...).
-# The defaults of the node; docs/results.md has the figures they give on the mock Baxter.
+# The settings (all but the first and the last five) are klwind_ros.core.control.config's
+# PlannerConfig: its defaults, checked by test/test_controller.py. All of them can be changed
+# at run time (the policy is solved again); model, the interface and the topics cannot.
+# docs/results.md has the figures these defaults give on the mock Baxter.
 planner:
   ros__parameters:
     model: model.npz                 # the trainer's output
     windings: 0                      # 1 or 2: w_ref from the model's measured levels; 0: w_ref
     w_ref: 2.9                       # target GLI at the end of the horizon
     H_ref: 0.35                      # m, target hand distance
-    horizon: 1000                    # ticks at the model rate (paper: T = 1000)
+    horizon: 1000                    # ticks at the model rate (paper: T = 1000; 100 Hz: 10 s)
     weight_hand: 50.0                # running cost weight on (H_ref - H)^2, per m^2
     weight_gli: 2000.0               # terminal cost weight on (w_ref - w)^2
     settle_ticks: 150                # reach w_ref this many ticks before the end and hold it
     lookahead: 15                    # ticks: command the expected pose this far ahead
+    gli_feedback: true               # filter the belief with the measured GLI
     gli_sigma: 0.1                   # trust in the measured GLI (std of its likelihood)
-    observe_velocities: false        # filter with joint positions only (see core.executor)
+    observe_velocities: false        # filter with joint positions only (see core.control.executor)
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
     stale_timeout_s: 0.2             # s, no command while joint states are older
     command_interface: joint_state   # joint_state | baxter | float64_array | trajectory
     command_topic: ''                # default per interface
     joint_states_topic: /robot/joint_states
-    band_topic: /klwind/band
+    band_topic: klwind/band          # relative: moves with the node's namespace

@@ -17,3 +17,30 @@ scene:
   end_clearance_m: 0.01       # the band leaves the rod this far past its free end
   middle_offset_m: [-0.03, 0.0, -0.03]   # middle vertex shift toward the robot body
   rest_length_m: 0.12         # band slack when the hands are closer than this
+
+# The physics world (klwind_ros.core.band.physics, mock_baxter world:=physics): a MuJoCo band.
+# Settings that held one and two windings through hand-distance changes
+# (../shared/docs/physics-band.md); docs/physics_world.md has what this world measured.
+physics:
+  nodes: 48                   # band vertices (48 at 1 ms: about 10 times real time)
+  timestep_s: 0.001
+  band_radius_m: 0.002
+  band_mass_kg: 0.02
+  band_ea_n: 1.75             # axial stiffness E*A, N: the tension at 100 % strain
+  edge_damping: 0.05
+  friction: 0.8
+  peg_radius_m: 0.005         # the left tool: a peg with two flanges
+  peg_half_length_m: 0.015
+  peg_offset_m: 0.03          # the peg beyond the left fingertips, along their axis
+  peg_axis: [0.857, 0.516, 0.0]   # in the left gripper frame: horizontal as the tool is held
+  flange_radius_m: 0.02
+  flange_half_thickness_m: 0.002
+  object_shape: rod           # rod | stick (box section) | headed (a box head on the free end)
+  head_size_m: [0.04, 0.06, 0.03]
+  body_mass_kg: 0.2           # object and tool
+  slack_tension_n: 0.1        # events: slack below this tension
+  contact_loss_s: 0.2         # ... no contact with object or tool for this long
+  slip_m: 0.02                # ... the contact on the object moved this far along it
+  weld_error_m: 0.01          # ... object or tool pushed this far off its gripper (collision)
+  weld_error_rad: 0.15
+  wind_pitch_m: 0.008         # turns of a wound start, this far apart

@@ -10,8 +10,8 @@ import sys
 
 import numpy as np
 
-from . import bagio
-from .core.joints import RIGHT_ARM
+from .core.robot.joints import RIGHT_ARM
+from .data import bagio
 
 
 def _summary(paths) -> None:

@@ -23,13 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bagio
-from .bagio import BAND_TOPIC
-from .core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-from .core.scene import load_scene
-from .core.teacher import Demonstration, generate_set
-from .nodeutil import config_path
-from .processes import node_env, record_replay
+from .core.band.levels import series_levels
+from .core.band.scene import load_scene
+from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
+from .core.synthetic.teacher import Demonstration, generate_set
+from .data import bagio
+from .data.bagio import BAND_TOPIC
+from .data.config import config_path
+from .job.processes import node_env, record_replay
 
 #: Start of demonstration k: 2027-01-15 (an arbitrary fixed time) + 100 s * k.
 EPOCH_NS = 1_800_000_000 * 1_000_000_000
@@ -65,16 +66,77 @@ def write_source(demo: Demonstration, path: Path, start_ns: int) -> Path:
 
 
 def levels(demo: Demonstration) -> dict:
-    """GLI when hooked, after the first and after the second winding (from the pauses)."""
-    p = demo.params
-    t_pause = p['start_hold_s'] + p['approach_s'] + p['turn1_s'] + 0.5 * p['pause_s']
-    i_pause = int(np.searchsorted(demo.t_s, t_pause))
-    return {'hooked': float(demo.gli[0]), 'single': float(demo.gli[i_pause]),
-            'double': float(demo.gli[-1])}
+    """GLI when hooked, after the first and after the second winding (the one rule of
+    :mod:`klwind_ros.core.band.levels`)."""
+    return series_levels(demo.t_s, demo.gli)
 
 
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Path | None = None,
+             force: bool = False, domain_id: int | None = None, command: str = '') -> dict:
+    """Teach ``count`` demonstrations from ``seed`` (only ``indices`` if given), record them
+    through mock_baxter and the recorder into ``out/demo_<k>/`` and write
+    ``out/demos.json``; returns the manifest. Raises FileExistsError for an existing
+    demonstration (unless ``force``) and RuntimeError when a recording differs."""
+    geom = load_scene(scene or config_path('scene.yaml'))
+    indices = list(range(count)) if indices is None else list(indices)
+    if any(not 0 <= j < count for j in indices):
+        raise ValueError(f'--only {indices}: not all in 0..{count - 1}')
+    names = [f'demo_{k:02d}' for k in indices]
+    existing = [n for n in names if (out / n).exists()]
+    if existing and not force:
+        raise FileExistsError(f'{out / existing[0]}: exists already (use --force to replace)')
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+
+    def progress(demo, problems):
+        verdict = 'ok' if not problems else 'redone: ' + '; '.join(problems)
+        print(f'  seed {demo.seed}: {demo.t_s[-1]:.1f} s, GLI {demo.gli[0]:.2f} -> '
+              f'{demo.gli[-1]:.2f}, hand distance {demo.hand_distance_m.min():.2f}-'
+              f'{demo.hand_distance_m.max():.2f} m: {verdict}', flush=True)
+
+    print(f'[1/2] teaching {count} demonstrations from seed {seed}')
+    demos = generate_set(count, geom, seed, progress=progress, indices=indices)
+    print(f'[2/2] recording them through mock_baxter -> recorder into {out}/')
+    env = node_env(domain_id)
+    manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK,
+                'command': command, 'demos': []}
+    with tempfile.TemporaryDirectory(prefix='klwind_demos_') as tmp:
+        tmp = Path(tmp)
+        env.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
+        for k, name, demo in zip(indices, names, demos):
+            source = write_source(demo, tmp / f'{name}_source', EPOCH_NS + k * 100_000_000_000)
+            staged = record_replay(source, tmp, name, env, timeout_s=120,
+                                   recorder_params=RECORDER, mock_params=MOCK)
+            series = bagio.read_joint_states(staged, RIGHT_ARM)
+            if not np.array_equal(series.position, demo.right):
+                raise RuntimeError(f'{name}: the recording differs from the demonstration')
+            if force and (out / name).exists():
+                shutil.rmtree(out / name)
+            shutil.move(str(staged), str(out / name))
+            mcap = next((out / name).glob('*.mcap'))
+            entry = {'name': name, 'seed': demo.seed, 'params': demo.params,
+                     'gli_levels': levels(demo),
+                     'hand_distance_m': [float(demo.hand_distance_m.min()),
+                                         float(demo.hand_distance_m.max())],
+                     'samples': int(len(demo.t_s)), 'mcap_sha256': sha256(mcap),
+                     'mcap_bytes': mcap.stat().st_size}
+            manifest['demos'].append(entry)
+            lv = entry['gli_levels']
+            print(f'  {name}: {entry["samples"]} samples, GLI levels {lv["hooked"]:.2f} / '
+                  f'{lv["single"]:.2f} / {lv["double"]:.2f}, {entry["mcap_bytes"] / 1e6:.2f} MB',
+                  flush=True)
+    out_json = out / 'demos.json'
+    tmp_json = out_json.with_suffix('.json.tmp')
+    tmp_json.write_text(json.dumps(manifest, indent=1) + '\n')
+    tmp_json.replace(out_json)
+    total = sum(d['mcap_bytes'] for d in manifest['demos'])
+    print(f'{len(demos)} demonstrations, {total / 1e6:.1f} MB, in {time.monotonic() - t0:.0f} s; '
+          f'manifest {out_json}')
+    return manifest
 
 
 def main(argv=None) -> int:
@@ -91,65 +153,13 @@ def main(argv=None) -> int:
     parser.add_argument('--force', action='store_true', help='replace existing demo bags')
     parser.add_argument('--domain-id', type=int, help='ROS domain (default: a private one)')
     args = parser.parse_args(argv)
-    geom = load_scene(args.scene or config_path('scene.yaml'))
-    indices = list(range(args.count)) if args.only is None else args.only
-    if any(not 0 <= j < args.count for j in indices):
-        print(f'error: --only {args.only}: not all in 0..{args.count - 1}', file=sys.stderr)
+    try:
+        make_set(args.out, args.count, args.seed, args.only, args.scene, args.force,
+                 args.domain_id,
+                 'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv))
+    except (ValueError, FileExistsError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
         return 2
-    names = [f'demo_{k:02d}' for k in indices]
-    existing = [n for n in names if (args.out / n).exists()]
-    if existing and not args.force:
-        print(f'error: {args.out / existing[0]}: exists already (use --force to replace)',
-              file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    t0 = time.monotonic()
-
-    def progress(demo, problems):
-        verdict = 'ok' if not problems else 'redone: ' + '; '.join(problems)
-        print(f'  seed {demo.seed}: {demo.t_s[-1]:.1f} s, GLI {demo.gli[0]:.2f} -> '
-              f'{demo.gli[-1]:.2f}, hand distance {demo.hand_distance_m.min():.2f}-'
-              f'{demo.hand_distance_m.max():.2f} m: {verdict}', flush=True)
-
-    print(f'[1/2] teaching {args.count} demonstrations from seed {args.seed}')
-    demos = generate_set(args.count, geom, args.seed, progress=progress, indices=indices)
-    print(f'[2/2] recording them through mock_baxter -> recorder into {args.out}/')
-    env = node_env(args.domain_id)
-    manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK,
-                'command': 'python -m klwind_ros.demos ' + ' '.join(argv or sys.argv[1:]),
-                'demos': []}
-    with tempfile.TemporaryDirectory(prefix='klwind_demos_') as tmp:
-        tmp = Path(tmp)
-        env.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
-        for k, name, demo in zip(indices, names, demos):
-            source = write_source(demo, tmp / f'{name}_source', EPOCH_NS + k * 100_000_000_000)
-            staged = record_replay(source, tmp, name, env, timeout_s=120,
-                                   recorder_params=RECORDER, mock_params=MOCK)
-            series = bagio.read_joint_states(staged, RIGHT_ARM)
-            if not np.array_equal(series.position, demo.right):
-                raise RuntimeError(f'{name}: the recording differs from the demonstration')
-            if args.force and (args.out / name).exists():
-                shutil.rmtree(args.out / name)
-            shutil.move(str(staged), str(args.out / name))
-            mcap = next((args.out / name).glob('*.mcap'))
-            entry = {'name': name, 'seed': demo.seed, 'params': demo.params,
-                     'gli_levels': levels(demo),
-                     'hand_distance_m': [float(demo.hand_distance_m.min()),
-                                         float(demo.hand_distance_m.max())],
-                     'samples': int(len(demo.t_s)), 'mcap_sha256': sha256(mcap),
-                     'mcap_bytes': mcap.stat().st_size}
-            manifest['demos'].append(entry)
-            lv = entry['gli_levels']
-            print(f'  {name}: {entry["samples"]} samples, GLI levels {lv["hooked"]:.2f} / '
-                  f'{lv["single"]:.2f} / {lv["double"]:.2f}, {entry["mcap_bytes"] / 1e6:.2f} MB',
-                  flush=True)
-    out_json = args.out / 'demos.json'
-    tmp_json = out_json.with_suffix('.json.tmp')
-    tmp_json.write_text(json.dumps(manifest, indent=1) + '\n')
-    tmp_json.replace(out_json)
-    total = sum(d['mcap_bytes'] for d in manifest['demos'])
-    print(f'{len(demos)} demonstrations, {total / 1e6:.1f} MB, in {time.monotonic() - t0:.0f} s; '
-          f'manifest {out_json}')
     return 0
 
 

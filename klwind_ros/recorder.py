@@ -29,8 +29,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from . import bagio
-from .nodeutil import ConfigError, StopNode, declare, run
+from .data import bagio
+from .ros.nodeutil import ConfigError, StopNode, declare, run
 
 QOS_MODES = ('auto', 'reliable', 'best_effort')
 LOG_TIMES = ('receive', 'header')
@@ -92,7 +92,8 @@ class Recorder(Node):
         self.wait_for_all_topics = declare(self, 'wait_for_all_topics', False,
                                            'Subscribe only once every topic has a publisher, '
                                            'and add them to the bag in the order given.')
-        recording = declare(self, 'recording', True, 'Whether to record now (set to start/stop).')
+        recording = declare(self, 'recording', True, 'Whether to record now (set to start/stop).',
+                            read_only=False)
         self.topics = [joint_topic] + [t for t in extra if t and t != joint_topic]
         if self.output_dir.exists() and not self.output_dir.is_dir():
             raise ConfigError(f'parameter output_dir: {self.output_dir} is not a folder')

@@ -3,128 +3,23 @@
   ros2 run klwind_ros trainer BAG [BAG ...] -o model.npz [--states 2000] [--force] ...
   ros2 run klwind_ros trainer --inspect model.npz [--plot states.png]
 
-Steps: read each bag (directory or .mcap) and check it; resample the right arm's positions
-and velocities to ``--rate-hz`` (14-dim observations) with the GLI and hand distance of every
-sample; initialise a sparse Gaussian HMM (k-means, temporal succession, nearest neighbours);
-run EM, printing iteration, log-likelihood and time; prune states that are never visited or
-cannot be reached; compute each state's expected GLI and hand distance from the posteriors;
-measure the GLI levels of one and two windings; write the model file atomically. No ROS
-needed (usable as ``python -m klwind_ros.trainer``).
+Steps (:func:`klwind_ros.data.training.train`, the library the main job calls too): read
+each bag (directory or .mcap) and check it; resample the right arm's positions and velocities
+to ``--rate-hz`` (14-dim observations) with the GLI and hand distance of every sample;
+initialise a sparse Gaussian HMM (k-means, temporal succession, nearest neighbours); run EM,
+printing iteration, log-likelihood and time; prune states that are never visited or cannot be
+reached; compute each state's expected GLI and hand distance from the posteriors; measure the
+GLI levels of one and two windings; write the model file atomically. No ROS needed (usable
+as ``python -m klwind_ros.trainer``).
 """
 from __future__ import annotations
 
 import argparse
-import datetime
-import importlib.metadata
 import sys
-import time
-import warnings
 from pathlib import Path
 
-import numpy as np
-
-from . import __version__, bagio, model_file
-from .core.hmm import prune, reachable
-from .core.hmm_init import init_from_sequences
-from .core.joints import RIGHT_ARM
-from .core.kinematics import BaxterKinematics
-from .core.scene import load_scene
-from .nodeutil import config_path
-from .training_data import load_demo, winding_levels
-
-MIN_OCCUPANCY = 1e-3
-
-
-def state_features(hmm, X, lengths, gli, hand):
-    """Expected samples, GLI and hand distance per state, from the posteriors of each
-    sequence in turn (all posteriors at once are N x K: 1.6 GB at 1 kHz)."""
-    k = hmm.means_.shape[0]
-    occupancy, gli_sum, hand_sum = np.zeros(k), np.zeros(k), np.zeros(k)
-    start = 0
-    for n in lengths:
-        gamma = hmm.posteriors(X[start:start + n])
-        occupancy += gamma.sum(axis=0)
-        gli_sum += gamma.T @ gli[start:start + n]
-        hand_sum += gamma.T @ hand[start:start + n]
-        start += n
-    safe = np.maximum(occupancy, 1e-300)
-    return occupancy, gli_sum / safe, hand_sum / safe
-
-
-def _versions() -> dict:
-    out = {'klwind_ros': __version__}
-    for dist in ('numpy', 'scipy', 'pin', 'rosbags'):
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            pass
-    return out
-
-
-def train(args) -> model_file.TrainedModel:
-    geom = load_scene(args.scene or config_path('scene.yaml'))
-    kin = BaxterKinematics()
-    t0 = time.monotonic()
-    demos = []
-    for bag in args.bags:
-        demo = load_demo(bag, args.rate_hz, geom, kin)
-        if demo.gli is None:
-            raise bagio.BagError(f'{bag}: no {bagio.BAND_TOPIC} band polygons: the model needs '
-                                 'the GLI of every sample')
-        demos.append(demo)
-        print(f'  {bag}: {len(demo.t_s)} samples at {args.rate_hz:g} Hz '
-              f'({demo.t_s[-1]:.1f} s), velocities from {demo.velocity_source}, GLI '
-              f'{demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}', flush=True)
-    X = np.vstack([d.observations for d in demos])
-    lengths = [len(d.t_s) for d in demos]
-    gli = np.concatenate([d.gli for d in demos])
-    hand = np.concatenate([d.hand_distance_m for d in demos])
-    if args.states > len(X):
-        raise ValueError(f'--states {args.states} is more than the {len(X)} samples')
-    print(f'[2/4] initialising {args.states} states on {len(X)} samples (14-dim)', flush=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')           # k-means: empty clusters are dropped
-        # the GLI forms the states (it is no emission): see init_from_sequences
-        floor = np.repeat([args.min_std_position ** 2, args.min_std_velocity ** 2], 7)
-        hmm = init_from_sequences(X, lengths, args.states, seed=args.seed,
-                                  covariance_type=args.covariance, context=gli,
-                                  variance_floor=floor)
-    print(f'      {hmm.means_.shape[0]} states, {hmm.transmat_.nnz} transitions', flush=True)
-    print(f'[3/4] EM, at most {args.iterations} iterations', flush=True)
-    hmm.n_iter, hmm.tol = args.iterations, args.tol
-    hmm.fit(X, lengths, progress=lambda i, ll, s: print(
-        f'      iteration {i:3d}: log-likelihood {ll:14.1f}  {s:6.2f} s', flush=True))
-    print('[4/4] pruning, per-state GLI and hand distance, winding levels', flush=True)
-    history, seconds = list(hmm.monitor_.history), list(hmm.monitor_.seconds)
-    occupancy, _, _ = state_features(hmm, X, lengths, gli, hand)
-    keep = (occupancy >= MIN_OCCUPANCY) & reachable(hmm)
-    pruned = int((~keep).sum())
-    if pruned:
-        hmm = prune(hmm, keep)
-    occupancy, state_gli, state_hand = state_features(hmm, X, lengths, gli, hand)
-    levels = winding_levels(demos)
-    limits = kin.arm_limits('right')
-    header = {
-        'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
-        'parameters': {'states_requested': args.states, 'rate_hz': args.rate_hz,
-                       'iterations': args.iterations, 'tol': args.tol, 'seed': args.seed,
-                       'covariance_type': args.covariance,
-                       'min_std_position_rad': args.min_std_position,
-                       'min_std_velocity_rad_s': args.min_std_velocity},
-        'versions': _versions(),
-        'data': [{'bag': str(d.path), 'sha256': d.sha256, 'samples': len(d.t_s)}
-                 for d in demos],
-        'observations': ([f'{n} position (rad)' for n in RIGHT_ARM]
-                         + [f'{n} velocity (rad/s)' for n in RIGHT_ARM]),
-        'joint_names': list(RIGHT_ARM), 'rate_hz': args.rate_hz,
-        'limits': {'lower': limits.lower.tolist(), 'upper': limits.upper.tolist(),
-                   'velocity': limits.velocity.tolist()},
-        'scene': geom.to_dict(), 'gli_levels': levels,
-        'training': {'log_likelihood': history, 'iteration_seconds': seconds,
-                     'seconds': time.monotonic() - t0, 'states_pruned': pruned},
-        'hand_distance_range_m': [float(hand.min()), float(hand.max())],
-    }
-    return model_file.TrainedModel(hmm, state_gli, state_hand, occupancy, header)
+from .data import bagio, model_file
+from .data.training import TrainerConfig, train
 
 
 def inspect(path: Path, plot: Path | None) -> None:
@@ -201,6 +96,8 @@ def main(argv=None) -> int:
     parser.add_argument('--inspect', type=Path, metavar='MODEL', help='summarise a model')
     parser.add_argument('--plot', type=Path, help='with --inspect: write a PNG of the states')
     args = parser.parse_args(argv)
+    if args.plot is not None and args.inspect is None:
+        parser.error('--plot goes with --inspect MODEL')
     try:
         if args.inspect:
             inspect(args.inspect, args.plot)
@@ -211,10 +108,13 @@ def main(argv=None) -> int:
             raise ValueError(f'{args.output}: the model file must end in .npz')
         if args.output.exists() and not args.force:
             raise FileExistsError(f'{args.output}: exists already (use --force to replace it)')
-        if args.states < 2 or args.rate_hz <= 0 or args.iterations < 1:
-            raise ValueError('--states must be >= 2, --rate-hz > 0, --iterations >= 1')
+        config = TrainerConfig(states=args.states, rate_hz=args.rate_hz,
+                               iterations=args.iterations, tol=args.tol,
+                               covariance=args.covariance, seed=args.seed,
+                               min_std_position=args.min_std_position,
+                               min_std_velocity=args.min_std_velocity, scene=args.scene)
         print(f'[1/4] reading {len(args.bags)} bags', flush=True)
-        model = train(args)
+        model = train(args.bags, config, log=lambda line: print(line, flush=True))
         model_file.save(model, args.output, force=args.force)
         print(f'model: {args.output} ({model.n_states} states, GLI levels '
               f'{model.levels["single"]:.2f} / {model.levels["double"]:.2f}, '

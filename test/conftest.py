@@ -18,6 +18,8 @@ REPO = Path(__file__).resolve().parents[1]
 # other ROS processes do not hear each other, and logs in a temporary folder, not ~/.ros.
 os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
+# The default model's cache: fresh for each run, as on a fresh install (the first use builds it)
+os.environ['KLWIND_CACHE_DIR'] = tempfile.mkdtemp(prefix='klwind_cache_')
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 os.environ['PYTHONUNBUFFERED'] = '1'
@@ -107,8 +109,8 @@ def make_source_bag(path: Path, n: int = 1000, rate_hz: float = 1000.0, seed: in
 
     Returns the positions written, shape (n, 17), in the real robot's name order.
     """
-    from klwind_ros import bagio
-    from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES
+    from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES
+    from klwind_ros.data import bagio
     rng = np.random.default_rng(seed)
     t_ns = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * round(1e9 / rate_hz)
     position = rng.uniform(-0.05, 1.0, size=(n, len(BAXTER_JOINT_STATE_NAMES)))
@@ -131,9 +133,14 @@ def train(path, states, iterations, seed=0, demos=DEMOS):
 
 
 @pytest.fixture(scope='session')
-def paper_model(tmp_path_factory):
-    """The paper's model: K = 2000 states from the ten shipped demonstrations (about 1 min)."""
-    return train(tmp_path_factory.mktemp('paper') / 'paper.npz', 2000, 20)
+def paper_model():
+    """The paper's model: K = 2000 states from the ten shipped demonstrations (about 1 min),
+    which is the default model (the trainer's defaults on the shipped demonstrations): built
+    here through the default model's cache, so the planner started without a model finds it."""
+    from klwind_ros.data.default_model import default_model
+    model, path = default_model(log=lambda line: None)
+    assert model.header['parameters']['states_requested'] == 2000
+    return path
 
 
 @pytest.fixture(scope='session')
@@ -143,3 +150,23 @@ def rclpy_context():
     rclpy.init()
     yield
     rclpy.try_shutdown()
+
+
+@pytest.fixture(scope='session')
+def small_model(tmp_path_factory):
+    """A small model (150 states, 3 EM iterations) for tests of mechanics, not of results."""
+    return train(tmp_path_factory.mktemp('small') / 'small.npz', 150, 3)
+
+
+def command_listener(name: str, depth: int = 100):
+    """An rclpy node that keeps every right-arm command (JointState positions) it hears on
+    /robot/limb/right/joint_command: returns (node, list of arrays)."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    node = rclpy.create_node(name)
+    got: list = []
+    node.create_subscription(JointState, '/robot/limb/right/joint_command',
+                             lambda m: got.append(np.array(m.position)),
+                             QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE))
+    return node, got

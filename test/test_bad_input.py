@@ -1,7 +1,7 @@
 """Bad parameters and files: one line naming the parameter or file, non-zero exit."""
 import pytest
 
-from klwind_ros import bagio
+from klwind_ros.data import bagio
 
 from conftest import make_source_bag, run_node
 

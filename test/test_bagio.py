@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 import yaml
 
-from klwind_ros import bagio
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM
+from klwind_ros.data import bagio
 
 from conftest import make_source_bag
 from mcap_check import read_joint_states_mcap

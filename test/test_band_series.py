@@ -2,13 +2,15 @@
 import numpy as np
 import pytest
 
-from klwind_ros import bagio
-from klwind_ros.band_series import read_band_series
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-from klwind_ros.core.scene import load_scene
-from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
+from klwind_ros.core.band.scene import load_scene
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
+from klwind_ros.data import bagio
+from klwind_ros.data.band_series import read_band_series
+from klwind_ros.data.config import load_poses
 
 from conftest import REPO
+
+START_RIGHT, LEFT_HOLD = load_poses()['start_right'], load_poses()['left_hold']
 
 
 def test_unpaired_polygon_is_an_error_or_skipped(tmp_path):

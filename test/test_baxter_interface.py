@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from klwind_ros import bagio
-from klwind_ros.core.joints import LEFT_ARM, RIGHT_ARM
+from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM
+from klwind_ros.data import bagio
 
 from conftest import DEMOS, REPO, ros_args, train
 

@@ -10,9 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from conftest import REPO, ros_args
+from conftest import REPO, command_listener, ros_args
 
 EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner')
 
@@ -22,7 +23,8 @@ def workspace(tmp_path_factory):
     ws = tmp_path_factory.mktemp('ws')
     src = ws / 'src' / 'klwind_ros'
     src.mkdir(parents=True)
-    for item in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'klwind_ros'):
+    for item in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'bags',
+                 'klwind_ros'):
         copy = shutil.copytree if (REPO / item).is_dir() else shutil.copy2
         copy(REPO / item, src / item)
     colcon = Path(sys.executable).parent / 'colcon'
@@ -50,6 +52,8 @@ def test_build_installs_executables_index_and_config(workspace):
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'klwind_ros'
             ).is_file()
     assert (install / 'share' / 'klwind_ros' / 'config' / 'mock_baxter.yaml').is_file()
+    # the shipped demonstrations, from which the default model is trained
+    assert len(list((install / 'share' / 'klwind_ros' / 'bags').glob('demo_*/*.mcap'))) == 10
     assert _prefix(env, ws) == install
 
 
@@ -99,3 +103,36 @@ def test_ros2_run_contract_parameters_take_effect(workspace, tmp_path, rclpy_con
     assert 'servo mode: 20 Hz on /colcon_check' in out
     # the node ran from the workspace, not from this source tree
     assert str(REPO) not in env['PYTHONPATH']
+
+
+def test_design_card_line_as_typed(workspace, tmp_path, paper_model, rclpy_context):
+    """`ros2 run klwind_ros planner --ros-args -p w_ref:=2.2` on an install, against
+    `ros2 run klwind_ros mock_baxter`: no model given, so the default model (trained from the
+    shipped demonstrations; the paper_model fixture built it through the same cache, as a
+    first run would) serves, and the planner commands the mock."""
+    import rclpy
+    ws, install, env = workspace
+    lib = _prefix(env, tmp_path) / 'lib' / 'klwind_ros'
+    logs = {n: open(tmp_path / f'{n}.log', 'w') for n in ('mock', 'planner')}
+    mock = subprocess.Popen([str(lib / 'mock_baxter')], env=env, cwd=tmp_path,
+                            stdout=logs['mock'], stderr=subprocess.STDOUT)
+    planner = subprocess.Popen([str(lib / 'planner'), '--ros-args', '-p', 'w_ref:=2.2'],
+                               env=env, cwd=tmp_path, stdout=logs['planner'],
+                               stderr=subprocess.STDOUT)
+    node, got = command_listener('design_card_listener')
+    try:
+        deadline = time.monotonic() + 120
+        while len(got) < 100 and time.monotonic() < deadline and planner.poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        node.destroy_node()
+        for proc in (planner, mock):
+            proc.send_signal(2)
+            proc.wait(20)
+        for log in logs.values():
+            log.close()
+    text = (tmp_path / 'planner.log').read_text()
+    assert len(got) >= 100, text
+    assert 'using the default model' in text and str(paper_model) in text
+    assert 'w_ref 2.20 is nearest the one-winding level' in text
+    assert np.all(np.isfinite(np.array(got)))

@@ -6,7 +6,7 @@ import pytest
 from scipy import integrate
 from scipy.spatial.transform import Rotation
 
-from klwind_ros.core.gli import gli, writhe_matrix
+from klwind_ros.core.band.gli import gli, writhe_matrix
 
 
 def circle(n=120, radius=1.0, center=(0, 0, 0), normal_axis=2):

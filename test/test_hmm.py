@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from klwind_ros.core.hmm import SparseGaussianHMM
-from klwind_ros.core.hmm_init import init_from_sequences
+from klwind_ros.core.learning.hmm import SparseGaussianHMM
+from klwind_ros.core.learning.hmm_init import init_from_sequences
 
 hmmlearn = pytest.importorskip('hmmlearn.hmm', reason='hmmlearn is the reference (setup.sh)')
 

@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 
-from klwind_ros.core.joints import (BAXTER_JOINT_STATE_NAMES, RIGHT_ARM, JointStateMerger,
-                                    select)
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM, JointStateMerger
 
 
 def test_real_robot_names_are_alphabetical_and_seventeen():
@@ -12,27 +11,16 @@ def test_real_robot_names_are_alphabetical_and_seventeen():
     assert BAXTER_JOINT_STATE_NAMES[0] == 'head_nod'
 
 
-def test_select_by_name_in_any_order():
-    names = list(reversed(BAXTER_JOINT_STATE_NAMES))
-    values = np.arange(len(names), dtype=float)
-    got = select(names, values, RIGHT_ARM)
-    assert got.tolist() == [values[names.index(n)] for n in RIGHT_ARM]
-    with pytest.raises(KeyError, match='right_w2'):
-        select(names[:-1] if names[-1] == 'right_w2' else
-               [n for n in names if n != 'right_w2'], values, RIGHT_ARM)
-
-
 def test_merger_merges_split_messages():
     m = JointStateMerger()
     arm = list(BAXTER_JOINT_STATE_NAMES)
-    m.update(arm, np.arange(17.0), np.ones(17), stamp_ns=5)
-    m.update(['r_gripper_l_finger_joint'], [0.01], stamp_ns=7)
+    m.update(arm, np.arange(17.0), np.ones(17))
+    m.update(['r_gripper_l_finger_joint'], [0.01])
     assert m.has(RIGHT_ARM + ('r_gripper_l_finger_joint',))
     assert m.positions(['r_gripper_l_finger_joint']).tolist() == [0.01]
     assert m.positions(RIGHT_ARM).tolist() == [float(arm.index(n)) for n in RIGHT_ARM]
     assert m.velocities(RIGHT_ARM).tolist() == [1.0] * 7
     assert m.velocities(['r_gripper_l_finger_joint']) is None
-    assert m.oldest_stamp_ns(RIGHT_ARM + ('r_gripper_l_finger_joint',)) == 5
     with pytest.raises(KeyError, match='left_gripper'):
         m.positions(['left_gripper'])
     with pytest.raises(ValueError, match='2 names but 1'):

@@ -4,8 +4,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from klwind_ros.core.joints import LEFT_ARM, NEUTRAL_ARM, RIGHT_ARM
-from klwind_ros.core.kinematics import BaxterKinematics, default_urdf_path
+from klwind_ros.core.robot.joints import LEFT_ARM, NEUTRAL_ARM, RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics, default_urdf_path
 
 # Roll joints (axes along the limb) change sign under the left/right mirror; pitch joints do not.
 MIRROR = np.array([-1, 1, -1, 1, -1, 1, -1])

@@ -3,10 +3,23 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from klwind_ros.core.executor import CommandLimiter, LatentExecutor
-from klwind_ros.core.hmm import SparseGaussianHMM
-from klwind_ros.core.kinematics import BaxterKinematics
-from klwind_ros.core.klcontrol import quadratic_costs, solve, solve_plain
+from klwind_ros.core.control.executor import CommandLimiter, LatentExecutor
+from klwind_ros.core.control.klcontrol import quadratic_costs, solve
+from klwind_ros.core.learning.hmm import SparseGaussianHMM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+
+
+def solve_plain(transmat, running_cost, terminal_cost, horizon: int) -> np.ndarray:
+    """Reference, independent of the log domain: the linear Bellman equation
+    z_t = exp(-q) P z_{t+1} in the plain domain, returning v = -log z (T + 1, K). Underflows
+    for large problems."""
+    p = np.asarray(sp.csr_matrix(transmat).toarray())
+    z = np.empty((horizon + 1, p.shape[0]))
+    z[horizon] = np.exp(-np.asarray(terminal_cost, dtype=float))
+    for t in range(horizon - 1, -1, -1):
+        z[t] = np.exp(-np.asarray(running_cost, dtype=float)) * (p @ z[t + 1])
+    with np.errstate(divide='ignore'):
+        return -np.log(z)
 
 
 def random_sparse_chain(rng, k=25, per_row=4):
@@ -27,7 +40,7 @@ def test_log_domain_equals_plain_domain():
     q, g = rng.uniform(0, 0.5, 25), rng.uniform(0, 3, 25)
     policy = solve(p, q, g, horizon=40)
     np.testing.assert_allclose(policy.value, solve_plain(p, q, g, 40), rtol=1e-10)
-    np.testing.assert_allclose(policy.desirability()[0],
+    np.testing.assert_allclose(np.exp(-policy.value)[0],
                                np.exp(-solve_plain(p, q, g, 40)[0]), rtol=1e-10)
 
 
@@ -37,7 +50,7 @@ def test_large_problem_does_not_underflow():
     q, g = rng.uniform(0, 5, 300), rng.uniform(0, 50, 300)
     policy = solve(p, q, g, horizon=1000)
     assert np.all(np.isfinite(policy.value))
-    assert np.all(policy.desirability()[0] == 0)        # plain z would have underflowed
+    assert np.all(np.exp(-policy.value)[0] == 0)        # plain z would have underflowed
 
 
 def test_policy_only_uses_allowed_transitions():

@@ -4,8 +4,8 @@ import time
 import numpy as np
 import pytest
 
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, NEUTRAL_ARM, RIGHT_ARM
-from klwind_ros.core.kinematics import BaxterKinematics
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, NEUTRAL_ARM, RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
 
 SCALE = 0.5
 
@@ -135,7 +135,7 @@ def test_disturbances_noise_and_push(nodes, rclpy_context):
     """position_noise_rad adds noise of that size to the published positions; push_rad moves
     the arm push_at_s after the first command, and the servo pulls it back to the command."""
     push = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
-    mock, client = start_mock(nodes, {'winding': False, 'position_noise_rad': 0.004,
+    mock, client = start_mock(nodes, {'world': 'none', 'position_noise_rad': 0.004,
                                       'push_at_s': 1.0, 'push_rad': push})
     try:
         client.main.clear()
@@ -157,7 +157,7 @@ def test_disturbances_noise_and_push(nodes, rclpy_context):
 
 def test_disturbance_command_latency(nodes, rclpy_context):
     """command_latency_s: the arm starts to move that much after the command is sent."""
-    mock, client = start_mock(nodes, {'winding': False, 'command_latency_s': 0.3})
+    mock, client = start_mock(nodes, {'world': 'none', 'command_latency_s': 0.3})
     try:
         target = np.array(NEUTRAL_ARM) + [0.3, 0, 0, 0, 0, 0, 0]
         client.main.clear()

@@ -3,38 +3,45 @@ import time
 
 import numpy as np
 
-from klwind_ros.core.gli import gli
-from klwind_ros.core.kinematics import BaxterKinematics
-from klwind_ros.core.scene import load_scene, rod_polyline
-from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
-from klwind_ros.nodeutil import config_path
+from klwind_ros.core.band.gli import gli
+from klwind_ros.core.band.scene import load_scene, rod_polyline
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+from klwind_ros.data.config import config_path, load_poses
+
+START_RIGHT, LEFT_HOLD = load_poses()['start_right'], load_poses()['left_hold']
 
 
-def test_servo_mock_publishes_the_band_state(nodes, rclpy_context):
+def listen(topics, count, timeout_s=30.0):
+    """Messages on ``topics`` (key -> (name, type)) until each has ``count`` (or timeout)."""
     import rclpy
-    from geometry_msgs.msg import PolygonStamped
-    from std_msgs.msg import Float64
-    from visualization_msgs.msg import MarkerArray
-    from klwind_ros.winding_topics import polygon_points
-
-    mock = nodes('mock_baxter', {'mode': 'servo', 'band_rate_hz': 50.0})
-    assert mock.wait_for_output('servo mode')
-    node = rclpy.create_node('winding_listener')
-    got = {k: [] for k in ('band', 'object', 'gli', 'hand', 'phi', 'markers')}
-    for key, topic, kind in (('band', '/klwind/band', PolygonStamped),
-                             ('object', '/klwind/object', PolygonStamped),
-                             ('gli', '/klwind/gli', Float64),
-                             ('hand', '/klwind/hand_distance', Float64),
-                             ('phi', '/klwind/winding', Float64),
-                             ('markers', '/klwind/markers', MarkerArray)):
+    node = rclpy.create_node('band_listener')
+    got = {k: [] for k in topics}
+    for key, (topic, kind) in topics.items():
         node.create_subscription(kind, topic, lambda m, k=key: got[k].append(m), 10)
     try:
-        deadline = time.monotonic() + 30
-        while min(len(v) for v in got.values()) < 5 and time.monotonic() < deadline:
+        deadline = time.monotonic() + timeout_s
+        while min(len(v) for v in got.values()) < count and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         node.destroy_node()
-    assert min(len(v) for v in got.values()) >= 5, {k: len(v) for k, v in got.items()}
+    assert min(len(v) for v in got.values()) >= count, {k: len(v) for k, v in got.items()}
+    return got
+
+
+def test_servo_mock_publishes_the_band_state(nodes, rclpy_context):
+    from geometry_msgs.msg import PolygonStamped
+    from std_msgs.msg import Float64
+    from visualization_msgs.msg import MarkerArray
+
+    from klwind_ros.ros.band_topics import polygon_points
+
+    mock = nodes('mock_baxter', {'mode': 'servo', 'band_rate_hz': 50.0})
+    assert mock.wait_for_output('servo mode')
+    got = listen({'band': ('/klwind/band', PolygonStamped),
+                  'object': ('/klwind/object', PolygonStamped),
+                  'gli': ('/klwind/gli', Float64), 'hand': ('/klwind/hand_distance', Float64),
+                  'phi': ('/klwind/winding', Float64),
+                  'markers': ('/klwind/markers', MarkerArray)}, 5)
     band = polygon_points(got['band'][-1])
     rod = polygon_points(got['object'][-1])
     assert got['band'][-1].header.frame_id == 'base'
@@ -50,3 +57,29 @@ def test_servo_mock_publishes_the_band_state(nodes, rclpy_context):
     markers = got['markers'][-1].markers
     assert [m.color.b > 0.5 for m in markers] == [True, False]   # band blue, object red
     assert len(markers[0].points) == len(band) + 1             # closed line strip
+
+
+def test_servo_mock_with_the_physics_band(nodes, rclpy_context):
+    """world:=physics: the same topics from the simulated band, plus its tension; the band
+    wound once (band_start wound1) at a holding pose reads about two."""
+    import pytest
+    pytest.importorskip('mujoco')
+    from geometry_msgs.msg import PolygonStamped
+    from std_msgs.msg import Float64
+
+    from klwind_ros.core.synthetic.moves import holding_pose
+    from klwind_ros.ros.band_topics import polygon_points
+    kin = BaxterKinematics()
+    hold = holding_pose(kin, 0.30, np.array(LEFT_HOLD), np.array(START_RIGHT))
+    mock = nodes('mock_baxter', {'mode': 'servo', 'world': 'physics', 'band_start': 'wound1',
+                                 'initial_right': hold.tolist()})
+    assert mock.wait_for_output('servo mode', 30)
+    got = listen({'band': ('/klwind/band', PolygonStamped),
+                  'object': ('/klwind/object', PolygonStamped),
+                  'gli': ('/klwind/gli', Float64), 'tension': ('/klwind/tension', Float64)}, 50)
+    band = polygon_points(got['band'][-1])
+    rod = polygon_points(got['object'][-1])
+    assert len(band) == 48                                   # the simulated nodes
+    assert abs(got['gli'][-1].data - gli(band, rod, closed_a=True)) < 5e-3
+    assert 1.7 < got['gli'][-1].data < 2.0
+    assert 1.0 < got['tension'][-1].data < 6.0               # taut, N

@@ -1,5 +1,6 @@
 """The main job, reduced: record, train (fewer states), one grid case in closed loop over DDS,
 and the report (issue 6: a CI-sized version of the whole pipeline, about 1.5 minutes)."""
+import json
 import re
 import subprocess
 import sys
@@ -7,23 +8,41 @@ import sys
 from conftest import REPO
 
 
+def pipeline(out, states, case, seconds):
+    return subprocess.run(
+        [sys.executable, '-m', 'klwind_ros.pipeline', '--out', str(out), '--states',
+         str(states), '--cases', case, '--no-robustness', '--seconds', str(seconds)],
+        capture_output=True, text=True, timeout=600, cwd=REPO)
+
+
 def test_reduced_pipeline_end_to_end(tmp_path):
     out = tmp_path / 'main'
-    result = subprocess.run(
-        [sys.executable, '-m', 'klwind_ros.pipeline', '--out', str(out), '--states', '800',
-         '--cases', '2:0.20', '--no-robustness', '--seconds', '12'],
-        capture_output=True, text=True, timeout=600, cwd=REPO)
+    result = pipeline(out, 800, '2:0.20', 12)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     text = result.stdout
     assert '| demo_00 | 10026 of 10026 | yes |' in text
-    row = next(line for line in text.splitlines() if line.startswith('| closed_loop_w2_H0.20'))
-    cells = [c.strip() for c in row.strip('|').split('|')]
-    assert cells[2] == '2 / 2'                                    # the winding count reached
-    assert float(cells[5]) <= 0.15                                # abs(w_T - w_ref)
-    assert cells[11] == '0'                                       # outside limits
+    rows = json.loads((out / 'results.json').read_text())
+    assert [r['name'] for r in rows] == ['closed_loop_w2_H0.20']
+    row, = rows
+    # what the system did, measured from the recording of the world's own topics
+    assert row['windings_reached'] == 2
+    assert row['gli_error'] <= 0.15
+    assert row['hand_rmse_m'] <= 0.03
+    assert row['outside_limits'] == 0 and row['commands'] > 1000
+    assert row['meets_targets'] and row['verdict'] == 'meets the targets'
     last = text.strip().splitlines()
     folder = re.search(r'output folder: (.+)', text).group(1)
-    assert folder == str(out) and any('output folder' in line for line in last[-6:])
-    for name in ('model.npz', 'fig6_gli_hand_distance.png', 'fig7_band_and_object.png',
-                 'closed_loop_w2_H0.20'):
+    assert folder == str(out) and any('output folder' in line for line in last[-8:])
+    for name in ('model.npz', 'results.json', 'fig6_gli_hand_distance.png',
+                 'fig7_band_and_object.png', 'closed_loop_w2_H0.20'):
         assert (out / name).exists(), name
+
+
+def test_a_case_that_misses_its_targets_fails_the_job(tmp_path):
+    """A 2 s run cannot wind twice: the job reports the miss and exits 1."""
+    out = tmp_path / 'main'
+    result = pipeline(out, 300, '2:0.35', 2)
+    assert result.returncode == 1, result.stdout[-3000:] + result.stderr[-3000:]
+    row, = json.loads((out / 'results.json').read_text())
+    assert not row['meets_targets'] and row['verdict'].startswith('short: ')
+    assert 'Short of them: closed_loop_w2_H0.35.' in result.stdout

@@ -4,9 +4,9 @@ import time
 import numpy as np
 import pytest
 
-from klwind_ros import bagio
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-from klwind_ros.core.kinematics import BaxterKinematics
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+from klwind_ros.data import bagio
 
 from conftest import DEMOS, run_node, train
 
@@ -28,7 +28,6 @@ def _error(result):
 
 
 def test_bad_input(small_models, tmp_path):
-    assert 'parameter model: required' in _error(run_node('planner', {}, tmp_path))
     (tmp_path / 'x.npz').write_bytes(b'nope')
     line = _error(run_node('planner', {'model': str(tmp_path / 'x.npz')}, tmp_path))
     assert 'parameter model' in line and 'x.npz' in line
@@ -131,6 +130,72 @@ def test_safety_properties_with_random_models_and_joint_states(small_models, nod
     assert planner.wait_for_output('joint states are stale: holding', 5)
 
 
+def test_non_finite_joint_states_never_become_commands(small_models, nodes, rclpy_context):
+    """A stream where half the joint states carry a NaN or inf (positions or velocities) and
+    some band polygons are broken: every command is finite and inside the limits; a stream of
+    nothing but broken states counts as stale (no commands); the node lives on and commands
+    again once the states are clean."""
+    from geometry_msgs.msg import Point32, PolygonStamped
+    limits = BaxterKinematics().arm_limits('right')
+    rng = np.random.default_rng(5)
+    left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
+    q = np.array(bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0])
+    robot = FakeRobot()
+    band_pub = robot.node.create_publisher(PolygonStamped, '/klwind/band', 10)
+    index = {n: i for i, n in enumerate(BAXTER_JOINT_STATE_NAMES)}
+    right_idx = [index[n] for n in RIGHT_ARM]
+
+    def publish(broken):
+        pos = np.zeros(17)
+        pos[right_idx] = q
+        pos[[index[n] for n in LEFT_ARM]] = left
+        vel = np.zeros(17)
+        if broken:
+            target = pos if rng.random() < 0.5 else vel
+            target[right_idx[rng.integers(7)]] = rng.choice([np.nan, np.inf, -np.inf])
+        robot.pub.publish(robot.JointState(name=list(BAXTER_JOINT_STATE_NAMES),
+                                           position=pos.tolist(), velocity=vel.tolist()))
+        band = PolygonStamped()
+        pts = rng.normal(0.6, 0.05, (rng.integers(1, 10), 3))
+        if rng.random() < 0.3:
+            pts[0, 1] = np.nan
+        band.polygon.points = [Point32(x=float(a), y=float(b), z=float(c)) for a, b, c in pts]
+        band_pub.publish(band)
+
+    planner = nodes('planner', {'model': str(small_models[1]), 'windings': 1})
+    try:
+        assert planner.wait_for_output('policy solved', 30)
+        deadline = time.monotonic() + 20
+        while not robot.commands and time.monotonic() < deadline:     # discovery
+            publish(False)
+            robot.spin(0.01)
+        for _ in range(300):
+            q = limits.clip(q + rng.normal(scale=0.01, size=7))
+            publish(rng.random() < 0.5)
+            robot.spin(0.01)
+        mixed = len(robot.commands)
+        broken_from = time.monotonic()
+        while time.monotonic() < broken_from + 0.8:    # only broken states: stale after 0.2 s
+            publish(True)
+            robot.spin(0.01)
+        clean_from = time.monotonic()
+        for _ in range(100):                  # clean again: commands again
+            publish(False)
+            robot.spin(0.01)
+        alive = planner.proc.poll() is None
+    finally:
+        robot.close()
+    cmds = np.array([c for _, c in robot.commands])
+    times = np.array([t for t, _ in robot.commands])
+    assert alive and mixed > 100
+    assert np.all(np.isfinite(cmds)) and np.all(limits.contains(cmds))
+    # stale timeout 0.2 s, a tick and delivery: nothing after 0.35 s of broken states
+    assert not np.any((times > broken_from + 0.35) & (times < clean_from))
+    assert len(cmds) > mixed + 20                                  # recovered
+    assert 'non-finite values dropped' in planner.output
+    assert 'band polygon dropped' in planner.output
+
+
 @pytest.mark.parametrize('interface,module,kind,topic', [
     ('float64_array', 'std_msgs.msg', 'Float64MultiArray',
      '/forward_position_controller/commands'),
@@ -197,7 +262,7 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
 
 @pytest.mark.parametrize('windings', [1, 2])
 def test_closed_loop_winds_the_intended_count(paper_model, nodes, windings, rclpy_context):
-    from klwind_ros import model_file
+    from klwind_ros.data import model_file
     levels = model_file.load(paper_model).levels
     w_ref = levels['single' if windings == 1 else 'double']
     gli, hand, markers = closed_loop(nodes, paper_model, windings, 0.35)
@@ -238,6 +303,8 @@ def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclp
         def set_one(name, value):
             if isinstance(value, float):
                 pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+            elif isinstance(value, str):
+                pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
             else:
                 pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
             future = client.call_async(SetParameters.Request(
@@ -248,11 +315,22 @@ def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclp
         refused = set_one('H_ref', 0.05)
         assert not refused.successful
         assert "H_ref: 0.05 m is outside the band's feasible range" in refused.reason
+        # as at start: types and ranges, integers for floats included; read-only ones stay
+        for name, value, reason in (('w_ref', 'high', 'parameter w_ref: expected a number'),
+                                    ('weight_gli', -1, 'parameter weight_gli: -1.0 is outside'),
+                                    ('H_ref', 3, 'parameter H_ref: 3.0 is outside'),
+                                    ('horizon', 0, 'horizon'),
+                                    ('windings', 'two', 'windings'),
+                                    ('model', 'other.npz', 'read-only')):
+            result = set_one(name, value)
+            assert not result.successful and reason in result.reason, (name, result.reason)
         taken = set_one('windings', 1)
         assert taken.successful, taken.reason
         deadline = time.monotonic() + 20
         while planner.output.count('policy solved') < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         assert planner.output.count('policy solved') == 2
+        assert planner.proc.poll() is None                    # alive after all of it
+        assert set_one('w_ref', 2).successful                 # an integer for a float
     finally:
         node.destroy_node()

@@ -4,8 +4,8 @@ import signal
 import numpy as np
 import pytest
 
-from klwind_ros import bagio
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, RIGHT_ARM
+from klwind_ros.data import bagio
 
 from conftest import make_source_bag
 from mcap_check import read_joint_states_mcap
@@ -47,7 +47,7 @@ def test_replay_at_1khz_is_recorded_without_loss(nodes, tmp_path):
 def test_extra_topics_and_restart_make_a_second_bag(nodes, tmp_path, rclpy_context):
     """Extra topics are discovered by type; stop + start by service opens a new bag."""
     import rclpy
-    from geometry_msgs.msg import PolygonStamped, Point32
+    from geometry_msgs.msg import Point32, PolygonStamped
     from std_srvs.srv import Trigger
 
     node = rclpy.create_node('roundtrip_helper')
@@ -139,8 +139,8 @@ def test_recorder_never_overwrites_a_bag(tmp_path):
 def test_messages_queued_at_sigint_are_still_written(nodes, tmp_path, rclpy_context):
     """With a 5 s poll period, everything published lies queued when SIGINT comes."""
     import rclpy
-    from sensor_msgs.msg import JointState
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
 
     recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'q',
                                   'poll_period_s': 5.0, 'flush_period_s': 10.0})

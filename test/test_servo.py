@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from klwind_ros.core.joints import NEUTRAL_ARM, RIGHT_ARM
-from klwind_ros.core.kinematics import BaxterKinematics
-from klwind_ros.core.servo import ArmServo
+from klwind_ros.core.robot.arm import ArmServo
+from klwind_ros.core.robot.joints import NEUTRAL_ARM, RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
 
 
 @pytest.fixture(scope='module')

@@ -8,37 +8,32 @@ over DDS.
 import numpy as np
 import pytest
 
-from klwind_ros import bagio, model_file
-from klwind_ros.core.joints import RIGHT_ARM
-from klwind_ros.core.kinematics import BaxterKinematics
-from klwind_ros.core.klcontrol import quadratic_costs, solve
-from klwind_ros.core.scene import load_scene
-from klwind_ros.core.simulation import Disturbance, simulate
-from klwind_ros.core.teacher import LEFT_HOLD, START_RIGHT
+from klwind_ros.core.control.config import PlannerConfig
+from klwind_ros.core.robot.arm import Disturbance
+from klwind_ros.core.robot.joints import RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+from klwind_ros.core.simulation import run_model
+from klwind_ros.data import bagio, model_file
+from klwind_ros.data.config import load_poses
 
-from conftest import DEMOS, REPO
+from conftest import DEMOS
 
-SCALE = 0.5
-GEOM = load_scene(REPO / 'config' / 'scene.yaml')
+SCALE = PlannerConfig().velocity_scale
 KIN = BaxterKinematics()
+POSES = load_poses()
 
 
-def run(model_path, windings, hand_ref, disturbance=Disturbance(), weight_gli=2000.0,
-        observe_velocities=False):
+def run(model_path, windings, hand_ref, disturbance=Disturbance(), **settings):
+    """A 13 s run from the demonstrations' recorded start (demo_00's first sample)."""
     m = model_file.load(model_path)
-    w_ref = m.levels['single' if windings == 1 else 'double']
-    q, g = quadratic_costs(m.state_hand_distance_m, m.state_gli, hand_ref, w_ref, 50.0,
-                           weight_gli)
-    policy = solve(m.hmm.transmat_, q, g, 1000, settle=150)
     start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
-    result = simulate(m.hmm, policy, GEOM, start, np.array(LEFT_HOLD),
-                      float(m.header['rate_hz']), 13.0, m.state_gli, 15,
-                      velocity_scale=SCALE, disturbance=disturbance, kin=KIN,
-                      observe_velocities=observe_velocities)
-    return result, w_ref, m.levels
+    result, controller = run_model(m, PlannerConfig(windings=windings, H_ref=hand_ref,
+                                                    **settings),
+                                   13.0, disturbance=disturbance, start_right=start, kin=KIN)
+    return result, controller.w_ref_, m.levels
 
 
-def assert_meets_targets(result, windings, w_ref, levels, hand_ref):
+def assert_meets_targets(result, windings, w_ref, levels, hand_ref, pushed=False):
     assert result.windings(levels) == windings
     assert abs(result.gli[-1] - w_ref) <= 0.15
     assert result.hand_rmse_m(hand_ref) <= 0.03
@@ -47,12 +42,18 @@ def assert_meets_targets(result, windings, w_ref, levels, hand_ref):
     assert limits.contains(result.commands).all()
     step = np.abs(np.diff(result.commands, axis=0))
     assert np.all(step <= limits.velocity * SCALE * 0.01 + 1e-12)
+    # what the arm did, not only what it was told: inside the limits, within its speed
+    assert limits.contains(result.right).all()
+    fast = np.any(np.abs(np.diff(result.right, axis=0)) > limits.velocity * 0.01 + 1e-9,
+                  axis=1)
+    assert fast.sum() == (1 if pushed else 0)          # only the push itself is a jump
 
 
 def test_start_pose_is_the_demonstrations_start():
     start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
-    assert np.abs(start - np.array(START_RIGHT)).max() < 0.02       # tremor, quantisation
-    assert abs(KIN.hand_distance(START_RIGHT, LEFT_HOLD) - 0.291) < 1e-3
+    start_right, left_hold = POSES['start_right'], POSES['left_hold']
+    assert np.abs(start - np.array(start_right)).max() < 0.02       # tremor, quantisation
+    assert abs(KIN.hand_distance(start_right, left_hold) - 0.291) < 1e-3
 
 
 @pytest.mark.parametrize('windings', [1, 2])
@@ -64,18 +65,19 @@ def test_paper_grid(paper_model, windings, hand_ref):
 
 @pytest.mark.parametrize('windings,hand_ref,disturbance', [
     (2, 0.30, Disturbance()),                                       # held-out H_ref
-    (2, 0.35, Disturbance(noise_rad=0.005, seed=3)),
+    (2, 0.35, Disturbance(noise_rad=0.005, noise_seed=3)),
     (2, 0.35, Disturbance(latency_s=0.03)),
-    (2, 0.35, Disturbance(push_time_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))),
+    (2, 0.35, Disturbance(push_at_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))),
 ], ids=['held-out H_ref', 'noise 5 mrad', 'latency 30 ms', 'push'])
 def test_robustness(paper_model, windings, hand_ref, disturbance):
     result, w_ref, levels = run(paper_model, windings, hand_ref, disturbance)
-    assert_meets_targets(result, windings, w_ref, levels, hand_ref)
+    assert_meets_targets(result, windings, w_ref, levels, hand_ref,
+                         pushed=disturbance.push_at_s is not None)
 
 
 def test_the_push_moves_the_arm(paper_model):
     """The push is real: the arm leaves its path by about the push, then comes back."""
-    push = Disturbance(push_time_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))
+    push = Disturbance(push_at_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))
     pushed, _, _ = run(paper_model, 2, 0.35, push)
     calm, _, _ = run(paper_model, 2, 0.35)
     tick = 400

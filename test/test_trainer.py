@@ -7,9 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from klwind_ros import bagio, model_file
-from klwind_ros.core.hmm import reachable
-from klwind_ros.core.joints import BAXTER_JOINT_STATE_NAMES
+from klwind_ros.core.learning.hmm import reachable
+from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES
+from klwind_ros.data import bagio, model_file
+from klwind_ros.data.training_data import bag_sha256
 
 from conftest import REPO
 
@@ -35,7 +36,7 @@ def test_small_model_round_trip(tmp_path):
         header = json.loads(str(data['header']))
     assert header['format'] == 'klwind_ros.model' and header['version'] == 1
     assert [d['sha256'] for d in header['data']] == [
-        __import__('klwind_ros.training_data', fromlist=['x']).bag_sha256(p) for p in DEMOS[:3]]
+        bag_sha256(p) for p in DEMOS[:3]]
     assert header['joint_names'][0] == 'right_s0' and header['rate_hz'] == 100.0
     history = header['training']['log_likelihood']
     assert len(history) == 4 and np.all(np.diff(history) > 0)

@@ -2,13 +2,20 @@
 import numpy as np
 import pytest
 
-from klwind_ros.core.gli import gli
-from klwind_ros.core.ik import ArmIK
-from klwind_ros.core.kinematics import BaxterKinematics
-from klwind_ros.core.scene import (SceneGeometry, band_polygon, compatibility_events,
-                                   hand_distance, load_scene, rod_polyline, strand_cuts_rod)
-from klwind_ros.core.winding import WindingWorld
-from klwind_ros.nodeutil import config_path
+from klwind_ros.core.band.gli import gli
+from klwind_ros.core.band.scene import (
+    SceneGeometry,
+    band_polygon,
+    compatibility_events,
+    hand_distance,
+    load_scene,
+    rod_polyline,
+    strand_cuts_rod,
+)
+from klwind_ros.core.band.winding import WindingWorld
+from klwind_ros.core.robot.ik import ArmIK
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+from klwind_ros.data.config import config_path
 
 GEOM = SceneGeometry()
 
@@ -86,10 +93,10 @@ def test_one_stirring_cycle_winds_one_turn(band_line, alpha):
     world = WindingWorld(GEOM)
     for psi in np.linspace(0, 2 * np.pi, 181):
         state = world.update(*stir_poses(psi, band_line, alpha))
-    assert state.phi == pytest.approx(1.0, abs=1e-9)
+    assert state.winding_turns == pytest.approx(1.0, abs=1e-9)
     for psi in np.linspace(2 * np.pi, 5 * np.pi, 271):
         state = world.update(*stir_poses(psi, band_line, alpha))
-    assert state.phi == pytest.approx(2.5, abs=1e-9)
+    assert state.winding_turns == pytest.approx(2.5, abs=1e-9)
 
 
 def test_stirring_back_unwinds_and_holding_does_not_wind():
@@ -98,13 +105,13 @@ def test_stirring_back_unwinds_and_holding_does_not_wind():
         world.update(*stir_poses(psi))
     for _ in range(50):
         state = world.update(*stir_poses(3 * np.pi))
-    assert state.phi == pytest.approx(1.5, abs=1e-9)
+    assert state.winding_turns == pytest.approx(1.5, abs=1e-9)
     for psi in np.linspace(3 * np.pi, np.pi, 181):
         state = world.update(*stir_poses(psi))
-    assert state.phi == pytest.approx(0.5, abs=1e-9)
+    assert state.winding_turns == pytest.approx(0.5, abs=1e-9)
     for psi in np.linspace(np.pi, -np.pi, 181):       # below the hooked band: clipped
         state = world.update(*stir_poses(psi))
-    assert state.phi == 0.0
+    assert state.winding_turns == 0.0
 
 
 def test_rigid_rotation_about_the_band_line_does_not_wind_but_a_spinning_rod_does():
@@ -119,11 +126,11 @@ def test_rigid_rotation_about_the_band_line_does_not_wind_but_a_spinning_rod_doe
         right[:3, :3] = rot @ right0[:3, :3]
         right[:3, 3] = contact + rot @ (right0[:3, 3] - contact)
         state = world.update(right, left)
-    assert state.phi == pytest.approx(0.0, abs=1e-9)
+    assert state.winding_turns == pytest.approx(0.0, abs=1e-9)
     world = WindingWorld(GEOM)
     for roll in np.linspace(0, -2 * np.pi, 181):       # a spool: the rod on its own axis
         state = world.update(*stir_poses(0.0, roll=roll))
-    assert state.phi == pytest.approx(1.0, abs=1e-9)
+    assert state.winding_turns == pytest.approx(1.0, abs=1e-9)
 
 
 def test_a_hand_orbiting_the_band_winds_too():
@@ -137,7 +144,7 @@ def test_a_hand_orbiting_the_band_winds_too():
         right[:3, :3] = rotation([-np.sin(psi), np.cos(psi), 0.0], -0.4) @ down[:3, :3]
         right[:3, 3] = [0.6 + 0.16 * np.cos(psi), -0.1 + 0.16 * np.sin(psi), 0.05]
         state = world.update(right, tool)
-    assert state.phi == pytest.approx(1.0, abs=1e-9)
+    assert state.winding_turns == pytest.approx(1.0, abs=1e-9)
 
 
 def test_gli_is_continuous_along_a_stirring_motion():

@@ -1,12 +1,11 @@
 """The closed loop of planner and mock Baxter in one process, without ROS.
 
-The planner node and the mock Baxter's servo mode, as their core parts: each control tick (at
-the model rate) the executor filters its belief with the measured joints and GLI and
-commands; the command limiter makes the command safe; the servo follows it for the tick at
-1 kHz; the winding world updates the band. This is what the nodes do over DDS, minus the
-transport's timing noise, so it answers "what does this model and these costs do" in
-seconds, deterministically. Disturbances for the robustness study: joint-state noise,
-command latency, and a push (a step added to the arm's position mid-run).
+The same objects as the nodes: the planner's :class:`Controller`, the mock's
+:class:`SimulatedArm` and a band world (:func:`make_world`). Each control tick (at the model
+rate) the arm reports its joints (with its sensor noise), the controller measures the GLI of
+the world's band polygon at the reported pose and commands; the arm follows for the tick in
+1 ms steps; the world updates the band. This is what the nodes do over DDS, minus the
+transport's timing, so it answers "what would this model do" in seconds, deterministically.
 """
 from __future__ import annotations
 
@@ -14,50 +13,35 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .executor import CommandLimiter, LatentExecutor
-from .hmm import SparseGaussianHMM
-from .kinematics import BaxterKinematics
-from .klcontrol import KLPolicy
-from .scene import SceneGeometry
-from .servo import ArmServo
-from .winding import WindingWorld
+from ..data.config import load_poses
+from .band.world import BandWorld, WorldKind, advance, make_world
+from .control.config import PlannerConfig
+from .control.controller import Controller, windings_at
+from .robot.arm import Disturbance, SimulatedArm
+from .robot.joints import RIGHT_ARM
 
-SERVO_RATE_HZ = 1000.0
-
-
-@dataclass
-class Disturbance:
-    """What the loop is disturbed with.
-
-    noise_rad : std of Gaussian noise on the measured joint positions, rad.
-    latency_s : commands reach the servo this much later, s (rounded to servo steps).
-    push_time_s, push_rad : at push_time_s the arm's position jumps by push_rad (7,), rad.
-    seed : RNG seed of the noise.
-    """
-
-    noise_rad: float = 0.0
-    latency_s: float = 0.0
-    push_time_s: float | None = None
-    push_rad: tuple = ()
-    seed: int = 0
-
-
-def windings_at(gli: float, levels: dict) -> int:
-    """Windings a GLI stands for: 0, 1 or 2, whichever of the model's measured levels
-    (``levels['hooked']``, ``['single']``, ``['double']``) is nearest."""
-    names = ('hooked', 'single', 'double')
-    return int(np.argmin([abs(gli - levels[n]) for n in names]))
+ARM_STEP_S = 0.001
 
 
 @dataclass
 class Run:
-    """One closed-loop run, sampled each control tick: t_s (N,), gli (N,), hand_m (N,),
-    right (N, 7) measured positions, commands (N, 7), events list of (tick, event)."""
+    """One closed-loop run, sampled each control tick.
+
+    t_s (N,) time after the tick, s; gli (N,), hand_m (N,), tension_n (N,; NaN where the
+    world has no tension) of the world; right (N, 7) true
+    positions after the tick; measured (N, 7) and velocity (N, 7) what the controller was
+    given; measured_gli (N,) the GLI it was given (NaN: none); commands (N, 7) (NaN rows:
+    no command); events list of (tick, event); clamped: commands the limiter changed.
+    """
 
     t_s: np.ndarray
     gli: np.ndarray
     hand_m: np.ndarray
+    tension_n: np.ndarray
     right: np.ndarray
+    measured: np.ndarray
+    velocity: np.ndarray
+    measured_gli: np.ndarray
     commands: np.ndarray
     events: list = field(default_factory=list)
     clamped: int = 0
@@ -70,60 +54,61 @@ class Run:
         return float(np.sqrt(np.mean((self.hand_m - hand_ref_m) ** 2)))
 
 
-def simulate(hmm: SparseGaussianHMM, policy: KLPolicy, geom: SceneGeometry,
-             start_right: np.ndarray, left: np.ndarray, rate_hz: float, seconds: float,
-             state_gli: np.ndarray | None = None, lookahead: int = 15, gli_sigma: float = 0.1,
-             velocity_scale: float = 0.5, time_constant_s: float = 0.05,
-             disturbance: Disturbance = Disturbance(),
-             kin: BaxterKinematics | None = None, observer=None,
-             observe_velocities: bool = False) -> Run:
-    """Run planner and mock in closed loop for ``seconds`` from ``start_right`` (7,), rad,
-    with the left arm held at ``left`` (7,). After the horizon the command is held.
-    ``observer(tick, executor, servo)``, if given, is called after each command."""
-    kin = kin or BaxterKinematics()
-    limits = kin.arm_limits('right')
-    rng = np.random.default_rng(disturbance.seed)
-    servo = ArmServo(limits, start_right, time_constant_s, 1.0)
-    executor = LatentExecutor(hmm, policy, lookahead, state_gli, gli_sigma, observe_velocities)
-    limiter = CommandLimiter(limits, velocity_scale, 1.0 / rate_hz)
-    world = WindingWorld(geom)
-    substeps = max(int(round(SERVO_RATE_HZ / rate_hz)), 1)
-    dt = 1.0 / (rate_hz * substeps)
-    delay = int(round(disturbance.latency_s / dt))
-    pending: list[np.ndarray] = []
-    ticks = int(round(seconds * rate_hz))
-    push_tick = (None if disturbance.push_time_s is None
-                 else int(round(disturbance.push_time_s * rate_hz)))
-    names = limits.names
-    state = world.update(*kin.gripper_poses(servo.q, left))
-    out_t, out_gli, out_hand, out_q, out_cmd, events = [], [], [], [], [], []
+def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: np.ndarray,
+             seconds: float, observer=None) -> Run:
+    """Run ``controller`` against ``arm`` and ``world`` for ``seconds``, with the left arm
+    held at ``left`` (7,), rad. ``observer(tick, controller, arm)``, if given, is called after
+    each command."""
+    kin = controller.kin
+    left = np.asarray(left, dtype=float)
+    rate = controller.rate_hz
+    substeps = max(int(round(1.0 / (rate * ARM_STEP_S))), 1)
+    dt = 1.0 / (rate * substeps)
+    ticks = int(round(seconds * rate))
+    state = advance(world, kin, arm.q, left, 0.0)
+    rows = {k: [] for k in ('t', 'gli', 'hand', 'ten', 'q', 'meas', 'vel', 'mgli', 'cmd')}
+    events = []
     for tick in range(ticks):
-        if tick == push_tick:
-            servo.displace(disturbance.push_rad)
-        # as mock_baxter: the noise is on the reported positions, not the velocities
-        measured = servo.q + rng.normal(0.0, disturbance.noise_rad, len(servo.q)) \
-            if disturbance.noise_rad > 0 else servo.q.copy()
-        velocity = servo.velocity
-        if limiter.last is None:
-            limiter.start(measured)
-        if executor.t < policy.horizon:
-            executor.update(np.r_[measured, velocity], state.gli)
-            command = limiter(executor.command())
-        else:
-            command = limiter.last
+        t = tick / rate
+        measured, velocity = arm.measure()
+        gli = controller.measure_gli(state.band, measured)
+        command = controller.tick(measured, velocity, gli)
+        if command is not None:
+            arm.command(t, RIGHT_ARM, command)
         if observer is not None:
-            observer(tick, executor, servo)
-        for _ in range(substeps):
-            pending.append(command)
-            if len(pending) > delay:
-                servo.set_target(names, pending.pop(0))
-            servo.step(dt)
-        state = world.update(*kin.gripper_poses(servo.q, left))
+            observer(tick, controller, arm)
+        for j in range(substeps):
+            arm.advance(t + (j + 1) * dt)
+        state = advance(world, kin, arm.q, left, (tick + 1) / rate)
         events += [(tick, e) for e in state.events]
-        out_t.append((tick + 1) / rate_hz)
-        out_gli.append(state.gli)
-        out_hand.append(state.hand_distance_m)
-        out_q.append(servo.q.copy())
-        out_cmd.append(command)
-    return Run(np.array(out_t), np.array(out_gli), np.array(out_hand), np.array(out_q),
-               np.array(out_cmd), events, limiter.clamped)
+        for key, value in (('t', (tick + 1) / rate), ('gli', state.gli),
+                           ('hand', state.hand_distance_m),
+                           ('ten', np.nan if state.tension_n is None else state.tension_n),
+                           ('q', arm.q.copy()),
+                           ('meas', measured), ('vel', velocity),
+                           ('mgli', np.nan if gli is None else gli),
+                           ('cmd', np.full(7, np.nan) if command is None else command)):
+            rows[key].append(value)
+    a = {k: np.array(v) for k, v in rows.items()}
+    return Run(a['t'], a['gli'], a['hand'], a['ten'], a['q'], a['meas'], a['vel'], a['mgli'],
+               a['cmd'], events, controller.limiter.clamped)
+
+
+def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 13.0,
+              world: WorldKind | str = WorldKind.KINEMATIC,
+              disturbance: Disturbance = Disturbance(), start_right=None, left=None,
+              kin=None, observer=None, band_start: str = 'hooked',
+              physics=None) -> tuple[Run, Controller]:
+    """The closed loop with the defaults of the nodes: a controller for ``model`` and
+    ``config``, the mock's arm from ``start_right`` (default: the demonstrations' start,
+    ``config/poses.yaml``), the left arm at ``left`` (default: holding the tool), and a
+    world of the kind given on the model's scene (``band_start``, ``physics``: see
+    :func:`make_world`)."""
+    poses = load_poses()
+    start_right = poses['start_right'] if start_right is None else start_right
+    left = poses['left_hold'] if left is None else left
+    controller = Controller(model, config, kin)
+    arm = SimulatedArm(controller.limits, start_right, disturbance=disturbance)
+    run = simulate(controller, arm, make_world(world, controller.geom, physics, band_start),
+                   left, seconds, observer)
+    return run, controller

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 from typing import Callable, Sequence
 
 import rclpy
@@ -29,17 +28,21 @@ class StopNode(Exception):
 
 def declare(node: Node, name: str, default, description: str,
             float_range: tuple[float, float] | None = None,
-            int_range: tuple[int, int] | None = None):
+            int_range: tuple[int, int] | None = None, read_only: bool = True,
+            dynamic_typing: bool = False):
     """Declare a parameter with a description (and range) and return its value.
+
+    Parameters are read-only unless ``read_only=False``: a node declares a parameter dynamic
+    only where it honours a change at run time (and checks it in its set-parameters callback).
 
     Float (and float-list) parameters accept integers: ``-p w_ref:=2`` on the command line
     arrives as an integer and is converted here, so users do not meet a type error. A value
     of the wrong type or out of range raises :class:`ConfigError` naming the parameter.
     """
-    desc = ParameterDescriptor(description=description)
+    desc = ParameterDescriptor(description=description, read_only=read_only)
     is_float = isinstance(default, float)
     is_float_list = isinstance(default, list) and all(isinstance(v, float) for v in default)
-    if is_float or is_float_list:
+    if is_float or is_float_list or dynamic_typing:
         desc.dynamic_typing = True
     if is_float and float_range is not None:
         desc.floating_point_range = [FloatingPointRange(
@@ -63,6 +66,20 @@ def declare(node: Node, name: str, default, description: str,
     return value
 
 
+def declare_spec(node: Node, spec, read_only: bool = True):
+    """Declare a parameter from a :class:`~klwind_ros.core.control.config.ParameterSpec`.
+
+    Its type is not fixed for rclpy: the owner's config checks it (at start and in the
+    set-parameters callback), so that a value of the wrong type is refused with a reason that
+    names the parameter, as every other bad value is."""
+    rng = spec.range
+    is_int = isinstance(spec.default, int) and not isinstance(spec.default, bool)
+    return declare(node, spec.name, spec.default, spec.description,
+                   float_range=rng if isinstance(spec.default, float) else None,
+                   int_range=rng if is_int else None, read_only=read_only,
+                   dynamic_typing=True)
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
@@ -73,19 +90,6 @@ def as_float(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f'parameter {name}: expected a number, got {value!r}')
     return float(value)
-
-
-def config_path(name: str) -> Path:
-    """A file of the package's config folder: the installed share directory, or the source
-    tree's config/ when running from a checkout."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory('klwind_ros')) / 'config' / name
-        if path.exists():
-            return path
-    except (ImportError, LookupError, ValueError, OSError):   # not installed: a checkout
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / name
 
 
 def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,

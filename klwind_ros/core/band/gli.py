@@ -16,8 +16,7 @@ with the formula of Van Oosterom and Strackee (1983),
     Omega(x, y, z) = 2 atan2(x . (y x z), |x||y||z| + (x.y)|z| + (x.z)|y| + (y.z)|x|),
 
 which is the same quantity without the arcsines, whose error grows like 1/sqrt(1 - s^2) where
-the normals are nearly parallel (distant pairs): with them a T(2, 4) torus link of 600-point
-curves gives 1.999999997 instead of 2; with atan2 it is exact to rounding.
+the normals are nearly parallel (distant pairs); the figures are in docs/findings.md.
 
 The paper's printed Eq. (9)-(10) drop the sign and the 1/(4 pi); that form is no invariant (the
 Hopf link does not give +-1) and is offered as ``convention='paper'`` (|Omega| per pair) for

@@ -30,26 +30,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ik import ArmIK
-from .kinematics import BaxterKinematics
-from .scene import SceneGeometry
-from .winding import WindingWorld
+from ..band.scene import SceneGeometry
+from ..band.winding import WindingWorld
+from ..robot.ik import ArmIK
+from ..robot.kinematics import BaxterKinematics
 
 # Found by a search over right-arm configurations for a cone sweep with wide joint margins
 # (see docs/winding_world.md): the hand points down, the forearm is about 70 degrees from
 # the vertical, w1 near the middle of its range.
 RIGHT_BASE = (0.964, -0.994, 0.119, 1.753, -0.089, 0.817, 0.0)
 CONE_AXIS = (0.0, 0.0, -1.0)
-#: The left arm holding the tool (TeacherSetup's tool pose), rad, s0 s1 e0 e1 w0 w1 w2.
-LEFT_HOLD = (-0.4929, -0.0783, -0.5989, 1.3891, -0.3813, 0.4769, 0.0)
 QUANTUM_RAD = 2.0 ** -12
 #: Every demonstration starts here: wrist at the base pose, rod tilted START_CONE_DEG from the
 #: cone axis at azimuth START_AZIMUTH_RAD (the band hooked, GLI at its hooked level).
 START_CONE_DEG = 23.0
 START_AZIMUTH_RAD = 0.0
-#: That start pose of the right arm (the IK solution, to 1e-4 rad), rad, s0 s1 e0 e1 w0 w1 w2:
-#: hand distance 0.291 m. The mock Baxter starts here by default.
-START_RIGHT = (0.9847, -0.9955, 0.0971, 1.7551, -0.3685, 0.4501, 0.0)
+#: That start pose of the right arm (the IK solution, to 1e-4 rad, hand distance 0.291 m) and
+#: the left arm holding the tool are ``start_right`` and ``left_hold`` in config/poses.yaml:
+#: the mock Baxter starts there by default.
 #: Hand distances the demonstrations wind at, m: around the paper's H_ref grid (0.20, 0.35,
 #: 0.45 m). The start pose has 0.29 m.
 HAND_RANGE_M = (0.18, 0.50)
@@ -218,7 +216,7 @@ def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(
     for i in range(n):
         pr, pl = kin.gripper_poses(right[i], left)
         state = world.update(pr, pl)
-        phi[i], gli[i], hand[i] = state.phi, state.gli, state.hand_distance_m
+        phi[i], gli[i], hand[i] = state.winding_turns, state.gli, state.hand_distance_m
         events += [(i, e) for e in state.events]
     return Demonstration(seed, t, right, velocity, left, phi, gli, hand, events, p)
 

@@ -31,27 +31,6 @@ def arm_names(side: str) -> tuple[str, ...]:
     raise ValueError(f"arm side must be 'right' or 'left', got {side!r}")
 
 
-def select(names: Sequence[str], values: Sequence[float], wanted: Sequence[str]) -> np.ndarray:
-    """Pick ``wanted`` joints out of a (names, values) sample by name.
-
-    Returns
-    -------
-    out : ndarray, shape (len(wanted),)
-
-    Raises
-    ------
-    KeyError
-        Naming the joints that the sample does not have.
-    """
-    index = {n: i for i, n in enumerate(names)}
-    missing = [w for w in wanted if w not in index]
-    if missing:
-        raise KeyError(f'joint state lacks {", ".join(missing)}')
-    if len(values) < len(names):
-        raise ValueError(f'joint state has {len(names)} names but {len(values)} values')
-    return np.array([values[index[w]] for w in wanted], dtype=float)
-
-
 class JointStateMerger:
     """Latest value of every joint seen, merged across messages by name.
 
@@ -62,10 +41,9 @@ class JointStateMerger:
     def __init__(self) -> None:
         self.position: dict[str, float] = {}
         self.velocity: dict[str, float] = {}
-        self.stamp_ns: dict[str, int] = {}
 
     def update(self, names: Sequence[str], position: Sequence[float],
-               velocity: Sequence[float] = (), stamp_ns: int = 0) -> None:
+               velocity: Sequence[float] = ()) -> None:
         """Merge one message; velocities are optional, as in sensor_msgs/JointState."""
         if len(position) and len(position) != len(names):
             raise ValueError(f'joint state has {len(names)} names but {len(position)} positions')
@@ -75,7 +53,6 @@ class JointStateMerger:
                 self.position[name] = float(position[i])
             if has_velocity:
                 self.velocity[name] = float(velocity[i])
-            self.stamp_ns[name] = stamp_ns
 
     def has(self, wanted: Iterable[str]) -> bool:
         """Whether every one of ``wanted`` has a position."""
@@ -93,7 +70,3 @@ class JointStateMerger:
         if not all(w in self.velocity for w in wanted):
             return None
         return np.array([self.velocity[w] for w in wanted])
-
-    def oldest_stamp_ns(self, wanted: Sequence[str]) -> int:
-        """The oldest receive stamp among ``wanted`` (for staleness checks)."""
-        return min(self.stamp_ns[w] for w in wanted)

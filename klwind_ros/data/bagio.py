@@ -18,8 +18,11 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StorageP
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
-JOINT_STATES_TOPIC = '/robot/joint_states'
-BAND_TOPIC = '/klwind/band'
+from .. import topics
+
+#: names as stored in bags (resolved, no namespace)
+JOINT_STATES_TOPIC = topics.JOINT_STATES
+BAND_TOPIC = topics.absolute(topics.BAND)
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 COMPRESSIONS = ('none', 'zstd')
 

@@ -16,24 +16,11 @@ at 0, since unwinding below the hooked band is not modelled.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from . import scene
 from .gli import gli
-
-
-@dataclass
-class WindingState:
-    """One step of the winding world, in the base frame (m)."""
-
-    phi: float                      # winding progress, turns
-    gli: float                      # GLI of band polygon and object polyline
-    hand_distance_m: float
-    band: np.ndarray                # (n, 3), closed polygon
-    rod: np.ndarray                 # (rod_segments + 1, 3)
-    events: list[str] = field(default_factory=list)
+from .world import BandState
 
 
 class WindingWorld:
@@ -68,16 +55,22 @@ class WindingWorld:
             self.phi = max(self.phi + step / (2 * np.pi), 0.0)
         self._azimuth = azimuth
 
-    def update(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:
-        """Advance the winding by the motion since the last call and return the new state."""
+    link_frames: tuple[str, ...] = ()       # the grippers are all it needs
+
+    def update(self, right_pose: np.ndarray, left_pose: np.ndarray, t_s: float = 0.0,
+               links=None) -> BandState:
+        """Advance the winding by the motion since the last call and return the new state
+        (the :class:`~klwind_ros.core.band.world.BandWorld` interface; a kinematic world
+        needs neither time nor other links, so ``t_s`` and ``links`` are unused)."""
         self._advance(right_pose, self.band_line(right_pose, left_pose))
         return self.state(right_pose, left_pose)
 
-    def state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> WindingState:
+    def state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> BandState:
         """Band, rod, GLI, hand distance and events at the current ``phi`` (no advance)."""
         band = scene.band_polygon(right_pose, left_pose, self.phi, self.geom)
         rod = scene.rod_polyline(right_pose, self.geom)
-        return WindingState(
-            phi=self.phi, gli=gli(band, rod, closed_a=True),
-            hand_distance_m=scene.hand_distance(right_pose, left_pose), band=band, rod=rod,
-            events=scene.compatibility_events(band, right_pose, left_pose, self.geom))
+        return BandState(
+            band=band, rod=rod, gli=gli(band, rod, closed_a=True),
+            hand_distance_m=scene.hand_distance(right_pose, left_pose),
+            events=scene.compatibility_events(band, right_pose, left_pose, self.geom),
+            winding_turns=self.phi)

@@ -77,10 +77,6 @@ class KLPolicy:
         data = np.where(dead, p.data, np.exp(vals - np.where(dead, 0.0, norm[row_of])))
         return sp.csr_matrix((data, cols, p.indptr), shape=p.shape)
 
-    def desirability(self) -> np.ndarray:
-        """z = exp(-v), (T + 1, K), for inspection (underflows to 0 where v is large)."""
-        return np.exp(-self.value)
-
 
 def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
           horizon: int, settle: int = 0) -> KLPolicy:
@@ -89,9 +85,9 @@ def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.n
     ``settle`` > 0 adds the terminal cost to the running cost of the last ``settle`` steps,
     so the policy must reach the terminal target that many steps before the end and stay
     there. Without it, the policy is free to reach the target at the very last step, and it
-    did: in closed loop on the mock it made the second winding in the last second of the
-    horizon, which 30 ms of command latency was enough to miss (GLI 2.76 instead of 3.07).
-    The paper's problem is settle = 0."""
+    did: in closed loop it left the second winding to the last second of the horizon, where a
+    small command latency was enough to miss it (docs/findings.md). The paper's problem is
+    settle = 0."""
     p = sp.csr_matrix(transmat)
     p.sort_indices()
     q = np.asarray(running_cost, dtype=float)
@@ -110,15 +106,3 @@ def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.n
         cost = q + g if t >= horizon - settle else q
         value[t] = cost - _row_logsumexp(p, log_p - value[t + 1][cols])
     return KLPolicy(p, log_p, q, value)
-
-
-def solve_plain(transmat, running_cost, terminal_cost, horizon: int) -> np.ndarray:
-    """Reference: the linear Bellman equation z_t = exp(-q) P z_{t+1} in the plain domain,
-    returning v = -log z (T + 1, K). Underflows for large problems; for tests."""
-    p = np.asarray(sp.csr_matrix(transmat).toarray())
-    z = np.empty((horizon + 1, p.shape[0]))
-    z[horizon] = np.exp(-np.asarray(terminal_cost, dtype=float))
-    for t in range(horizon - 1, -1, -1):
-        z[t] = np.exp(-np.asarray(running_cost, dtype=float)) * (p @ z[t + 1])
-    with np.errstate(divide='ignore'):
-        return -np.log(z)

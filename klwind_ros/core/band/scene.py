@@ -67,11 +67,6 @@ class SceneGeometry:
         if problems:
             raise ValueError('scene geometry: ' + '; '.join(problems))
 
-    @property
-    def max_turns(self) -> float:
-        """Turns (hook included) that fit on the rod before the helix reaches its end."""
-        return (self.rod_length_m - self.hook_position_m) / self.winding_pitch_m
-
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d.pop('extra')

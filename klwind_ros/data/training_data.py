@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.band.levels import set_levels
+from ..core.band.scene import SceneGeometry
+from ..core.robot.joints import LEFT_ARM, RIGHT_ARM
+from ..core.robot.kinematics import BaxterKinematics
 from . import bagio
 from .band_series import read_band_series
-from .core.joints import LEFT_ARM, RIGHT_ARM
-from .core.kinematics import BaxterKinematics
-from .core.scene import SceneGeometry
 
 MIN_DURATION_S = 1.0
 
@@ -99,26 +100,7 @@ def load_demo(path: str | os.PathLike, rate_hz: float, geom: SceneGeometry,
     return Demo(path, bag_sha256(path), grid - grid[0], right, velocity, hand, gli, source)
 
 
-def winding_levels(demos: list[Demo], plateau_rate: float = 0.05) -> dict:
-    """GLI levels of the hooked band, of one winding and of two, measured in the demos.
-
-    The demonstrations wind twice with a pause after the first winding (as the teacher does):
-    the hooked level is the GLI at the start, the double level the GLI at the end, and the
-    single level the GLI where it rests (rate below ``plateau_rate`` per s) between them.
-    Medians over demos.
-    """
-    hooked, single, double = [], [], []
-    for demo in demos:
-        g = demo.gli
-        start, end = np.median(g[:20]), np.median(g[-20:])
-        rate = np.abs(np.gradient(g, demo.t_s))
-        between = (rate < plateau_rate) & (g > start + 0.5) & (g < end - 0.5)
-        hooked.append(start)
-        double.append(end)
-        if np.any(between):
-            single.append(np.median(g[between]))
-    if not single:
-        raise ValueError('no demonstration rests between its first and its second winding: '
-                         'the single-winding level cannot be measured')
-    return {'hooked': float(np.median(hooked)), 'single': float(np.median(single)),
-            'double': float(np.median(double)), 'demos_with_single_plateau': len(single)}
+def winding_levels(demos: list[Demo]) -> dict:
+    """GLI levels of the hooked band, of one winding and of two, measured in the demos
+    (:func:`klwind_ros.core.band.levels.set_levels`)."""
+    return set_levels([(d.t_s, d.gli) for d in demos])

@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.band.gli import gli
+from ..core.band.scene import SceneGeometry, compatibility_events, hand_distance, rod_polyline
+from ..core.robot.joints import LEFT_ARM, RIGHT_ARM
+from ..core.robot.kinematics import BaxterKinematics
 from . import bagio
 from .bagio import BAND_TOPIC
-from .core.gli import gli
-from .core.joints import LEFT_ARM, RIGHT_ARM
-from .core.kinematics import BaxterKinematics
-from .core.scene import SceneGeometry, compatibility_events, hand_distance, rod_polyline
 
 
 @dataclass

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .core.hmm import SparseGaussianHMM
+from ..core.learning.hmm import SparseGaussianHMM
 
 FORMAT = 'klwind_ros.model'
 VERSION = 1

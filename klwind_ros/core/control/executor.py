@@ -10,7 +10,7 @@ velocities, 14):
    (it lags, and the lookahead below speeds it up), so its velocities are evidence against
    the very states it is passing through. With them, the belief jumped to a neighbouring
    branch of the demonstrations near the start, and the arm wound at the hand distance of
-   that branch (3.6 cm instead of 0.8 cm off H_ref = 0.35 m in the core simulation). The
+   that branch (docs/findings.md; test_simulation keeps it as a test). The
    first tick uses a uniform prior, since the robot may start anywhere the demonstrations
    went, not only where they started. With live GLI feedback (a measured GLI w_t from the
    band polygon), the filter also weighs each state by N(w_t | gli_k, gli_sigma^2), where
@@ -34,15 +34,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .hmm import SparseGaussianHMM
-from .kinematics import JointLimits
+from ..learning.hmm import SparseGaussianHMM
+from ..robot.kinematics import JointLimits
 from .klcontrol import KLPolicy
 
 
 @dataclass
 class CommandLimiter:
     """Clamp commands into the limits and to a per-tick step of velocity_scale * vmax * dt,
-    measured from the previous command (the first from the measured pose)."""
+    measured from the previous command (the first from the measured pose). A non-finite
+    target joint holds where it was; ``clamped`` counts the commands that were changed."""
 
     limits: JointLimits
     velocity_scale: float
@@ -56,6 +57,9 @@ class CommandLimiter:
     def __call__(self, target: np.ndarray) -> np.ndarray:
         if self.last is None:
             raise RuntimeError('CommandLimiter.start(measured) first')
+        target = np.asarray(target, dtype=float)
+        if not np.all(np.isfinite(target)):       # never pass a NaN on: hold that joint
+            target = np.where(np.isfinite(target), target, self.last)
         step = self.limits.velocity * self.velocity_scale * self.dt_s
         cmd = self.limits.clip(np.clip(target, self.last - step, self.last + step))
         if not np.allclose(cmd, target, rtol=0, atol=1e-12):

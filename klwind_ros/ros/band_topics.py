@@ -1,14 +1,15 @@
-"""The winding world's topics, shared by the nodes that run it (mock_baxter) or show it.
+"""A band world's topics, shared by the nodes that run a world (mock_baxter) or show one.
 
-Topics (frame ``base``, the robot base; metres):
+Topics (relative names, see :mod:`klwind_ros.topics`; frame ``base``, the robot base; m):
 
-- ``/klwind/band``: geometry_msgs/PolygonStamped, the band's contact polygon (closed),
+- ``klwind/band``: geometry_msgs/PolygonStamped, the band's contact polygon (closed),
   serialized with zeroed padding so that recordings of it are reproducible;
-- ``/klwind/object``: geometry_msgs/PolygonStamped, the object polyline (open, base to end);
-- ``/klwind/gli``, ``/klwind/hand_distance``, ``/klwind/winding``: std_msgs/Float64 (GLI,
-  hand distance in m, winding progress in turns);
-- ``/klwind/events``: std_msgs/String, 'slack' or 'contact_loss' when one occurs;
-- ``/klwind/markers``: visualization_msgs/MarkerArray, band (blue) and object (red) as in the
+- ``klwind/object``: geometry_msgs/PolygonStamped, the object polyline (open, base to end);
+- ``klwind/gli``, ``klwind/hand_distance``: std_msgs/Float64 (GLI, hand distance in m);
+  ``klwind/winding`` (winding progress, turns) and ``klwind/tension`` (N) where the world
+  models them;
+- ``klwind/events``: std_msgs/String, 'slack' or 'contact_loss' when one occurs;
+- ``klwind/markers``: visualization_msgs/MarkerArray, band (blue) and object (red) as in the
   paper's Fig. 7, for RViz.
 """
 from __future__ import annotations
@@ -20,16 +21,15 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA, Float64, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from . import bagio
-from .bagio import polygon_stamped_cdr
-from .core.kinematics import BaxterKinematics
-from .core.scene import SceneGeometry
-from .core.winding import WindingState, WindingWorld
+from .. import topics
+from ..core.band.physics import PhysicsDiverged
+from ..core.band.world import BandState, BandWorld, advance
+from ..core.robot.kinematics import BaxterKinematics
+from ..data.bagio import polygon_stamped_cdr
+from .nodeutil import StopNode
 
 FRAME_ID = 'base'
 VERTEX_QUANTUM_M = 2.0 ** -13
-BAND_TOPIC = bagio.BAND_TOPIC
-OBJECT_TOPIC = '/klwind/object'
 
 
 def polygon_points(msg: PolygonStamped) -> np.ndarray:
@@ -60,29 +60,38 @@ def scene_markers(band: np.ndarray, rod: np.ndarray, stamp: Time,
     return out
 
 
-class WindingTopics:
-    """Runs a :class:`WindingWorld` on arm joint vectors and publishes its state."""
+class WorldTopics:
+    """Runs a band world (:class:`~klwind_ros.core.band.world.BandWorld`) on arm joint
+    vectors and publishes its state."""
 
-    def __init__(self, node: Node, geom: SceneGeometry, kin: BaxterKinematics,
+    def __init__(self, node: Node, world: BandWorld, kin: BaxterKinematics,
                  qos_depth: int = 1000) -> None:
         self.node = node
         self.kin = kin
-        self.world = WindingWorld(geom)
+        self.world = world
         self.events_seen: list[str] = []
-        self._pub_band = node.create_publisher(PolygonStamped, BAND_TOPIC, qos_depth)
-        self._pub_object = node.create_publisher(PolygonStamped, OBJECT_TOPIC, qos_depth)
-        self._pub_gli = node.create_publisher(Float64, '/klwind/gli', qos_depth)
-        self._pub_hand = node.create_publisher(Float64, '/klwind/hand_distance', qos_depth)
-        self._pub_phi = node.create_publisher(Float64, '/klwind/winding', qos_depth)
-        self._pub_events = node.create_publisher(String, '/klwind/events', qos_depth)
-        self._pub_markers = node.create_publisher(MarkerArray, '/klwind/markers', qos_depth)
+        pub = node.create_publisher
+        self._pub_band = pub(PolygonStamped, topics.BAND, qos_depth)
+        self._pub_object = pub(PolygonStamped, topics.OBJECT, qos_depth)
+        self._pub_gli = pub(Float64, topics.GLI, qos_depth)
+        self._pub_hand = pub(Float64, topics.HAND_DISTANCE, qos_depth)
+        self._pub_winding = pub(Float64, topics.WINDING, qos_depth)
+        self._pub_tension = pub(Float64, topics.TENSION, qos_depth)
+        self._pub_events = pub(String, topics.EVENTS, qos_depth)
+        self._pub_markers = pub(MarkerArray, topics.MARKERS, qos_depth)
         self.publishers = [self._pub_band, self._pub_object, self._pub_gli, self._pub_hand,
-                           self._pub_phi, self._pub_events, self._pub_markers]
+                           self._pub_winding, self._pub_tension, self._pub_events,
+                           self._pub_markers]
 
-    def update(self, right: np.ndarray, left: np.ndarray, stamp: Time) -> WindingState:
-        """Advance the world to the arm joints ``right``, ``left`` (7,) and publish."""
-        pose_r, pose_l = self.kin.gripper_poses(right, left)
-        state = self.world.update(pose_r, pose_l)
+    def update(self, right: np.ndarray, left: np.ndarray, t_s: float,
+               stamp: Time) -> BandState:
+        """Advance the world to time ``t_s`` with the arm joints ``right``, ``left`` (7,),
+        and publish its state stamped ``stamp``."""
+        try:
+            state = advance(self.world, self.kin, right, left, t_s)
+        except PhysicsDiverged as exc:           # never publish what a broken world says
+            self.node.get_logger().error(str(exc))
+            raise StopNode(1) from None
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # vertices on a 2^-13 m (0.12 mm) grid, finer than any contact measurement: the
         # float32 coordinates then compress well in recordings
@@ -92,12 +101,15 @@ class WindingTopics:
         self._pub_object.publish(polygon_stamped_cdr(rod, stamp_ns, FRAME_ID))
         self._pub_gli.publish(Float64(data=state.gli))
         self._pub_hand.publish(Float64(data=state.hand_distance_m))
-        self._pub_phi.publish(Float64(data=state.phi))
+        if state.winding_turns is not None:
+            self._pub_winding.publish(Float64(data=state.winding_turns))
+        if state.tension_n is not None:
+            self._pub_tension.publish(Float64(data=state.tension_n))
         self._pub_markers.publish(scene_markers(state.band, state.rod, stamp))
         for event in state.events:
             self.events_seen.append(event)
             self._pub_events.publish(String(data=event))
             self.node.get_logger().warning(
-                f'winding world: {event} (GLI {state.gli:.3f}, hand distance '
+                f'band world: {event} (GLI {state.gli:.3f}, hand distance '
                 f'{state.hand_distance_m:.3f} m)', throttle_duration_sec=1.0)
         return state

@@ -1,0 +1,67 @@
+"""Speed of the physics world: real-time factor at the chosen settings, on one core.
+
+  .venv/bin/python bench/physics_speed.py
+
+The path is the holding check's (hand distance 0.30 -> 0.20 -> 0.45 -> 0.30 m, 7 s at 100 Hz,
+through the IK). Each row is one band start and setting; the reference, measured in the same
+run on the same world, is MuJoCo's own stepping with no klwind_ros work around it
+(mj_step for as many steps): the ratio says what the interface (forward kinematics,
+interpolation, contacts, events, GLI) costs.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from klwind_ros.core.band.physics import PhysicsWorld, load_physics  # noqa: E402
+from klwind_ros.core.band.scene import load_scene  # noqa: E402
+from klwind_ros.core.band.world import advance  # noqa: E402
+from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
+from klwind_ros.core.synthetic.moves import hand_distance_path  # noqa: E402
+from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+
+
+def main() -> int:
+    kin = BaxterKinematics()
+    poses = load_poses()
+    left = np.array(poses['left_hold'])
+    geom = load_scene(config_path('scene.yaml'))
+    chosen = load_physics(config_path('scene.yaml'))
+    times, path = hand_distance_path(kin, (0.30, 0.20, 0.45, 0.30), left,
+                                     np.array(poses['start_right']))
+    simulated = times[-1]
+    print(f'physics world speed, {os.cpu_count()} cores (one used), mujoco '
+          f'{mujoco.__version__}, {simulated:.1f} s simulated')
+    print('| start | nodes, time step | world.update (real-time factor) | mj_step alone '
+          '(real-time factor) | interface overhead |')
+    print('|---|---|---|---|---|')
+    from dataclasses import replace
+    for start, settings in (('hooked', chosen), ('wound2', chosen),
+                            ('wound2', replace(chosen, nodes=80, timestep_s=0.0005))):
+        world = PhysicsWorld(geom, settings, start)
+        t0 = time.perf_counter()
+        for t, q in zip(times, path):
+            advance(world, kin, q, left, t)
+        wall = time.perf_counter() - t0
+        steps = int(round(simulated / settings.timestep_s))
+        m, d = world.model, world.data
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+        bare = time.perf_counter() - t0
+        print(f'| {start} | {settings.nodes}, {settings.timestep_s * 1e3:g} ms | '
+              f'{simulated / wall:.1f} | {simulated / bare:.1f} | {wall / bare:.2f}x |',
+              flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

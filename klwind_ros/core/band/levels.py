@@ -1,0 +1,43 @@
+"""The GLI levels of the hooked band, one winding and two: one rule, measured on GLI series.
+
+A demonstration winds twice with a pause after the first winding: its hooked level is the
+GLI at the start, its double level the GLI at the end, and its single level the GLI where it
+rests (changing slower than ``plateau_rate`` per second) between the two. The levels of a set
+are the medians over its demonstrations. The trainer stores them in the model; the planner's
+``windings`` and the winding count of a run (:func:`~klwind_ros.core.control.controller.
+windings_at`) are read against them.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+PLATEAU_RATE_PER_S = 0.05
+EDGE_SAMPLES = 20
+
+
+def series_levels(t_s: np.ndarray, gli: np.ndarray,
+                  plateau_rate: float = PLATEAU_RATE_PER_S) -> dict:
+    """Levels of one series: ``hooked``, ``double`` and ``single`` (None where the series
+    never rests between its start and its end)."""
+    g = np.asarray(gli, dtype=float)
+    n = max(min(EDGE_SAMPLES, len(g) // 10), 1)
+    start, end = float(np.median(g[:n])), float(np.median(g[-n:]))
+    rate = np.abs(np.gradient(g, np.asarray(t_s, dtype=float)))
+    between = (rate < plateau_rate) & (g > start + 0.5) & (g < end - 0.5)
+    single = float(np.median(g[between])) if np.any(between) else None
+    return {'hooked': start, 'single': single, 'double': end}
+
+
+def set_levels(series: list[tuple[np.ndarray, np.ndarray]],
+               plateau_rate: float = PLATEAU_RATE_PER_S) -> dict:
+    """Levels of a set of (t_s, gli) series: medians over the series (the single level over
+    those that rest between their windings). ValueError if none does."""
+    each = [series_levels(t, g, plateau_rate) for t, g in series]
+    singles = [e['single'] for e in each if e['single'] is not None]
+    if not singles:
+        raise ValueError('no demonstration rests between its first and its second winding: '
+                         'the single-winding level cannot be measured')
+    return {'hooked': float(np.median([e['hooked'] for e in each])),
+            'single': float(np.median(singles)),
+            'double': float(np.median([e['double'] for e in each])),
+            'demos_with_single_plateau': len(singles)}

@@ -1,0 +1,574 @@
+"""The physics world: a closed elastic band simulated with MuJoCo, on the Baxter's grippers.
+
+The band is a closed 1-D flex ring (``flexcomp type="direct" dim="1"``) between a peg on the
+left tool and the object held by the right gripper. Both are free bodies welded to mocap
+targets that follow the gripper poses of the forward kinematics, so they collide with each
+other and with the band. The forearms, wrists, hands and fingers of both arms are mocap
+bodies with the URDF's collision primitives, so no motion passes the band or the object
+through the robot. Gripper motion is interpolated between updates (positions linearly,
+orientations by slerp) over sub-steps of ``timestep_s``.
+
+It follows :class:`~klwind_ros.core.band.world.BandWorld`; what it adds to the kinematic world's
+outputs is what only physics knows: the band tension, and events detected from the simulation
+itself (each reported once, when it begins):
+
+- ``slack``: median edge tension below ``slack_tension_n``;
+- ``contact_loss``: no band contact with the object, or with the tool, for ``contact_loss_s``;
+- ``off_rod``: the band no longer encircles the object's axis (GLI magnitude below 0.5 with no
+  contact on the object): it fell past the tip;
+- ``slip``: the band's contact on the object moved more than ``slip_m`` along its axis;
+- ``collision``: the object or the tool was pushed off its gripper (the weld error exceeds
+  ``weld_error_m`` or ``weld_error_rad``), i.e. a motion drove one body into another, or the
+  two arms' collision geometry overlaps.
+
+It also measures the paper's 7-vertex contact polygon (Fig. 5: 3 vertices on the tool, 3 on the
+object, 1 in the middle of the returning strand) from the simulated contacts, and its GLI.
+Settings (``physics:`` in config/scene.yaml) and measured behaviour: docs/physics_world.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .gli import gli
+from .scene import SceneGeometry, hand_distance, rod_axis, rod_polyline
+from .world import BandState
+
+#: the links of each arm that get collision geometry (their URDF collision primitives)
+COLLISION_LINKS = ('lower_forearm', 'wrist', 'hand_link', 'gripper_base_link')
+FINGER_LINKS = ('gripper_l_finger', 'gripper_r_finger', 'gripper_l_finger_tip',
+                'gripper_r_finger_tip')
+MAX_GAP_S = 0.1           # a longer gap between updates is simulated as this
+
+
+class ObjectShape(str, enum.Enum):
+    """The object held in the right hand."""
+
+    ROD = 'rod'               # a capsule of the scene's radius and length
+    STICK = 'stick'           # a box-section stick, 2 rod radii wide, like the paper's
+    HEADED = 'headed'         # the rod with a box head on its free end
+
+
+class Start(str, enum.Enum):
+    """How the band starts."""
+
+    HOOKED = 'hooked'
+    WOUND1 = 'wound1'
+    WOUND2 = 'wound2'
+
+    @property
+    def turns(self) -> int:
+        return {'hooked': 0, 'wound1': 1, 'wound2': 2}[self.value]
+
+
+class PhysicsDiverged(RuntimeError):
+    """The simulation produced NaN or an unstable acceleration; the message says when."""
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """What physics needs beyond the scene geometry (``physics:`` in config/scene.yaml).
+
+    The band's rest length follows from the scene's ``rest_length_m`` (the hand distance
+    below which the band is slack): a loop of twice that plus the wraps round peg and object.
+    """
+
+    nodes: int = 48                        # band vertices
+    timestep_s: float = 0.001
+    band_radius_m: float = 0.002
+    band_mass_kg: float = 0.02
+    band_ea_n: float = 1.75                # axial stiffness E * A, N (tension per unit strain)
+    edge_damping: float = 0.05
+    friction: float = 0.8
+    peg_radius_m: float = 0.005
+    peg_half_length_m: float = 0.015
+    peg_offset_m: float = 0.03             # peg beyond the left fingertips, along their axis
+    peg_axis: tuple = (0.857, 0.516, 0.0)  # in the left gripper frame (horizontal when held)
+    flange_radius_m: float = 0.02
+    flange_half_thickness_m: float = 0.002
+    object_shape: str = ObjectShape.ROD.value
+    head_size_m: tuple = (0.04, 0.06, 0.03)
+    body_mass_kg: float = 0.2              # object and tool, each
+    slack_tension_n: float = 0.1
+    contact_loss_s: float = 0.2
+    slip_m: float = 0.02
+    weld_error_m: float = 0.01
+    weld_error_rad: float = 0.15
+    wind_pitch_m: float = 0.008            # spacing of the turns of a wound start
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == 'object_shape':
+                if value not in [s.value for s in ObjectShape]:
+                    raise ValueError(f'physics setting object_shape: {value!r} is not one of '
+                                     f'{[s.value for s in ObjectShape]}')
+            elif f.name == 'head_size_m':
+                size = np.asarray(value, dtype=float)
+                if size.shape != (3,) or not np.all(size > 0):
+                    raise ValueError(f'physics setting head_size_m: 3 sizes > 0, got {value}')
+            elif f.name == 'peg_axis':
+                axis = np.asarray(value, dtype=float)
+                if axis.shape != (3,) or not np.isfinite(axis).all() or \
+                        np.linalg.norm(axis) < 1e-6:
+                    raise ValueError(f'physics setting peg_axis: a 3-vector, got {value}')
+            elif f.name == 'nodes':
+                if not isinstance(value, int) or not 8 <= value <= 400:
+                    raise ValueError(f'physics setting nodes: an integer in [8, 400], got '
+                                     f'{value!r}')
+            elif not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                if f.name == 'peg_offset_m' and isinstance(value, (int, float)) and value == 0:
+                    continue
+                raise ValueError(f'physics setting {f.name}: must be a finite number > 0, '
+                                 f'got {value!r}')
+        if self.timestep_s > 0.005:
+            raise ValueError(f'physics setting timestep_s: {self.timestep_s} s is too long '
+                             'for a stiff band (at most 0.005 s; 0.001 s is stable)')
+
+
+def load_physics(path: str | Path) -> PhysicsSettings:
+    """The ``physics:`` section of a scene YAML (defaults where it has none)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f'{path}: cannot read physics settings: {exc}') from None
+    section = data.get('physics') or {}
+    known = {f.name for f in dataclasses.fields(PhysicsSettings)}
+    unknown = sorted(set(section) - known)
+    if unknown:
+        raise ValueError(f'{path}: unknown physics settings {unknown}')
+    for key in ('head_size_m', 'peg_axis'):
+        if key in section:
+            section[key] = tuple(section[key])
+    try:
+        return PhysicsSettings(**section)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+
+
+# geometry ---------------------------------------------------------------------------------
+def _quat(rot: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix."""
+    import mujoco
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=float).ravel())
+    return q
+
+
+def _xyz(v) -> str:
+    return ' '.join(f'{float(x):.7g}' for x in v)
+
+
+def urdf_collisions(urdf: Path, links: list[str]) -> dict[str, list[tuple]]:
+    """Collision primitives of ``links``: per link a list of (type, size, origin (4, 4)) with
+    type 'cylinder' (size radius, half-length) or 'box' (half sizes), in the link frame."""
+    root = ET.parse(urdf).getroot()
+    out = {name: [] for name in links}
+    for link in root.findall('link'):
+        name = link.get('name')
+        if name not in out:
+            continue
+        for col in link.findall('collision'):
+            origin = col.find('origin')
+            xyz = np.array((origin.get('xyz', '0 0 0') if origin is not None else '0 0 0')
+                           .split(), dtype=float)
+            rpy = np.array((origin.get('rpy', '0 0 0') if origin is not None else '0 0 0')
+                           .split(), dtype=float)
+            pose = np.eye(4)
+            pose[:3, :3] = _rpy(*rpy)
+            pose[:3, 3] = xyz
+            geom = col.find('geometry')[0]
+            if geom.tag == 'cylinder':
+                size = (float(geom.get('radius')), 0.5 * float(geom.get('length')))
+            elif geom.tag == 'box':
+                size = tuple(0.5 * np.array(geom.get('size').split(), dtype=float))
+            else:
+                continue
+            out[name].append((geom.tag, size, pose))
+    return out
+
+
+def _rpy(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
+        math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _resample_closed(points: np.ndarray, n: int) -> np.ndarray:
+    """n points equally spaced along the closed polyline ``points``."""
+    closed = np.vstack([points, points[:1]])
+    seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    target = np.linspace(0.0, s[-1], n, endpoint=False)
+    return np.column_stack([np.interp(target, s, closed[:, k]) for k in range(3)])
+
+
+def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndarray,
+                peg_axis: np.ndarray, wrap_r: float, peg_wrap_r: float, turns: int,
+                pitch: float, samples: int = 400) -> np.ndarray:
+    """A taut closed band around the object and the peg: it leaves the peg, wraps the object
+    (half a turn and ``turns`` more, advancing ``pitch`` a turn toward the free end) and goes
+    back round the peg. Points (samples, 3)."""
+    contact = rod_base + hook_s * u
+    to_peg = peg - contact
+    e_t = to_peg - np.dot(to_peg, u) * u
+    e_t /= np.linalg.norm(e_t)
+    e_b = np.cross(u, e_t)
+    theta = np.linspace(0.5 * np.pi, 1.5 * np.pi + 2 * np.pi * turns, 200 + 200 * turns)
+    s = hook_s + pitch * (theta - theta[0]) / (2 * np.pi)
+    wrap = (rod_base + s[:, None] * u + wrap_r * (np.cos(theta)[:, None] * e_t
+                                                    + np.sin(theta)[:, None] * e_b))
+    # round the peg: a half circle about its axis on the side away from the object
+    a = peg_axis / np.linalg.norm(peg_axis)
+    away = peg - contact - np.dot(peg - contact, a) * a
+    away /= np.linalg.norm(away)
+    side = np.cross(a, away)
+    if np.dot(side, wrap[-1] - peg) < 0:
+        side = -side
+    phi = np.linspace(0.0, np.pi, 100)
+    around = peg + peg_wrap_r * (np.cos(phi)[:, None] * side + np.sin(phi)[:, None] * away)
+    return _resample_closed(np.vstack([wrap, around]), samples)
+
+
+# the world --------------------------------------------------------------------------------
+class PhysicsWorld:
+    """A MuJoCo band on the Baxter's grippers (see the module docstring).
+
+    Parameters
+    ----------
+    geom : the scene geometry (object radius and length, hook position, rest length).
+    settings : the physics settings.
+    start : how the band starts: hooked, wound once or twice.
+    urdf : the URDF whose collision primitives the arms get (default: the kinematics').
+    """
+
+    def __init__(self, geom: SceneGeometry, settings: PhysicsSettings = PhysicsSettings(),
+                 start: Start | str = Start.HOOKED, urdf: Path | None = None) -> None:
+        self.geom, self.settings = geom, settings
+        self.start = Start(start) if isinstance(start, str) else start
+        if urdf is None:
+            from ..robot.kinematics import default_urdf_path
+            urdf = default_urdf_path()
+        self._links = {}
+        for side, prefix, finger in (('right', 'right_', 'r_'), ('left', 'left_', 'l_')):
+            names = [prefix + n for n in COLLISION_LINKS] + [finger + n for n in FINGER_LINKS]
+            for name, prims in urdf_collisions(Path(urdf), names).items():
+                if prims:
+                    self._links[name] = (side, prims)
+        self.link_frames = tuple(self._links)
+        self.model = None
+        self.t_s = None
+        self.events_seen: list[tuple[float, str]] = []
+
+    # model ------------------------------------------------------------------------------
+    def _xml(self, points: np.ndarray) -> str:
+        s, g = self.settings, self.geom
+        contact = (f'condim="3" friction="{s.friction} 0.005 0.0001" solref="0.002 1" '
+                   'solimp="0.95 0.999 0.001" margin="0.0005"')
+        obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
+               f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
+               f'{contact}/>']
+        if s.object_shape == ObjectShape.STICK.value:
+            w = g.rod_radius_m
+            obj = [f'<geom name="object_rod" type="box" size="{w} {w} {0.5 * g.rod_length_m}" '
+                   f'pos="0 0 {g.rod_offset_m + 0.5 * g.rod_length_m}" {contact}/>']
+        elif s.object_shape == ObjectShape.HEADED.value:
+            hx, hy, hz = (0.5 * np.asarray(s.head_size_m)).tolist()
+            obj.append(f'<geom name="object_head" type="box" size="{hx} {hy} {hz}" '
+                       f'pos="0 0 {g.rod_offset_m + g.rod_length_m + hz}" {contact}/>')
+        axis = np.asarray(s.peg_axis, dtype=float)
+        axis /= np.linalg.norm(axis)
+        centre = np.array([0.0, 0.0, s.peg_offset_m])
+        ends = [centre - s.peg_half_length_m * axis, centre + s.peg_half_length_m * axis]
+        tool = [f'<geom name="tool_peg" type="capsule" size="{s.peg_radius_m}" '
+                f'fromto="{_xyz(ends[0])} {_xyz(ends[1])}" {contact}/>']
+        for k, end in enumerate(ends):
+            tool.append(f'<geom name="tool_flange{k}" type="cylinder" '
+                        f'size="{s.flange_radius_m} {s.flange_half_thickness_m}" '
+                        f'pos="{_xyz(end)}" zaxis="{_xyz(axis)}" {contact}/>')
+        links = []
+        for name, (side, prims) in self._links.items():
+            geoms = []
+            for j, (kind, size, pose) in enumerate(prims):
+                size_txt = ' '.join(f'{v:.6g}' for v in size)
+                quat = ' '.join(f'{v:.8g}' for v in _quat(pose[:3, :3]))
+                pos = ' '.join(f'{v:.6g}' for v in pose[:3, 3])
+                geoms.append(f'<geom name="{name}_{j}" type="{kind}" size="{size_txt}" '
+                             f'pos="{pos}" quat="{quat}" {contact}/>')
+            links.append(f'<body name="{name}" mocap="true">{"".join(geoms)}</body>')
+        excludes = [f'<exclude body1="object" body2="{n}"/>' for n, (side, _) in
+                    self._links.items() if side == 'right']
+        excludes += [f'<exclude body1="tool" body2="{n}"/>' for n, (side, _) in
+                     self._links.items() if side == 'left']
+        n = len(points)
+        elements = ' '.join(f'{i} {(i + 1) % n}' for i in range(n))
+        pts = ' '.join(f'{v:.7f}' for v in points.ravel())
+        mass = s.body_mass_kg
+        return f'''<mujoco model="klwind_band">
+  <option timestep="{s.timestep_s}" integrator="implicitfast" cone="elliptic" impratio="1"
+          iterations="50"/>
+  <worldbody>
+    <body name="right_target" mocap="true"/>
+    <body name="left_target" mocap="true"/>
+    <body name="object"><freejoint/><inertial pos="0 0 0.05" mass="{mass}"
+        diaginertia="1e-4 1e-4 1e-4"/>{"".join(obj)}</body>
+    <body name="tool"><freejoint/><inertial pos="0 0 0" mass="{mass}"
+        diaginertia="1e-4 1e-4 1e-4"/>{"".join(tool)}</body>
+    {"".join(links)}
+    <flexcomp name="band" type="direct" dim="1" radius="{s.band_radius_m}"
+              mass="{s.band_mass_kg}" point="{pts}" element="{elements}">
+      <contact {contact} selfcollide="auto"/>
+      <edge stiffness="1" damping="{s.edge_damping}"/>
+    </flexcomp>
+  </worldbody>
+  <contact>{"".join(excludes)}</contact>
+  <equality>
+    <weld body1="right_target" body2="object" solref="0.002 1"/>
+    <weld body1="left_target" body2="tool" solref="0.002 1"/>
+  </equality>
+</mujoco>'''
+
+    def _build(self, right_pose, left_pose, links) -> None:
+        import mujoco
+        s, g = self.settings, self.geom
+        base, u = rod_axis(right_pose, g)
+        peg = left_pose[:3, :3] @ np.array([0.0, 0.0, s.peg_offset_m]) + left_pose[:3, 3]
+        points = loop_around(base, u, g.hook_position_m, peg,
+                             left_pose[:3, :3] @ np.asarray(s.peg_axis, dtype=float),
+                             g.rod_radius_m + s.band_radius_m + 0.0007,
+                             s.peg_radius_m + s.band_radius_m + 0.0007, self.start.turns,
+                             s.wind_pitch_m)
+        points = _resample_closed(points, s.nodes)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self._xml(points))
+        except ValueError as exc:
+            raise ValueError(f'physics world: MuJoCo refused the model: {exc}') from None
+        m = self.model
+        # the band's rest length: slack once the hands are closer than the scene's rest length
+        rest_loop = (2 * g.rest_length_m
+                     + np.pi * (g.rod_radius_m + s.peg_radius_m + 2 * s.band_radius_m))
+        rest_edge = rest_loop / s.nodes
+        m.flexedge_length0[:] = rest_edge
+        m.flex_edgestiffness[:] = s.band_ea_n / rest_edge
+        self.rest_loop_m = rest_loop
+        self.data = mujoco.MjData(m)
+        self._ids = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+                     for name in ('right_target', 'left_target', 'object', 'tool',
+                                  *self._links)}
+        self._mocap = {name: m.body_mocapid[i] for name, i in self._ids.items()
+                       if m.body_mocapid[i] >= 0}
+        self._object_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
+                              for n in ('object_rod', 'object_head')} - {-1}
+        self._tool_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
+                            for n in ('tool_peg', 'tool_flange0', 'tool_flange1')} - {-1}
+        self._side_geoms = {side: [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f'{n}_{j}')
+                                   for n, (sd, prims) in self._links.items() if sd == side
+                                   for j in range(len(prims))]
+                            for side in ('right', 'left')}
+        self._set_targets(right_pose, left_pose, links)
+        d = self.data
+        for body, pose in (('object', right_pose), ('tool', left_pose)):
+            adr = m.jnt_qposadr[m.body_jntadr[self._ids[body]]]
+            d.qpos[adr:adr + 3] = pose[:3, 3]
+            d.qpos[adr + 3:adr + 7] = _quat(pose[:3, :3])
+        mujoco.mj_forward(m, d)
+        self._last_contact = {'object': 0.0, 'tool': 0.0}
+        self._active: set[str] = set()
+        self._slip_ref = None
+
+    def _poses(self, right_pose, left_pose, links) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        out = {'right_target': (right_pose[:3, 3].copy(), _quat(right_pose[:3, :3])),
+               'left_target': (left_pose[:3, 3].copy(), _quat(left_pose[:3, :3]))}
+        for name in self._links:
+            pose = links[name]
+            out[name] = (pose[:3, 3].copy(), _quat(pose[:3, :3]))
+        return out
+
+    def _set_targets(self, right_pose, left_pose, links) -> None:
+        self._targets = self._poses(right_pose, left_pose, links)
+        for name, (pos, quat) in self._targets.items():
+            k = self._mocap[name]
+            self.data.mocap_pos[k] = pos
+            self.data.mocap_quat[k] = quat
+
+    # the interface ----------------------------------------------------------------------
+    def update(self, right_pose: np.ndarray, left_pose: np.ndarray, t_s: float,
+               links: dict[str, np.ndarray] | None = None) -> BandState:
+        """Simulate up to ``t_s`` with the grippers moving to these poses (and the arm links
+        to ``links``, by URDF frame name); the band state then."""
+        import mujoco
+        links = links or {}
+        missing = [n for n in self._links if n not in links]
+        if missing:
+            raise ValueError(f'physics world: no pose for the links {missing}')
+        if self.model is None:
+            self._build(right_pose, left_pose, links)
+            self.t_s = float(t_s)
+            return self._state(right_pose, left_pose)
+        m, d = self.model, self.data
+        span = min(max(float(t_s) - self.t_s, 0.0), MAX_GAP_S)
+        steps = int(round(span / m.opt.timestep))
+        goal = self._poses(right_pose, left_pose, links)
+        ids = np.array([self._mocap[n] for n in goal])
+        p0 = np.array([self._targets[n][0] for n in goal])
+        p1 = np.array([goal[n][0] for n in goal])
+        q0 = np.array([self._targets[n][1] for n in goal])
+        q1 = np.array([goal[n][1] for n in goal])
+        q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)   # the short way
+        for j in range(steps):
+            # positions linearly, orientations by normalised lerp: within one update (10 ms
+            # at 100 Hz) the rotation is small and nlerp is slerp to well under a microradian
+            a = (j + 1) / steps
+            q = q0 + a * (q1 - q0)
+            d.mocap_pos[ids] = p0 + a * (p1 - p0)
+            d.mocap_quat[ids] = q / np.linalg.norm(q, axis=1, keepdims=True)
+            mujoco.mj_step(m, d)
+            if j % 5 == 4 or j == steps - 1:
+                self._check_finite()
+                self._note_contacts(d.time)
+        self._targets = goal
+        self.t_s = max(self.t_s, float(t_s))
+        return self._state(right_pose, left_pose)
+
+    def _check_finite(self) -> None:
+        import mujoco
+        d = self.data
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or \
+                not np.all(np.isfinite(d.qpos)):
+            raise PhysicsDiverged(
+                f'physics world: the simulation diverged at t = {d.time:.3f} s (NaN or '
+                f'unstable acceleration); try a smaller timestep_s than '
+                f'{self.settings.timestep_s} s or a heavier band')
+
+    # measurements -----------------------------------------------------------------------
+    def _contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Band elements touching the object and the tool."""
+        c = self.data.contact
+        if not len(c.geom):
+            return np.zeros(0, int), np.zeros(0, int)
+        flex, geom, elem = np.asarray(c.flex), np.asarray(c.geom), np.asarray(c.elem)
+        first = flex[:, 0] >= 0
+        band = first | (flex[:, 1] >= 0)
+        other = np.where(first, geom[:, 1], geom[:, 0])
+        which = np.where(first, elem[:, 0], elem[:, 1])
+        on_object = which[band & np.isin(other, list(self._object_geoms))]
+        on_tool = which[band & np.isin(other, list(self._tool_geoms))]
+        return on_object, on_tool
+
+    def _note_contacts(self, t: float) -> None:
+        on_object, on_tool = self._contacts()
+        if len(on_object):
+            self._last_contact['object'] = t
+        if len(on_tool):
+            self._last_contact['tool'] = t
+
+    def band(self) -> np.ndarray:
+        """The band's vertices (nodes, 3), m."""
+        return self.data.flexvert_xpos.copy()
+
+    def tension_n(self) -> float:
+        """Median edge tension, N (0 where an edge is shorter than its rest length)."""
+        m, d = self.model, self.data
+        stretch = d.flexedge_length - m.flexedge_length0
+        return float(np.median(np.maximum(stretch, 0.0)) * m.flex_edgestiffness[0])
+
+    def weld_error(self) -> tuple[float, float]:
+        """Largest position (m) and angle (rad) error of object and tool against their
+        grippers."""
+        d = self.data
+        worst_p, worst_a = 0.0, 0.0
+        for body, target in (('object', 'right_target'), ('tool', 'left_target')):
+            i, k = self._ids[body], self._mocap[target]
+            worst_p = max(worst_p, float(np.linalg.norm(d.xpos[i] - d.mocap_pos[k])))
+            q = d.xquat[i]
+            dot = min(abs(float(np.dot(q, d.mocap_quat[k]))), 1.0)
+            worst_a = max(worst_a, 2 * math.acos(dot))
+        return worst_p, worst_a
+
+    def _arms_overlap(self) -> bool:
+        import mujoco
+        m, d = self.model, self.data
+        for a in self._side_geoms['right']:
+            for b in self._side_geoms['left'] + sorted(self._tool_geoms):
+                if mujoco.mj_geomDistance(m, d, a, b, 0.01, None) < 0:
+                    return True
+        return False
+
+    def contact_polygon(self, right_pose: np.ndarray) -> np.ndarray | None:
+        """The paper's 7-vertex contact polygon from the simulated contacts: 3 vertices on
+        the tool (ends and middle of the band's contact arc there), 3 on the object, 1 in the
+        middle of the strand from the object back to the tool. None without contact on both."""
+        on_object, on_tool = self._contacts()
+        if not len(on_object) or not len(on_tool):
+            return None
+        band = self.band()
+        n = len(band)
+
+        def arc(elems):
+            """The contact elements as one arc along the ring: (first, middle, last) vertex."""
+            idx = sorted(set(int(e) for e in elems))
+            # the largest gap between contact elements is where the arc is open
+            gaps = np.diff(idx + [idx[0] + n])
+            start = idx[(int(np.argmax(gaps)) + 1) % len(idx)]
+            length = n - int(gaps.max()) + 1
+            return [start % n, (start + length // 2) % n, (start + length - 1) % n]
+
+        tool, obj = arc(on_tool), arc(on_object)
+        # the returning strand runs from the object arc's end to the tool arc's start
+        a, b = obj[2], tool[0]
+        middle = (a + ((b - a) % n) // 2) % n
+        return band[[tool[0], tool[1], tool[2], obj[0], obj[1], obj[2], middle]]
+
+    def _state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> BandState:
+        s, g, d = self.settings, self.geom, self.data
+        band = self.band()
+        rod = rod_polyline(right_pose, g)
+        value = gli(band, rod, closed_a=True)
+        tension = self.tension_n()
+        events = []
+        on_object, _ = self._contacts()
+        t = d.time
+        weld_p, weld_a = self.weld_error()
+        # slack ends only once the tension is back at twice the threshold, so a band that
+        # hovers at the threshold does not report slack every tick
+        slack_level = s.slack_tension_n * (2.0 if 'slack' in self._active else 1.0)
+        conditions = {
+            'slack': tension < slack_level,
+            'contact_loss': (t - self._last_contact['object'] > s.contact_loss_s
+                             or t - self._last_contact['tool'] > s.contact_loss_s),
+            'off_rod': abs(value) < 0.5 and not len(on_object),
+            'collision': (weld_p > s.weld_error_m or weld_a > s.weld_error_rad
+                          or self._arms_overlap()),
+        }
+        if len(on_object):
+            base, u = rod_axis(right_pose, g)
+            axial = float(np.mean((band[sorted(set(on_object))] - base) @ u))
+            if self._slip_ref is None:
+                self._slip_ref = axial
+            conditions['slip'] = abs(axial - self._slip_ref) > s.slip_m
+        else:
+            conditions['slip'] = False
+        for name, now in conditions.items():
+            if now and name not in self._active:
+                events.append(name)
+                self.events_seen.append((t, name))
+            if now:
+                self._active.add(name)
+            else:
+                self._active.discard(name)
+        poly = self.contact_polygon(right_pose)
+        return BandState(band=band, rod=rod, gli=value,
+                         hand_distance_m=hand_distance(right_pose, left_pose), events=events,
+                         tension_n=tension,
+                         contact_polygon=poly,
+                         contact_gli=None if poly is None else gli(poly, rod, closed_a=True))

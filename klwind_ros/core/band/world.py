@@ -1,0 +1,99 @@
+"""One interface for the band worlds: gripper poses in, band state out.
+
+A world turns the two gripper poses (4 x 4, robot base frame, m) at a time into the state of
+the band: its polygon, the object polyline, their GLI, the hand distance and the events that
+break the paper's compatibility constraint. The mock Baxter node and the core closed loop
+(:mod:`klwind_ros.core.simulation`) hold a world and call :meth:`BandWorld.update` with the
+poses the forward kinematics gives for the arm joints; neither knows which world it holds.
+A new world (a physics band) implements the protocol and registers a :class:`WorldKind`.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from .scene import SceneGeometry
+
+
+class WorldKind(str, enum.Enum):
+    """The band worlds there are."""
+
+    KINEMATIC = 'kinematic'     # the winding world: the paper's taut-band assumption
+    PHYSICS = 'physics'         # a MuJoCo elastic band (core.band.physics)
+
+    @classmethod
+    def parse(cls, text: str) -> 'WorldKind':
+        try:
+            return cls(text)
+        except ValueError:
+            raise ValueError(f'{text!r} is not one of {[k.value for k in cls]}') from None
+
+
+@dataclass
+class BandState:
+    """The band at one instant, in the robot base frame (m).
+
+    band : (n, 3) closed polygon (the last vertex joins the first).
+    rod : (m, 3) the object polyline, from the held end to the free end.
+    gli : GLI of band and object (signed, normalised; hooked about 1, +1 a winding).
+    hand_distance_m : distance of the gripper frame origins.
+    events : compatibility events that began at this instant ('slack', 'contact_loss', ...).
+    winding_turns : the kinematic world's winding progress (turns), None where not modelled.
+    tension_n : band tension (N), None where not modelled.
+    contact_polygon : (7, 3) the paper's contact polygon from simulated contacts, and
+    contact_gli : its GLI with the object; None where not modelled or not in contact.
+    """
+
+    band: np.ndarray
+    rod: np.ndarray
+    gli: float
+    hand_distance_m: float
+    events: list[str] = field(default_factory=list)
+    winding_turns: float | None = None
+    tension_n: float | None = None
+    contact_polygon: np.ndarray | None = None
+    contact_gli: float | None = None
+
+
+class BandWorld(Protocol):
+    """What the nodes and the simulation need of a band world.
+
+    ``link_frames`` names the URDF frames, beyond the two grippers, whose poses the world
+    needs (a physics world: the links it gives collision geometry); :func:`advance` computes
+    them from the arm joints and hands them to ``update`` as ``links``.
+    """
+
+    geom: SceneGeometry
+    link_frames: tuple[str, ...]
+
+    def update(self, right_pose: np.ndarray, left_pose: np.ndarray, t_s: float,
+               links: dict[str, np.ndarray] | None = None) -> BandState:
+        """Advance to time ``t_s`` (s, non-decreasing) with the grippers at these poses."""
+
+
+def advance(world: BandWorld, kin, right_q, left_q, t_s: float) -> BandState:
+    """Advance ``world`` to time ``t_s`` with the arms at joints ``right_q``, ``left_q``
+    (7,), rad: the forward kinematics of the grippers and of the world's ``link_frames``."""
+    frames = ('right_gripper', 'left_gripper') + tuple(world.link_frames)
+    poses = kin.frame_poses(frames, right=right_q, left=left_q)
+    links = dict(zip(frames[2:], poses[2:])) if world.link_frames else None
+    return world.update(poses[0], poses[1], t_s, links)
+
+
+def make_world(kind: WorldKind | str, geom: SceneGeometry, physics=None,
+               start: str = 'hooked') -> BandWorld:
+    """A band world of the given kind on the scene ``geom``. ``physics``: the physics
+    settings (default: the ``physics:`` section of config/scene.yaml); ``start``: how the band
+    starts in the physics world ('hooked', 'wound1', 'wound2')."""
+    kind = WorldKind.parse(kind) if isinstance(kind, str) else kind
+    if kind is WorldKind.KINEMATIC:
+        from .winding import WindingWorld
+        return WindingWorld(geom, phi0=float(('hooked', 'wound1', 'wound2').index(start)))
+    from ...data.config import config_path
+    from .physics import PhysicsWorld, load_physics
+    if physics is None:
+        physics = load_physics(config_path('scene.yaml'))
+    return PhysicsWorld(geom, physics, start)

@@ -1,0 +1,1 @@
+"""Latent KL control: the backward pass, the online executor, the controller and its config."""

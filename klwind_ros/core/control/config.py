@@ -1,0 +1,98 @@
+"""The planner's settings: one dataclass, the single source of their defaults and ranges.
+
+The planner node declares its ROS parameters from :func:`parameter_specs`, the core closed
+loop, the benches and the main job build from :class:`PlannerConfig`, and a test checks that
+``config/planner.yaml`` agrees with it. Every value is checked on construction, so a value
+that reaches the controller (at start or changed at run time) is of the right type and in
+range: integers are accepted for float settings (``-p w_ref:=2`` arrives as an integer), and
+an integer outside a float range is refused like any other value.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+
+def _setting(default, description: str, lo=None, hi=None):
+    return field(default=default, metadata={'description': description, 'range': (lo, hi)})
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Targets, costs and safety settings of the planner (see ``config/planner.yaml``)."""
+
+    w_ref: float = _setting(2.9, 'Target GLI at the end of the horizon (with windings 0).',
+                            -100.0, 100.0)
+    windings: int = _setting(0, "Windings to reach (1 or 2): w_ref is then the model's "
+                             'measured level; 0 uses w_ref.', 0, 2)
+    H_ref: float = _setting(0.35, 'Target hand distance, m.', 0.0, 2.0)
+    horizon: int = _setting(1000, 'Horizon T, ticks at the model rate (100 Hz: 10 s).',
+                            1, 100000)
+    weight_hand: float = _setting(50.0, 'Running cost weight on (H_ref - H)^2, per m^2.',
+                                  0.0, 1e6)
+    weight_gli: float = _setting(2000.0, 'Terminal cost weight on (w_ref - w)^2.', 0.0, 1e6)
+    settle_ticks: int = _setting(150, 'Reach w_ref this many ticks before the end of the '
+                                 "horizon and hold it (0: the paper's problem).", 0, 100000)
+    lookahead: int = _setting(15, 'Command the expected pose this many ticks ahead.', 1, 1000)
+    gli_feedback: bool = _setting(True, 'Filter the belief with the measured GLI of the band '
+                                  'polygon (false: joints only).')
+    gli_sigma: float = _setting(0.1, 'Trust in the measured GLI (std of its likelihood).',
+                                1e-3, 100.0)
+    observe_velocities: bool = _setting(False, 'Filter the belief with the joint velocities '
+                                        'too (default: positions only).')
+    velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '
+                                     'use.', 1e-3, 1.0)
+    stale_timeout_s: float = _setting(0.2, 'No command while joint states are older than '
+                                      'this, s.', 1e-3, 10.0)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            kind = type(f.default)
+            if kind is bool:
+                if not isinstance(value, bool):
+                    raise ValueError(f'parameter {f.name}: expected true or false, got '
+                                     f'{value!r}')
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'parameter {f.name}: expected a number, got {value!r}')
+            if kind is int and not isinstance(value, int):
+                raise ValueError(f'parameter {f.name}: expected an integer, got {value!r}')
+            if kind is float:
+                value = float(value)
+                object.__setattr__(self, f.name, value)
+            lo, hi = f.metadata['range']
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise ValueError(f'parameter {f.name}: {value!r} is outside [{lo}, {hi}]')
+
+    def replace(self, **changes) -> 'PlannerConfig':
+        """A copy with ``changes``, checked; ValueError names the first bad one."""
+        unknown = sorted(set(changes) - set(names()))
+        if unknown:
+            raise ValueError(f'parameter {unknown[0]}: not a planner setting')
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One setting as a ROS parameter: name, default, description, range (or None)."""
+
+    name: str
+    default: object
+    description: str
+    range: tuple | None
+
+
+def parameter_specs() -> list[ParameterSpec]:
+    """The settings of :class:`PlannerConfig`, in declaration order."""
+    out = []
+    for f in dataclasses.fields(PlannerConfig):
+        lo, hi = f.metadata['range']
+        out.append(ParameterSpec(f.name, f.default, f.metadata['description'],
+                                 None if lo is None else (lo, hi)))
+    return out
+
+
+def names() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(PlannerConfig))

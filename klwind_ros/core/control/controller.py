@@ -1,0 +1,191 @@
+"""The planner, without ROS: targets -> policy; measurements -> a safe command, each tick.
+
+:class:`Controller` is the one implementation of the planner's loop. The planner node turns
+its parameters into a :class:`~klwind_ros.core.control.config.PlannerConfig`, gives the
+controller each tick's joint states and band polygon, and publishes what it returns; the core
+closed loop (:mod:`klwind_ros.core.simulation`), the benches and the main job use the same
+object. What it does each tick:
+
+1. check the measurement: positions and velocities finite, seven of them; a band polygon with
+   finite vertices, at least three. What it cannot trust it does not use: an untrusted joint
+   state gives no command (the node then publishes nothing, so a real arm holds), an
+   untrusted band polygon gives no GLI feedback for that tick;
+2. filter the latent belief and form the command (:class:`LatentExecutor`);
+3. limit it (:class:`CommandLimiter`): inside the URDF limits, no joint faster than
+   ``velocity_scale`` of its limit, the first command from the measured pose;
+4. after the horizon, hold the last command.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..band.gli import gli as gli_of
+from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
+from ..robot.kinematics import BaxterKinematics, JointLimits
+from .config import PlannerConfig
+from .executor import CommandLimiter, LatentExecutor
+from .klcontrol import KLPolicy, quadratic_costs, solve
+
+#: H_ref may lie this far beyond the largest demonstrated hand distance, m.
+HAND_MARGIN_M = 0.05
+LEVEL_NAMES = ('hooked', 'single', 'double')
+
+
+def target_gli(config: PlannerConfig, levels: dict) -> float:
+    """The GLI the config asks for: the model's measured level with ``windings`` 1 or 2,
+    ``w_ref`` otherwise."""
+    if config.windings:
+        return float(levels['single' if config.windings == 1 else 'double'])
+    return float(config.w_ref)
+
+
+def windings_at(gli: float, levels: dict) -> int:
+    """Windings a GLI stands for: 0, 1 or 2, whichever of the measured levels
+    (``levels['hooked']``, ``['single']``, ``['double']``) is nearest."""
+    return int(np.argmin([abs(gli - levels[n]) for n in LEVEL_NAMES]))
+
+
+def describe_target(w_ref: float, levels: dict) -> tuple[str, bool]:
+    """Which measured level ``w_ref`` is nearest, and whether it lies between levels (more
+    than 0.15 from each: the band would be left partway through a winding)."""
+    k = windings_at(w_ref, levels)
+    level = levels[LEVEL_NAMES[k]]
+    between = abs(w_ref - level) > 0.15
+    text = (f'w_ref {w_ref:.2f} is nearest the {("hooked", "one-winding", "two-winding")[k]} '
+            f'level {level:.2f} ({w_ref - level:+.2f})')
+    if between:
+        text += (f'; it lies between the measured levels (hooked {levels["hooked"]:.2f}, '
+                 f'one winding {levels["single"]:.2f}, two {levels["double"]:.2f}): the '
+                 'band would be left partway through a winding')
+    return text, between
+
+
+class Controller:
+    """Latent KL control of the right arm for one model.
+
+    Parameters
+    ----------
+    model : the trainer's model (``klwind_ros.data.model_file.TrainedModel``): the HMM, the
+        states' GLI and hand distance, the header (rate, scene, levels, demonstrated range).
+    config : targets, costs, safety settings.
+    kin : Baxter kinematics (for the object pose behind the measured GLI).
+
+    Attributes
+    ----------
+    policy_ : the solved control problem.
+    w_ref_ : the target GLI in force.
+    solve_seconds_ : time of the last solve.
+    untrusted_ : measurements refused so far (joint states and band polygons).
+    """
+
+    def __init__(self, model, config: PlannerConfig = PlannerConfig(),
+                 kin: BaxterKinematics | None = None) -> None:
+        self.model = model
+        self.kin = kin or BaxterKinematics()
+        self.limits: JointLimits = self.kin.arm_limits('right')
+        self.geom: SceneGeometry = scene_from_dict(model.header['scene'])
+        self.rate_hz = float(model.header['rate_hz'])
+        demonstrated = model.header.get('hand_distance_range_m', [0.0, np.inf])
+        # taut (at least the rest length) and at most a margin beyond what was demonstrated
+        self.hand_range_m = (self.geom.rest_length_m, float(demonstrated[1]) + HAND_MARGIN_M)
+        self.untrusted_ = 0
+        self.config: PlannerConfig | None = None
+        self.retarget(config)
+
+    @property
+    def levels(self) -> dict:
+        return self.model.levels
+
+    def check(self, config: PlannerConfig) -> float:
+        """The target GLI of ``config`` for this model; ValueError naming the parameter if
+        the targets do not fit the model."""
+        w_ref = target_gli(config, self.levels)
+        lo, hi = self.hand_range_m
+        if not lo <= config.H_ref <= hi:
+            raise ValueError(f"parameter H_ref: {config.H_ref} m is outside the band's "
+                             f'feasible range [{lo:.3f}, {hi:.3f}] m (rest length to '
+                             f'{HAND_MARGIN_M * 100:g} cm beyond the largest demonstrated)')
+        return w_ref
+
+    def retarget(self, config: PlannerConfig) -> None:
+        """Check ``config``, solve its control problem and start again from the measured pose
+        (the next tick's). On a ValueError nothing changes."""
+        w_ref = self.check(config)
+        t0 = time.perf_counter()
+        q, g = quadratic_costs(self.model.state_hand_distance_m, self.model.state_gli,
+                               config.H_ref, w_ref, config.weight_hand, config.weight_gli)
+        self.policy_: KLPolicy = solve(self.model.hmm.transmat_, q, g, config.horizon,
+                                       min(config.settle_ticks, config.horizon))
+        self.solve_seconds_ = time.perf_counter() - t0
+        self.executor = LatentExecutor(
+            self.model.hmm, self.policy_, config.lookahead,
+            self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
+            config.observe_velocities)
+        self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.rate_hz)
+        self.config, self.w_ref_ = config, w_ref
+
+    # measurements -------------------------------------------------------------------------
+    def trusted_joints(self, q, qdot) -> tuple[np.ndarray, np.ndarray] | None:
+        """Right-arm positions and velocities (7,) as arrays, or None (counted) if they
+        cannot be trusted: not seven finite values each. Missing velocities (None) are
+        zeros."""
+        q = np.asarray(q, dtype=float).reshape(-1)
+        qdot = np.zeros(7) if qdot is None else np.asarray(qdot, dtype=float).reshape(-1)
+        if q.shape != (7,) or qdot.shape != (7,) or not (np.all(np.isfinite(q))
+                                                         and np.all(np.isfinite(qdot))):
+            self.untrusted_ += 1
+            return None
+        return q, qdot
+
+    def object_polyline(self, q) -> np.ndarray:
+        """The object polyline (rod_segments + 1, 3) at right-arm joints ``q``."""
+        pose, = self.kin.frame_poses(['right_gripper'], right=q)
+        return rod_polyline(pose, self.geom)
+
+    def measure_gli(self, band, q) -> float | None:
+        """GLI of a measured band polygon (n, 3) with the object at right-arm joints ``q``;
+        None (counted, unless there is no polygon at all) for a polygon that cannot be
+        trusted (fewer than 3 vertices, or non-finite ones) or joints that cannot."""
+        if band is None:
+            return None
+        band = np.asarray(band, dtype=float)
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if band.ndim != 2 or band.shape[1] != 3 or len(band) < 3 \
+                or not np.all(np.isfinite(band)) or q.shape != (7,) \
+                or not np.all(np.isfinite(q)):
+            self.untrusted_ += 1
+            return None
+        value = gli_of(band, self.object_polyline(q), closed_a=True)
+        return value if np.isfinite(value) else None
+
+    # control ------------------------------------------------------------------------------
+    @property
+    def t(self) -> int:
+        """Ticks of the horizon done (the policy's time index)."""
+        return self.executor.t
+
+    def tick(self, q, qdot=None, gli: float | None = None) -> np.ndarray | None:
+        """One control tick: the command (7,), rad, for the measured right-arm positions
+        ``q`` and velocities ``qdot`` (rad/s) and the measured GLI (None: none measured);
+        None when the measurement cannot be trusted (publish nothing: the arm holds)."""
+        joints = self.trusted_joints(q, qdot)
+        if joints is None:
+            return None
+        q, qdot = joints
+        if gli is not None and not np.isfinite(gli):
+            gli = None
+        if self.limiter.last is None:
+            self.limiter.start(q)
+        if self.executor.t < self.policy_.horizon:
+            self.executor.update(np.r_[q, qdot], gli)
+            return self.limiter(self.executor.command()).copy()
+        return self.limiter.last.copy()
+
+    def expected_gli(self) -> float:
+        """The GLI the belief expects (for telemetry without a band polygon)."""
+        return self.executor.expected(self.model.state_gli)
+
+    def cost_to_go(self) -> float:
+        return self.executor.cost_to_go()

@@ -1,0 +1,1 @@
+"""Learning the free dynamics: the sparse Gaussian HMM and its initialisation."""

@@ -1,0 +1,1 @@
+"""Synthetic data: the teacher stand-in that makes demonstrations."""

@@ -1,0 +1,78 @@
+"""Scripted right-arm motions for the physics world's checks: hold, change the hand distance,
+point the object's tip at the tool.
+
+The holding family puts the right gripper straight above the left gripper at the wanted hand
+distance, with the object horizontal and pointing forward and to the right, at right angles
+to the band: a taut band then rests on it (a band whose line runs along the object slides off
+its tip, ../shared/docs/physics-band.md). Joints come from the arm IK, each pose seeded with
+the last, so a path is continuous.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot.ik import ArmIK
+from ..robot.kinematics import BaxterKinematics
+
+#: the object's direction in the holding family: horizontal, forward and to the right
+HOLD_DIRECTION = (np.sqrt(0.5), -np.sqrt(0.5), 0.0)
+
+
+def holding_pose(kin: BaxterKinematics, hand_m: float, left_q, seed_q,
+                 direction=HOLD_DIRECTION) -> np.ndarray:
+    """Right-arm joints (7,) with the right gripper ``hand_m`` above the left gripper and
+    the object along ``direction``; ValueError if the IK misses by more than 1 mm."""
+    _, left_pose = kin.gripper_poses(seed_q, left_q)
+    target = left_pose[:3, 3] + np.array([0.0, 0.0, hand_m])
+    result = ArmIK(kin, 'right', seed_q).solve(seed_q, target, direction, iterations=300)
+    if result.position_error_m > 1e-3 or result.direction_error_rad > 1e-3:
+        raise ValueError(f'holding pose at {hand_m} m: out of reach (IK off by '
+                         f'{result.position_error_m * 1000:.1f} mm)')
+    return result.q
+
+
+def hand_distance_path(kin: BaxterKinematics, schedule_m, left_q, seed_q,
+                       seconds_per_leg: float = 2.0, rate_hz: float = 100.0,
+                       hold_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """A path through the holding family along the hand distances ``schedule_m`` (m), each
+    leg in ``seconds_per_leg`` with a minimum-jerk profile in the hand distance, then a hold;
+    returns times (N,) s and right-arm joints (N, 7)."""
+    schedule = [float(h) for h in schedule_m]
+    q = holding_pose(kin, schedule[0], left_q, seed_q)
+    times, path = [0.0], [q]
+    n = max(int(round(seconds_per_leg * rate_hz)), 1)
+    for h0, h1 in zip(schedule[:-1], schedule[1:]):
+        for k in range(1, n + 1):
+            x = k / n
+            s = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+            q = holding_pose(kin, h0 + s * (h1 - h0), left_q, q)
+            times.append(times[-1] + 1.0 / rate_hz)
+            path.append(q)
+    for _ in range(int(round(hold_s * rate_hz))):
+        times.append(times[-1] + 1.0 / rate_hz)
+        path.append(q)
+    return np.array(times), np.array(path)
+
+
+def tip_at_tool_path(kin: BaxterKinematics, left_q, seed_q, hand_m: float = 0.30,
+                     peg_offset_m: float = 0.03, turn_s: float = 1.0, hold_s: float = 2.0,
+                     rate_hz: float = 100.0) -> tuple[np.ndarray, np.ndarray]:
+    """From the holding pose at ``hand_m``, turn the object until its tip points at the
+    tool's peg (``peg_offset_m`` beyond the left fingertips), then hold: the motion that lets
+    a band slide off the tip. Returns times (N,) s and right-arm joints (N, 7)."""
+    q = holding_pose(kin, hand_m, left_q, seed_q)
+    right_pose, left_pose = kin.gripper_poses(q, left_q)
+    peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, peg_offset_m])
+    toward = peg - right_pose[:3, 3]
+    toward /= np.linalg.norm(toward)
+    ik = ArmIK(kin, 'right', q)
+    path = [q] * int(round(0.5 * rate_hz))
+    n = max(int(round(turn_s * rate_hz)), 1)
+    for k in range(1, n + 1):
+        a = k / n
+        direction = (1 - a) * np.asarray(HOLD_DIRECTION) + a * toward
+        q = ik.solve(q, right_pose[:3, 3], direction / np.linalg.norm(direction),
+                     iterations=100).q
+        path.append(q)
+    path += [q] * int(round(hold_s * rate_hz))
+    return np.arange(len(path)) / rate_hz, np.array(path)

@@ -1,0 +1,1 @@
+"""The main job: nodes as processes, case results, tables and figures."""

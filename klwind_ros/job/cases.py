@@ -1,0 +1,135 @@
+"""One closed-loop case of the main job: what was asked, what the system did, the verdict."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import topics
+from ..core.control.controller import windings_at
+from ..data import bagio
+from ..data.band_series import read_band_series
+
+#: The targets of a case (issue 6): the intended winding count, these, no command outside
+#: the URDF limits.
+TARGETS = {'gli_error': 0.15, 'hand_rmse_m': 0.03}
+WORLD_TOPICS = tuple(topics.absolute(t) for t in (topics.GLI, topics.HAND_DISTANCE,
+                                                  topics.EVENTS))
+STEP_TOPIC = topics.absolute(topics.PLANNER_STEP)
+
+
+def parse_case(text: str) -> tuple[int, float]:
+    """'windings:H_ref_m' -> (windings, H_ref); ValueError naming the text otherwise."""
+    try:
+        windings, hand_ref = text.split(':')
+        windings, hand_ref = int(windings), float(hand_ref)
+    except ValueError:
+        raise ValueError(f'case {text!r}: expected windings:H_ref_m, e.g. 2:0.35') from None
+    if windings not in (1, 2) or not 0.0 < hand_ref < 2.0:
+        raise ValueError(f'case {text!r}: windings must be 1 or 2 and H_ref in (0, 2) m')
+    return windings, hand_ref
+
+
+@dataclass
+class CaseSeries:
+    """The case over time (s from the planner's first command), for the figures."""
+
+    t_s: np.ndarray
+    gli: np.ndarray
+    hand_t_s: np.ndarray
+    hand_m: np.ndarray
+    band: np.ndarray                 # (n, 3) the last band polygon
+    right_end: np.ndarray            # (7,) right arm at that polygon
+    left_end: np.ndarray             # (7,)
+
+
+@dataclass
+class CaseResult:
+    """What one case asked for and what the system did."""
+
+    name: str
+    condition: str
+    windings_wanted: int
+    hand_ref_m: float
+    w_ref: float
+    windings_reached: int
+    gli_final: float
+    gli_error: float
+    hand_rmse_m: float
+    events: int
+    commands: int
+    clamped: int
+    outside_limits: int
+    short: list = field(default_factory=list)      # the targets missed, in words
+    series: CaseSeries | None = field(default=None, repr=False)
+
+    @property
+    def meets_targets(self) -> bool:
+        return not self.short
+
+    @property
+    def verdict(self) -> str:
+        return 'meets the targets' if not self.short else 'short: ' + ', '.join(self.short)
+
+    def to_dict(self) -> dict:
+        """The scalars, for results.json."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+             if f.name != 'series'}
+        d.update(meets_targets=self.meets_targets, verdict=self.verdict)
+        return d
+
+
+def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref: float,
+                  model, velocity_scale: float, geom, kin) -> CaseResult:
+    """The measures of one case, from its bag, from the planner's first command."""
+    levels = model.levels
+    w_ref = levels['single' if windings == 1 else 'double']
+    commands = list(bagio.iter_messages(bag, [topics.RIGHT_JOINT_COMMAND]))
+    if not commands:
+        raise RuntimeError(f'{bag}: the planner published no command')
+    # The planner's tick 0: from its step counter (it publishes t + 1 after the command of
+    # tick t), since the recorder may match the command topic a few messages late.
+    rate_hz = float(model.header['rate_hz'])
+    steps = list(bagio.iter_messages(bag, [STEP_TOPIC]))
+    first = commands[0].log_time_ns
+    if steps:
+        first = min(first, min(s.log_time_ns - int((s.msg.data - 1) * 1e9 / rate_hz)
+                               for s in steps[:50]))
+    series = read_band_series(bag, geom, kin, skip_unpaired=True)
+    truth = {topic: [m for m in bagio.iter_messages(bag, [topic]) if m.log_time_ns >= first]
+             for topic in WORLD_TOPICS}
+    gli_topic, hand_topic, events_topic = WORLD_TOPICS
+    if not (truth[gli_topic] and truth[hand_topic]):
+        raise RuntimeError(f'{bag}: the world published no GLI or hand distance')
+    # The world's own measures: the recorded joint states carry the sensor noise of the
+    # noise row, and a GLI recomputed from them would too.
+    gli = np.array([m.msg.data for m in truth[gli_topic]])
+    t_s = np.array([m.log_time_ns for m in truth[gli_topic]]) * 1e-9
+    hand = np.array([m.msg.data for m in truth[hand_topic]])
+    hand_t_s = np.array([m.log_time_ns for m in truth[hand_topic]]) * 1e-9
+    cmd = np.array([c.msg.position for c in commands])
+    limits = kin.arm_limits('right')
+    step = limits.velocity * velocity_scale / rate_hz
+    clamped = int(np.any(np.abs(np.diff(cmd, axis=0)) >= step * (1 - 1e-6), axis=1).sum())
+    reached = windings_at(gli[-1], levels)
+    rmse = float(np.sqrt(np.mean((hand - hand_ref) ** 2)))
+    outside = int((~limits.contains(cmd)).sum())
+    short = [f'{reached} windings'] if reached != windings else []
+    if abs(gli[-1] - w_ref) > TARGETS['gli_error']:
+        short.append(f'|w_T - w_ref| {abs(gli[-1] - w_ref):.3f}')
+    if rmse > TARGETS['hand_rmse_m']:
+        short.append(f'RMSE {100 * rmse:.1f} cm')
+    if outside:
+        short.append('commands outside the limits')
+    row = series.joint_rows[-1]
+    q = series.joints.position[row]
+    return CaseResult(
+        name=name, condition=condition, windings_wanted=windings, hand_ref_m=hand_ref,
+        w_ref=float(w_ref), windings_reached=reached, gli_final=float(gli[-1]),
+        gli_error=float(abs(gli[-1] - w_ref)), hand_rmse_m=rmse,
+        events=len(truth[events_topic]), commands=len(cmd), clamped=clamped,
+        outside_limits=outside, short=short,
+        series=CaseSeries(t_s - t_s[0], gli, hand_t_s - t_s[0], hand, series.bands[-1],
+                          q[:7], q[7:]))

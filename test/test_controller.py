@@ -1,0 +1,170 @@
+"""The controller is the planner: one config, one object, the same commands in the node and in
+the core closed loop."""
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+
+from klwind_ros.core.band.world import make_world
+from klwind_ros.core.control.config import PlannerConfig, parameter_specs
+from klwind_ros.core.control.controller import Controller
+from klwind_ros.core.robot.arm import SimulatedArm
+from klwind_ros.core.simulation import simulate
+from klwind_ros.data import model_file
+from klwind_ros.data.config import load_poses
+
+from conftest import REPO, command_listener
+
+
+def test_planner_yaml_agrees_with_the_config():
+    params = yaml.safe_load((REPO / 'config' / 'planner.yaml').read_text())
+    params = params['planner']['ros__parameters']
+    node_only = {'model', 'command_interface', 'command_topic', 'joint_states_topic',
+                 'band_topic'}
+    for spec in parameter_specs():
+        assert spec.name in params, spec.name
+        assert params[spec.name] == spec.default and type(params[spec.name]) is \
+            type(spec.default), spec.name
+    assert set(params) == {s.name for s in parameter_specs()} | node_only
+
+
+@pytest.mark.parametrize('changes,message', [
+    ({'H_ref': 2.5}, 'parameter H_ref: 2.5 is outside'),
+    ({'horizon': 0}, 'parameter horizon: 0 is outside'),
+    ({'weight_gli': -1}, 'parameter weight_gli: -1.0 is outside'),        # an integer
+    ({'velocity_scale': 2}, 'parameter velocity_scale: 2.0 is outside'),
+    ({'w_ref': float('nan')}, 'parameter w_ref: nan is outside'),
+    ({'w_ref': 'high'}, 'parameter w_ref: expected a number'),
+    ({'windings': 1.5}, 'parameter windings: expected an integer'),
+    ({'gli_feedback': 1}, 'parameter gli_feedback: expected true or false'),
+    ({'speed': 1.0}, 'parameter speed: not a planner setting'),
+])
+def test_config_refuses_bad_values_naming_the_parameter(changes, message):
+    with pytest.raises(ValueError, match='^' + message.replace('(', r'\(')):
+        PlannerConfig().replace(**changes)
+
+
+def test_integers_are_accepted_for_floats():
+    assert PlannerConfig().replace(w_ref=2).w_ref == 2.0
+    assert isinstance(PlannerConfig(w_ref=2).w_ref, float)
+
+
+class Float32Band:
+    """A world whose band polygon is what the controller would receive over DDS
+    (geometry_msgs/Point32: float32 vertices); records each tick's band."""
+
+    def __init__(self, world):
+        self.world, self.geom, self.bands = world, world.geom, []
+
+    link_frames = ()
+
+    def update(self, right_pose, left_pose, t_s, links=None):
+        state = self.world.update(right_pose, left_pose, t_s, links)
+        state.band = state.band.astype(np.float32).astype(float)
+        self.bands.append(state.band)
+        return state
+
+
+def test_node_and_simulation_command_the_same_tick_for_tick(small_model, rclpy_context):
+    """The planner node, fed the measurements of a core closed-loop run (joint states and
+    band polygons, through its own callbacks), publishes the commands of that run."""
+    import rclpy
+    from geometry_msgs.msg import Point32, PolygonStamped
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM
+    from klwind_ros.planner import Planner
+
+    model = model_file.load(small_model)
+    config = PlannerConfig(windings=2, H_ref=0.30, horizon=200, settle_ticks=20)
+    poses = load_poses()
+    controller = Controller(model, config)
+    arm = SimulatedArm(controller.limits, poses['start_right'])
+    world = Float32Band(make_world('kinematic', controller.geom))
+    run = simulate(controller, arm, world, poses['left_hold'], 2.5)
+    assert np.isfinite(run.commands).all()
+
+    overrides = [Parameter('model', value=str(small_model))] + [
+        Parameter(f.name, value=getattr(config, f.name))
+        for f in dataclasses.fields(PlannerConfig)]
+    node = Planner(parameter_overrides=overrides)
+    listener, got = command_listener('command_listener', depth=1000)
+    try:
+        deadline = 200
+        while node.commands._pub.get_subscription_count() < 1 and deadline:
+            rclpy.spin_once(listener, timeout_sec=0.05)
+            deadline -= 1
+        names = list(RIGHT_ARM + LEFT_ARM)
+        for k in range(len(run.t_s)):
+            polygon = PolygonStamped()
+            polygon.polygon.points = [Point32(x=float(x), y=float(y), z=float(z))
+                                      for x, y, z in world.bands[k]]
+            node._on_band(polygon)
+            node._on_joint_state(JointState(
+                name=names, position=list(run.measured[k]) + list(poses['left_hold']),
+                velocity=list(run.velocity[k]) + [0.0] * 7))
+            node._on_control_tick()
+            for _ in range(400):
+                if len(got) > k:
+                    break
+                rclpy.spin_once(listener, timeout_sec=0.01)
+            assert len(got) == k + 1, f'no command at tick {k}'
+    finally:
+        node.destroy_node()
+        listener.destroy_node()
+    np.testing.assert_array_equal(np.array(got), run.commands)
+
+
+def test_untrusted_measurements_never_become_commands(small_model):
+    """Random streams of finite and non-finite joint states (and band polygons): every
+    command is finite, inside the URDF limits and within one tick's step of the last."""
+    model = model_file.load(small_model)
+    controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30, horizon=150))
+    limits, poses = controller.limits, load_poses()
+    step = limits.velocity * controller.config.velocity_scale / controller.rate_hz
+    rng = np.random.default_rng(7)
+    last, published, refused = None, 0, 0
+    for tick in range(300):
+        q = np.array(poses['start_right']) + rng.normal(0, 0.05, 7)
+        qdot = rng.normal(0, 0.5, 7)
+        kind = rng.integers(6)
+        if kind == 0:
+            q[rng.integers(7)] = rng.choice([np.nan, np.inf, -np.inf])
+        elif kind == 1:
+            qdot[rng.integers(7)] = np.nan
+        elif kind == 2:
+            q = q[:5]                                           # too few joints
+        band = rng.normal(0.6, 0.1, (rng.integers(1, 12), 3))
+        if rng.random() < 0.3:
+            band[0, 0] = np.nan
+        gli = controller.measure_gli(band, q)
+        command = controller.tick(q, qdot, gli)
+        if command is None:
+            refused += 1
+            assert kind in (0, 1, 2), tick
+            continue
+        published += 1
+        assert np.all(np.isfinite(command)), tick
+        assert limits.contains(command), tick
+        if last is not None:
+            assert np.all(np.abs(command - last) <= step + 1e-12), tick
+        last = command
+    assert published > 100 and refused > 50
+    assert controller.untrusted_ >= refused
+
+
+def test_the_limiter_never_passes_a_nan_on():
+    from klwind_ros.core.control.executor import CommandLimiter
+    from klwind_ros.core.robot.kinematics import BaxterKinematics
+    limits = BaxterKinematics().arm_limits('right')
+    limiter = CommandLimiter(limits, 0.5, 0.01)
+    start = np.array(load_poses()['start_right'])
+    limiter.start(start)
+    target = start + 0.001
+    target[2] = np.nan
+    out = limiter(target)
+    assert np.all(np.isfinite(out)) and out[2] == start[2]
+    out = limiter(start + 0.001)                   # and the joint is not stuck at NaN after
+    assert np.all(np.isfinite(out)) and out[2] == pytest.approx(start[2] + 0.001)

@@ -1,0 +1,123 @@
+"""The physics world (MuJoCo band): it holds what it should, fails where physics fails, and
+tells the truth about it (issue 14)."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip('mujoco', reason='the physics world needs mujoco (tools/requirements.txt)')
+
+from klwind_ros.core.band.physics import (  # noqa: E402
+    PhysicsDiverged,
+    PhysicsSettings,
+    PhysicsWorld,
+    load_physics,
+)
+from klwind_ros.core.band.scene import load_scene  # noqa: E402
+from klwind_ros.core.band.world import advance, make_world  # noqa: E402
+from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
+from klwind_ros.core.synthetic.moves import hand_distance_path, tip_at_tool_path  # noqa: E402
+from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+
+from conftest import REPO, run_node  # noqa: E402
+
+KIN = BaxterKinematics()
+GEOM = load_scene(config_path('scene.yaml'))
+POSES = load_poses()
+LEFT = np.array(POSES['left_hold'])
+SEED = np.array(POSES['start_right'])
+SCHEDULE = (0.30, 0.20, 0.45, 0.30)
+
+
+def run(world, times, path):
+    states = [advance(world, KIN, q, LEFT, t) for t, q in zip(times, path)]
+    return states
+
+
+@pytest.fixture(scope='module')
+def schedule_path():
+    return hand_distance_path(KIN, SCHEDULE, LEFT, SEED)
+
+
+@pytest.mark.parametrize('start,level', [('hooked', 0.9), ('wound1', 1.85), ('wound2', 2.8)])
+def test_holds_through_hand_distance_changes(schedule_path, start, level):
+    """0.30 -> 0.20 -> 0.45 -> 0.30 m: the GLI stays within 0.1 of its start, no event, and
+    the tension rises with the hand distance."""
+    states = run(make_world('physics', GEOM, start=start), *schedule_path)
+    gli = np.array([s.gli for s in states])
+    assert abs(gli[0] - level) < 0.1                   # the start it was asked for
+    assert np.abs(gli - gli[0]).max() < 0.1
+    assert [e for s in states for e in s.events] == []
+    hand = np.array([s.hand_distance_m for s in states])
+    tension = np.array([s.tension_n for s in states])
+    at = {h: np.median(tension[np.abs(hand - h) < 0.005]) for h in (0.20, 0.30, 0.45)}
+    assert 0 < at[0.20] < at[0.30] < at[0.45]
+    assert states[-1].band.shape == (PhysicsSettings().nodes, 3)
+
+
+def test_the_tip_pointed_at_the_tool_lets_the_band_fall_off():
+    states = run(make_world('physics', GEOM), *tip_at_tool_path(KIN, LEFT, SEED))
+    events = [e for s in states for e in s.events]
+    assert 'off_rod' in events
+    assert abs(states[-1].gli) < 0.05 and abs(states[0].gli) > 0.8
+
+
+def test_hands_closer_than_the_rest_length_make_the_band_slack():
+    times, path = hand_distance_path(KIN, (0.30, 0.10), LEFT, SEED, hold_s=1.0)
+    states = run(make_world('physics', GEOM), times, path)
+    first_slack = next(i for i, s in enumerate(states) if 'slack' in s.events)
+    assert states[first_slack].hand_distance_m < GEOM.rest_length_m + 0.01
+    assert states[-1].tension_n < PhysicsSettings().slack_tension_n
+
+
+def test_deterministic():
+    times, path = hand_distance_path(KIN, (0.30, 0.40), LEFT, SEED, seconds_per_leg=1.0,
+                                     hold_s=0.2)
+    a = run(make_world('physics', GEOM, start='wound1'), times, path)
+    b = run(make_world('physics', GEOM, start='wound1'), times, path)
+    assert all(np.array_equal(x.band, y.band) for x, y in zip(a, b))
+    assert [x.gli for x in a] == [y.gli for y in b]
+
+
+def test_contact_polygon_has_the_papers_seven_vertices(schedule_path):
+    state = run(make_world('physics', GEOM), schedule_path[0][:50], schedule_path[1][:50])[-1]
+    assert state.contact_polygon.shape == (7, 3)
+    assert abs(state.contact_gli - state.gli) < 0.15      # hooked: the polygon says as much
+
+
+def test_a_simulation_that_diverges_stops_with_a_message():
+    times, path = hand_distance_path(KIN, (0.30, 0.45), LEFT, SEED, seconds_per_leg=0.3,
+                                     hold_s=0.1)
+    world = PhysicsWorld(GEOM, PhysicsSettings(band_mass_kg=1e-5, band_ea_n=100.0,
+                                               timestep_s=0.004))
+    with pytest.raises(PhysicsDiverged, match='diverged at t = .* try a smaller timestep_s'):
+        run(world, times, path)
+
+
+@pytest.mark.parametrize('line,setting', [
+    ('band_mass_kg: 0', 'band_mass_kg'), ('band_ea_n: -1', 'band_ea_n'),
+    ('timestep_s: 0.05', 'timestep_s'), ('nodes: 3', 'nodes'),
+    ('object_shape: sphere', 'object_shape'), ('stiffness: 3', 'unknown physics settings'),
+])
+def test_bad_settings_name_the_setting(tmp_path, line, setting):
+    scene = tmp_path / 'scene.yaml'
+    scene.write_text((REPO / 'config' / 'scene.yaml').read_text() + f'  {line}\n')
+    with pytest.raises(ValueError, match=setting):
+        load_physics(scene)
+    result = run_node('mock_baxter', {'world': 'physics', 'scene_file': str(scene)}, tmp_path)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and setting in lines[0], result.stderr
+
+
+def test_simulate_runs_in_the_physics_world(small_model):
+    """The kinematic demonstrations' model against the physics band: whatever it does, the
+    command reports it (the cross-world row of docs/results.md)."""
+    out = subprocess.run([sys.executable, '-m', 'klwind_ros.simulate', '--model',
+                          str(small_model), '--windings', '1', '--H-ref', '0.30', '--seconds',
+                          '2', '--world', 'physics', '--json'], capture_output=True, text=True,
+                         timeout=300, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    import json
+    result = json.loads(out.stdout)
+    assert result['world'] == 'physics' and result['tension_final_n'] is not None
