@@ -36,6 +36,10 @@ from klwind_ros.core.synthetic.moves import hand_distance_path  # noqa: E402
 from klwind_ros.data import bagio  # noqa: E402
 from klwind_ros.data.band_series import read_band_series  # noqa: E402
 from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+from klwind_ros.job.snapshot import save_strip, snapshot_image  # noqa: E402
+
+SNAPSHOT_DEMO = 'demo_05'
+SNAPSHOT_S = (0.0, 1.5, 2.5, 3.2, 3.4)
 
 
 def hold(out: Path) -> int:
@@ -90,7 +94,18 @@ def replay(out: Path) -> int:
         t = (joints.stamp_ns[::10] - joints.stamp_ns[0]) * 1e-9
         kinematic = read_band_series(bag, geom, kin)
         world = make_world('physics', geom)
-        states = [advance(world, kin, qi[:7], qi[7:], ti) for ti, qi in zip(t, q)]
+        states, frames = [], []
+        for ti, qi in zip(t, q):
+            states.append(advance(world, kin, qi[:7], qi[7:], ti))
+            if entry['name'] == SNAPSHOT_DEMO and any(abs(ti - s) < 0.005
+                                                      for s in SNAPSHOT_S):
+                lookat = 0.5 * (states[0].rod.mean(axis=0) + states[0].band.mean(axis=0))
+                frames.append((f'{entry["name"]}, {ti:.1f} s, GLI {states[-1].gli:.2f}',
+                               snapshot_image(world, states[-1], lookat)))
+        if frames:
+            strip = save_strip(frames, out.with_name('physics_replay_snapshots.png'),
+                               f'{SNAPSHOT_DEMO} replayed into the physics band')
+            print(f'  snapshots: {strip}')
         gli = np.array([s.gli for s in states])
         p = entry['params']
         turn1 = p['start_hold_s'] + p['approach_s'] + p['turn1_s'] + 0.5 * p['pause_s']

@@ -23,6 +23,8 @@ os.environ['KLWIND_CACHE_DIR'] = tempfile.mkdtemp(prefix='klwind_cache_')
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 os.environ['PYTHONUNBUFFERED'] = '1'
+# offscreen MuJoCo rendering without a display (read when mujoco is first imported)
+os.environ.setdefault('MUJOCO_GL', 'egl')
 
 
 def ros_args(params: dict) -> list[str]:

@@ -121,3 +121,15 @@ def test_simulate_runs_in_the_physics_world(small_model):
     import json
     result = json.loads(out.stdout)
     assert result['world'] == 'physics' and result['tension_final_n'] is not None
+
+
+def test_a_picture_of_the_scene():
+    """The snapshot shows the blue band (MuJoCo offscreen where OpenGL is, else matplotlib)."""
+    from klwind_ros.job.snapshot import snapshot_image
+    world = make_world('physics', GEOM, start='wound1')
+    times, path = hand_distance_path(KIN, (0.30,), LEFT, SEED, hold_s=0.1)
+    state = run(world, times, path)[-1]
+    image = snapshot_image(world, state)
+    assert image.ndim == 3 and image.shape[2] == 3
+    blue = (image[..., 2] > 150) & (image[..., 0] < 100)
+    assert blue.sum() > 50

@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,9 @@ import yaml
 from .gli import gli
 from .scene import SceneGeometry, hand_distance, rod_axis, rod_polyline
 from .world import BandState
+
+# offscreen rendering without a display: EGL, unless the user chose (read when mujoco loads)
+os.environ.setdefault('MUJOCO_GL', 'egl')
 
 #: the links of each arm that get collision geometry (their URDF collision primitives)
 COLLISION_LINKS = ('lower_forearm', 'wrist', 'hand_link', 'gripper_base_link')
@@ -275,27 +279,30 @@ class PhysicsWorld:
         s, g = self.settings, self.geom
         contact = (f'condim="3" friction="{s.friction} 0.005 0.0001" solref="0.002 1" '
                    'solimp="0.95 0.999 0.001" margin="0.0005"')
+        arm_contact = contact + ' rgba="0.45 0.45 0.5 0.35"'
+        tool_contact = contact + ' rgba="0.2 0.6 0.25 1"'
+        obj_contact = contact + ' rgba="0.85 0.2 0.15 1"'   # the object (red, as in Fig. 7)
         obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
                f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
-               f'{contact}/>']
+               f'{obj_contact}/>']
         if s.object_shape == ObjectShape.STICK.value:
             w = g.rod_radius_m
             obj = [f'<geom name="object_rod" type="box" size="{w} {w} {0.5 * g.rod_length_m}" '
-                   f'pos="0 0 {g.rod_offset_m + 0.5 * g.rod_length_m}" {contact}/>']
+                   f'pos="0 0 {g.rod_offset_m + 0.5 * g.rod_length_m}" {obj_contact}/>']
         elif s.object_shape == ObjectShape.HEADED.value:
             hx, hy, hz = (0.5 * np.asarray(s.head_size_m)).tolist()
             obj.append(f'<geom name="object_head" type="box" size="{hx} {hy} {hz}" '
-                       f'pos="0 0 {g.rod_offset_m + g.rod_length_m + hz}" {contact}/>')
+                       f'pos="0 0 {g.rod_offset_m + g.rod_length_m + hz}" {obj_contact}/>')
         axis = np.asarray(s.peg_axis, dtype=float)
         axis /= np.linalg.norm(axis)
         centre = np.array([0.0, 0.0, s.peg_offset_m])
         ends = [centre - s.peg_half_length_m * axis, centre + s.peg_half_length_m * axis]
         tool = [f'<geom name="tool_peg" type="capsule" size="{s.peg_radius_m}" '
-                f'fromto="{_xyz(ends[0])} {_xyz(ends[1])}" {contact}/>']
+                f'fromto="{_xyz(ends[0])} {_xyz(ends[1])}" {tool_contact}/>']
         for k, end in enumerate(ends):
             tool.append(f'<geom name="tool_flange{k}" type="cylinder" '
                         f'size="{s.flange_radius_m} {s.flange_half_thickness_m}" '
-                        f'pos="{_xyz(end)}" zaxis="{_xyz(axis)}" {contact}/>')
+                        f'pos="{_xyz(end)}" zaxis="{_xyz(axis)}" {tool_contact}/>')
         links = []
         for name, (side, prims) in self._links.items():
             geoms = []
@@ -304,7 +311,7 @@ class PhysicsWorld:
                 quat = ' '.join(f'{v:.8g}' for v in _quat(pose[:3, :3]))
                 pos = ' '.join(f'{v:.6g}' for v in pose[:3, 3])
                 geoms.append(f'<geom name="{name}_{j}" type="{kind}" size="{size_txt}" '
-                             f'pos="{pos}" quat="{quat}" {contact}/>')
+                             f'pos="{pos}" quat="{quat}" {arm_contact}/>')
             links.append(f'<body name="{name}" mocap="true">{"".join(geoms)}</body>')
         excludes = [f'<exclude body1="object" body2="{n}"/>' for n, (side, _) in
                     self._links.items() if side == 'right']
@@ -317,6 +324,8 @@ class PhysicsWorld:
         return f'''<mujoco model="klwind_band">
   <option timestep="{s.timestep_s}" integrator="implicitfast" cone="elliptic" impratio="1"
           iterations="50"/>
+  <visual><headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6"/>
+    <global offwidth="1280" offheight="960"/></visual>
   <worldbody>
     <body name="right_target" mocap="true"/>
     <body name="left_target" mocap="true"/>
@@ -326,7 +335,8 @@ class PhysicsWorld:
         diaginertia="1e-4 1e-4 1e-4"/>{"".join(tool)}</body>
     {"".join(links)}
     <flexcomp name="band" type="direct" dim="1" radius="{s.band_radius_m}"
-              mass="{s.band_mass_kg}" point="{pts}" element="{elements}">
+              mass="{s.band_mass_kg}" point="{pts}" element="{elements}"
+              rgba="0.15 0.35 1 1">
       <contact {contact} selfcollide="auto"/>
       <edge stiffness="1" damping="{s.edge_damping}"/>
     </flexcomp>
@@ -528,6 +538,32 @@ class PhysicsWorld:
         a, b = obj[2], tool[0]
         middle = (a + ((b - a) % n) // 2) % n
         return band[[tool[0], tool[1], tool[2], obj[0], obj[1], obj[2], middle]]
+
+    def render(self, width: int = 640, height: int = 480, azimuth_deg: float = 200.0,
+               elevation_deg: float = -20.0, distance_m: float = 0.6,
+               lookat=None) -> np.ndarray:
+        """An offscreen picture (height, width, 3) uint8 of the scene now: band (blue), object
+        (red), tool (green), the arms' collision geometry (grey, translucent), looking at the
+        middle of band and object (or at ``lookat``, (3,) m). Needs OpenGL (EGL here);
+        RuntimeError where there is none."""
+        import mujoco
+        if self.model is None:
+            raise RuntimeError('physics world: nothing to render before the first update')
+        try:
+            renderer = mujoco.Renderer(self.model, height, width)
+        except Exception as exc:          # noqa: BLE001 (no GL context: say so plainly)
+            raise RuntimeError(f'physics world: no offscreen OpenGL here ({exc})') from None
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        obj = self.data.xpos[self._ids['object']]
+        camera.lookat[:] = (0.5 * (obj + self.band().mean(axis=0)) if lookat is None
+                            else np.asarray(lookat, dtype=float))
+        camera.distance, camera.azimuth, camera.elevation = distance_m, azimuth_deg, \
+            elevation_deg
+        renderer.update_scene(self.data, camera)
+        image = renderer.render()
+        renderer.close()
+        return image
 
     def _state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> BandState:
         s, g, d = self.settings, self.geom, self.data
