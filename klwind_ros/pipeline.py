@@ -16,7 +16,11 @@
   4. robustness (unless --no-robustness): 2:0.35 with joint-state noise, with 30 ms command
      latency, pushed mid-run; the held-out H_ref 0.30 m; and a demonstration set taught from
      another seed, recorded and trained here;
-  5. report: per case the windings reached, the final GLI and |w_T - w_ref|, the hand-distance
+  5. baselines (unless --no-baselines): the KL policy beside replaying the demonstration
+     nearest H_ref (open loop, and tracked in closed loop), per condition (grid, held-out
+     H_ref, start off the demonstrations, noise, latency, a push, a band already wound
+     once), in the core closed loop;
+  6. report: per case the windings reached, the final GLI and |w_T - w_ref|, the hand-distance
      RMSE, compatibility events, commands clamped and any outside the URDF limits, and whether
      it meets the targets, in one table; GLI and hand distance over time for all cases as in
      the paper's Fig. 6, and the band and object at the end of each case as in Fig. 7.
@@ -63,6 +67,8 @@ ROBUSTNESS = (
      {'push_at_s': 4.0, 'push_rad': PUSH_RAD}),
 )
 OTHER_SEED = 100
+BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
+                 'one-winding plateau for one winding; replay-closed-loop: the same, tracked')
 
 
 def plot_demo(series: BandSeries, title: str, path: Path) -> None:
@@ -137,6 +143,23 @@ class Job:
               f'{100 * result.hand_rmse_m:.1f} cm: {result.verdict}', flush=True)
         return result
 
+    def baselines(self, model, start) -> str:
+        """The baseline table; also baselines.json in the output folder."""
+        import json
+
+        from .data.training_data import demo_tracks
+        from .job.baselines import compare, table
+        demos = demo_tracks(DEMOS, float(model.header['rate_hz']), self.geom, self.kin)
+        rows = compare(model, demos, start, kin=self.kin, progress=lambda r: print(
+            f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: ' + ', '.join(
+                f'{k} {v[0]} windings, {100 * v[2]:.1f} cm' for k, v in r.results.items()),
+            flush=True))
+        (self.out / 'baselines.json').write_text(json.dumps(
+            [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
+              'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2]}
+                          for k, v in r.results.items()}} for r in rows], indent=1) + '\n')
+        return table(rows)
+
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set: teach and record it (as
         ``python -m klwind_ros.demos --seed OTHER_SEED`` does), train, and run 2:0.35."""
@@ -168,6 +191,9 @@ def main(argv=None) -> int:
     parser.add_argument('--robustness', action=argparse.BooleanOptionalAction, default=True,
                         help='also the robustness rows: joint noise, latency, held-out H_ref, '
                         f'a push, and demonstrations from seed {OTHER_SEED} (about 6 min)')
+    parser.add_argument('--baselines', action=argparse.BooleanOptionalAction, default=True,
+                        help='also the KL policy beside the replay baselines, per condition, '
+                        'in the core closed loop (about 1.5 min)')
     parser.add_argument('--seconds', type=float, default=13.0,
                         help='closed-loop run per case from the first command, s (the horizon '
                         'is 10 s)')
@@ -190,7 +216,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     job = Job(out, args.domain_id, args.seconds, args.states)
     t0 = time.monotonic()
-    stages = 4 + bool(args.robustness)
+    stages = 4 + bool(args.robustness) + bool(args.baselines)
     rows = []
     for demo in args.demo:
         print(f'[1/{stages}] {demo.name}: mock_baxter replays it while the recorder records '
@@ -226,9 +252,17 @@ def main(argv=None) -> int:
                 robust.append(job.case(f'robust_{k}', condition, case, path, model, start,
                                        mock_params))
             robust.append(job.other_seed_case())
+    baseline_table = None
+    if args.baselines:
+        print(f'\n[{stages - 1}/{stages}] baselines: the KL policy beside replaying the nearest '
+              'demonstration (open loop, and tracked), core closed loop', flush=True)
+        baseline_table = job.baselines(model, start)
     print(f'\n[{stages}/{stages}] report\n')
     print(table(results + robust))
     print('\n' + invariants(results + robust))
+    if baseline_table:
+        print('\nBaselines (core closed loop, the same arm and world; ' + BASELINE_NOTE + '):\n')
+        print(baseline_table)
     results_json = write_json(results + robust, out / 'results.json')
     fig6, fig7 = plot_cases(results, out, job.geom)
     figs_robust = plot_cases(robust, out, job.geom, 'robustness') if robust else ()

@@ -16,11 +16,14 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from .core.band.physics import PhysicsDiverged
+from .core.band.scene import scene_from_dict
 from .core.band.world import WorldKind
+from .core.control.baselines import ControllerKind
 from .core.control.config import PlannerConfig
 from .core.control.controller import describe_target
 from .core.robot.arm import Disturbance
@@ -84,6 +87,10 @@ def parser() -> argparse.ArgumentParser:
                    default=WorldKind.KINEMATIC.value, help='band world (default kinematic)')
     p.add_argument('--band-start', choices=('hooked', 'wound1', 'wound2'), default='hooked',
                    help='how the band starts (physics and kinematic worlds)')
+    p.add_argument('--controller', choices=[k.value for k in ControllerKind],
+                   default=ControllerKind.KL.value,
+                   help='kl (the planner, default), or a baseline: replay (open-loop replay '
+                   'of the demonstration nearest H_ref), replay-closed-loop (the same, tracked)')
     p.add_argument('--no-gli-feedback', action='store_true',
                    help='filter the belief with the joints only')
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -113,8 +120,17 @@ def main(argv=None) -> int:
         start = np.array(load_poses()['start_right'])
         if args.start_offset_rad:
             start = start + np.array(args.start_offset_rad)
+        demos = None
+        if args.controller != ControllerKind.KL.value:
+            from .data.default_model import shipped_bags
+            from .data.training_data import demo_tracks
+            bags = [Path(d['bag']) for d in model.header['data']]
+            bags = bags if all(b.exists() for b in bags) else shipped_bags()
+            demos = demo_tracks(bags, float(model.header['rate_hz']),
+                                scene_from_dict(model.header['scene']))
         run, controller = run_model(model, config, args.seconds, args.world, disturbance,
-                                    start, band_start=args.band_start)
+                                    start, band_start=args.band_start,
+                                    controller=args.controller, demos=demos)
     except PhysicsDiverged as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
@@ -122,7 +138,8 @@ def main(argv=None) -> int:
         print(f'error: {str(exc).replace("parameter H_ref", "--H-ref")}', file=sys.stderr)
         return 2
     result = {
-        'model': str(args.model), 'world': args.world, 'seconds': args.seconds,
+        'model': str(args.model), 'world': args.world, 'controller': args.controller,
+        'seconds': args.seconds,
         'windings_wanted': args.windings, 'w_ref': controller.w_ref_, 'H_ref_m': args.H_ref,
         'windings_reached': run.windings(model.levels), 'gli_final': float(run.gli[-1]),
         'gli_error': float(abs(run.gli[-1] - controller.w_ref_)),

@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
 # The default model's cache: fresh for each run, as on a fresh install (the first use builds it)
-os.environ['KLWIND_CACHE_DIR'] = tempfile.mkdtemp(prefix='klwind_cache_')
+os.environ.setdefault('KLWIND_CACHE_DIR', tempfile.mkdtemp(prefix='klwind_cache_'))
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 os.environ['PYTHONUNBUFFERED'] = '1'

@@ -87,6 +87,12 @@ def test_baxter_interface_publishes_position_mode_joint_commands(built, tmp_path
         # joint states only once the listener has the planner's publisher: the first command
         # it then receives is the planner's first
         assert listener.stdout.readline().strip() == 'matched'
+        deadline = time.monotonic() + 30          # and the planner has our joint states
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        # The listener sees the planner's writer before that writer has matched the listener
+        # (discovery is not symmetric, and the writer's side cannot be observed from here);
+        # commands published in between are not delivered. A grace period, not a sync.
         time.sleep(0.5)
         end = time.monotonic() + 60
         while listener.poll() is None and time.monotonic() < end:

@@ -12,11 +12,17 @@ from klwind_ros.core.learning.hmm_init import init_from_sequences
 hmmlearn = pytest.importorskip('hmmlearn.hmm', reason='hmmlearn is the reference (setup.sh)')
 
 
-def random_problem(rng, k, d, cov, n=(200, 300, 150)):
+def random_problem(rng, k, d, cov, n=(200, 300, 150), sparse=False):
     X = rng.normal(size=(sum(n), d))
     X[len(X) // 3: 2 * len(X) // 3] += 1.5
     start = rng.dirichlet(np.ones(k))
     transmat = rng.dirichlet(np.ones(k), size=k)
+    if sparse:                  # most transitions impossible, as in the trainer's models
+        keep = rng.random((k, k)) < 0.2
+        keep[np.arange(k), np.arange(k)] = True
+        keep[np.arange(k), (np.arange(k) + 1) % k] = True
+        transmat = np.where(keep, transmat, 0.0)
+        transmat /= transmat.sum(axis=1, keepdims=True)
     means = rng.normal(size=(k, d))
     if cov == 'diag':
         covars = rng.uniform(0.5, 2.0, size=(k, d))
@@ -38,23 +44,28 @@ def rel(a, b):
     return np.max(np.abs(a - b)) / np.max(np.abs(a))
 
 
+@pytest.mark.parametrize('sparse', [False, True], ids=['dense', 'sparse'])
 @pytest.mark.parametrize('cov,k,d', [('diag', 50, 4), ('diag', 8, 14), ('full', 12, 3)])
-def test_loglik_and_one_em_step_equal_hmmlearn(cov, k, d):
+def test_loglik_and_one_em_step_equal_hmmlearn(cov, k, d, sparse):
+    """Log-likelihood to 1e-12 relative, one EM step's parameters to 1e-9 (the README's
+    figures), on dense transition matrices and on sparse ones (most entries zero)."""
     rng = np.random.default_rng(k)
-    X, lengths, *params = random_problem(rng, k, d, cov)
+    X, lengths, *params = random_problem(rng, k, d, cov, sparse=sparse)
     ref = reference(k, cov, *params)
     ours = SparseGaussianHMM(k, cov, covars_prior=0.0).set_params(*params)
-    assert ours.score(X, lengths) == pytest.approx(ref.score(X, lengths), rel=1e-6)
+    if sparse:
+        assert ours.transmat_.nnz < 0.6 * k * k
+    assert ours.score(X, lengths) == pytest.approx(ref.score(X, lengths), rel=1e-12)
     np.testing.assert_allclose(ours.posteriors(X, lengths), ref.predict_proba(X, lengths),
                                atol=1e-8)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')     # hmmlearn warns that one iteration is few
         ref.fit(X, lengths)
     ours.em_step(X, lengths)
-    assert rel(ref.startprob_, ours.startprob_) < 1e-6
-    assert rel(ref.transmat_, ours.transmat_.toarray()) < 1e-6
-    assert rel(ref.means_, ours.means_) < 1e-6
-    assert rel(ref._covars_, ours.covars_) < 1e-6
+    assert rel(ref.startprob_, ours.startprob_) < 1e-9
+    assert rel(ref.transmat_, ours.transmat_.toarray()) < 1e-9
+    assert rel(ref.means_, ours.means_) < 1e-9
+    assert rel(ref._covars_, ours.covars_) < 1e-9
 
 
 def test_viterbi_equals_hmmlearn_and_brute_force():

@@ -11,7 +11,8 @@ from conftest import REPO
 def pipeline(out, states, case, seconds):
     return subprocess.run(
         [sys.executable, '-m', 'klwind_ros.pipeline', '--out', str(out), '--states',
-         str(states), '--cases', case, '--no-robustness', '--seconds', str(seconds)],
+         str(states), '--cases', case, '--no-robustness', '--no-baselines', '--seconds',
+         str(seconds)],
         capture_output=True, text=True, timeout=600, cwd=REPO)
 
 

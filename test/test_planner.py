@@ -96,6 +96,12 @@ def test_safety_properties_with_random_models_and_joint_states(small_models, nod
                                 'stale_timeout_s': 0.2, 'windings': 2})
     try:
         assert planner.wait_for_output('policy solved', 30)
+        # both ways matched first, so that the silence below means something
+        deadline = time.monotonic() + 30
+        while not (robot.pub.get_subscription_count() >= 1 and robot.node.count_publishers(
+                '/robot/limb/right/joint_command') >= 1) and time.monotonic() < deadline:
+            robot.spin(0.05)
+        assert robot.pub.get_subscription_count() >= 1, 'the planner never subscribed'
         # right-arm joints missing: nothing may be published
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:

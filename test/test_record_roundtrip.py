@@ -88,10 +88,10 @@ def test_interrupt_leaves_a_complete_valid_bag(nodes, tmp_path, sig):
     assert recorder.wait_for_output('recording')
     mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(tmp_path / 'src'),
                                  'wait_for_subscribers': 1})
-    assert mock.wait_for_output('replaying')
+    assert mock.wait_for_output('replay started', 60)
     assert recorder.wait_for_output('subscribed')
     import time
-    time.sleep(1.5)                     # mid-replay
+    time.sleep(1.5)                     # the experiment: interrupted mid-replay (3 s long)
     recorder.signal(sig)
     assert recorder.wait(20) == 0, recorder.output
     bag = tmp_path / 'out' / 'int'
@@ -109,16 +109,17 @@ def test_sigkill_loses_at_most_the_last_flush(nodes, tmp_path):
     assert recorder.wait_for_output('recording')
     mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(tmp_path / 'src'),
                                  'wait_for_subscribers': 1})
-    assert mock.wait_for_output('replaying')
-    time.sleep(2.5)
+    assert mock.wait_for_output('replay started', 60)       # matched: publishing at 1 kHz
+    time.sleep(1.5)                                          # the experiment: 1.5 s of data
     recorder.signal(signal.SIGKILL)
     recorder.wait(10)
     bag = tmp_path / 'out' / 'k'
     assert not (bag / 'metadata.yaml').exists()
     report = bagio.recover(bag)
     n = report.counts[bagio.JOINT_STATES_TOPIC]
-    # killed about 2 s into the replay with a flush every 0.25 s: well over a second survives
-    assert n > 1000, report
+    # killed 1.5 s into the replay at 1 kHz, with a flush every 0.25 s: at most the last
+    # 0.25 s (250 messages) may be lost
+    assert n >= 1500 - 250, report
     msgs = read_joint_states_mcap(report.output)
     np.testing.assert_array_equal(np.array([p for _, p in msgs]), position[:n])
 

@@ -23,13 +23,15 @@ KIN = BaxterKinematics()
 POSES = load_poses()
 
 
-def run(model_path, windings, hand_ref, disturbance=Disturbance(), **settings):
+def run(model_path, windings, hand_ref, disturbance=Disturbance(), band_start='hooked',
+        **settings):
     """A 13 s run from the demonstrations' recorded start (demo_00's first sample)."""
     m = model_file.load(model_path)
     start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
     result, controller = run_model(m, PlannerConfig(windings=windings, H_ref=hand_ref,
                                                     **settings),
-                                   13.0, disturbance=disturbance, start_right=start, kin=KIN)
+                                   13.0, disturbance=disturbance, start_right=start, kin=KIN,
+                                   band_start=band_start)
     return result, controller.w_ref_, m.levels
 
 
@@ -91,3 +93,28 @@ def test_velocities_in_the_filter_pick_the_wrong_branch(paper_model):
     with_v, _, _ = run(paper_model, 2, 0.35, observe_velocities=True)
     without, _, _ = run(paper_model, 2, 0.35)
     assert with_v.hand_rmse_m(0.35) > 2 * without.hand_rmse_m(0.35)
+
+
+def test_the_gli_feedback_counts_a_winding_already_on_the_band(paper_model):
+    """The band starts wound once at the demonstrations' start pose: the joints say
+    'hooked', the measured GLI says 'one winding'. With GLI feedback the planner adds one
+    turn and ends at two windings; with the joints alone it makes two turns (three windings).
+    An open-loop replay, or a planner that ignores the GLI, fails this."""
+    fed, w_ref, levels = run(paper_model, 2, 0.35, band_start='wound1')
+    blind, _, _ = run(paper_model, 2, 0.35, band_start='wound1', gli_feedback=False)
+    assert abs(fed.gli[-1] - w_ref) <= 0.15
+    assert fed.gli[-1] - fed.gli[0] == pytest.approx(levels['double'] - levels['single'],
+                                                     abs=0.15)          # one turn added
+    assert blind.gli[-1] - w_ref > 0.5                              # the finding, kept
+
+
+def test_the_push_changes_the_commands(paper_model):
+    """After a push the planner commands differently from the run without one: it sees the
+    arm where the push put it (an open-loop replay commands the same either way)."""
+    push = Disturbance(push_at_s=4.0, push_rad=(0.15, 0, 0, -0.10, 0, 0, 0))
+    pushed, _, _ = run(paper_model, 2, 0.35, push)
+    calm, _, _ = run(paper_model, 2, 0.35)
+    after = slice(401, 500)
+    # small (up to about 0.02 rad: the servo pulls the arm back by itself, docs/findings.md)
+    # but not nothing: an open-loop replay's commands are the same to the bit
+    assert np.abs(pushed.commands[after] - calm.commands[after]).max() > 1e-3

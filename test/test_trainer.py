@@ -44,6 +44,9 @@ def test_small_model_round_trip(tmp_path):
     assert 2.0 < lv['single'] < 2.25 and 3.0 < lv['double'] < 3.2
     assert model.state_gli.min() < lv['single'] < lv['double'] < model.state_gli.max() + 0.05
     assert not list(tmp_path.glob('.*.tmp'))                # written atomically
+    # the variance floors (0.005 rad, 0.1 rad/s): the demonstrations hold still to the last bit
+    assert hmm.covars_[:, :7].min() >= 0.005 ** 2 * (1 - 1e-9)
+    assert hmm.covars_[:, 7:].min() >= 0.1 ** 2 * (1 - 1e-9)
     # --inspect prints what it holds and plots
     result = run_trainer('--inspect', out, '--plot', tmp_path / 'states.png')
     assert result.returncode == 0 and 'GLI levels' in result.stdout

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..data.config import load_poses
 from .band.world import BandWorld, WorldKind, advance, make_world
+from .control.baselines import make_controller
 from .control.config import PlannerConfig
 from .control.controller import Controller, windings_at
 from .robot.arm import Disturbance, SimulatedArm
@@ -98,17 +99,19 @@ def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 1
               world: WorldKind | str = WorldKind.KINEMATIC,
               disturbance: Disturbance = Disturbance(), start_right=None, left=None,
               kin=None, observer=None, band_start: str = 'hooked',
-              physics=None) -> tuple[Run, Controller]:
+              physics=None, controller: str = 'kl', demos=None) -> tuple[Run, Controller]:
     """The closed loop with the defaults of the nodes: a controller for ``model`` and
     ``config``, the mock's arm from ``start_right`` (default: the demonstrations' start,
     ``config/poses.yaml``), the left arm at ``left`` (default: holding the tool), and a
     world of the kind given on the model's scene (``band_start``, ``physics``: see
-    :func:`make_world`)."""
+    :func:`make_world`). ``controller``: 'kl' (the planner) or a baseline of
+    :mod:`klwind_ros.core.control.baselines` ('replay', 'replay-closed-loop', which need
+    ``demos``)."""
     poses = load_poses()
     start_right = poses['start_right'] if start_right is None else start_right
     left = poses['left_hold'] if left is None else left
-    controller = Controller(model, config, kin)
-    arm = SimulatedArm(controller.limits, start_right, disturbance=disturbance)
-    run = simulate(controller, arm, make_world(world, controller.geom, physics, band_start),
-                   left, seconds, observer)
-    return run, controller
+    ctrl = make_controller(controller, model, config, kin, demos)
+    arm = SimulatedArm(ctrl.limits, start_right, disturbance=disturbance)
+    run = simulate(ctrl, arm, make_world(world, ctrl.geom, physics, band_start), left,
+                   seconds, observer)
+    return run, ctrl

@@ -104,3 +104,16 @@ def winding_levels(demos: list[Demo]) -> dict:
     """GLI levels of the hooked band, of one winding and of two, measured in the demos
     (:func:`klwind_ros.core.band.levels.set_levels`)."""
     return set_levels([(d.t_s, d.gli) for d in demos])
+
+
+def demo_tracks(bags, rate_hz: float, geom: SceneGeometry, kin: BaxterKinematics | None = None):
+    """The demonstrations as :class:`~klwind_ros.core.control.baselines.DemoTrack` at the
+    model rate (for the replay baselines)."""
+    from ..core.control.baselines import DemoTrack
+    tracks = []
+    for bag in bags:
+        demo = load_demo(bag, rate_hz, geom, kin)
+        if demo.gli is None:
+            raise bagio.BagError(f'{bag}: no band polygons: a replay needs the GLI')
+        tracks.append(DemoTrack(demo.position, demo.hand_distance_m, demo.gli))
+    return tracks

@@ -1,0 +1,85 @@
+"""The KL policy beside the replay baselines, condition by condition, in the core closed loop.
+
+One row per condition and controller: windings reached, abs(w_T - w_ref), hand-distance RMSE.
+The main job prints the table (stage "baselines"); docs/results.md keeps one.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.control.baselines import ControllerKind
+from ..core.control.config import PlannerConfig
+from ..core.robot.arm import Disturbance
+from ..core.simulation import run_model
+from ..data.config import load_poses
+
+PUSH = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
+START_OFFSET = (0.08, 0.0, 0.0, -0.08, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    windings: int
+    hand_ref_m: float
+    disturbance: Disturbance = Disturbance()
+    start_offset: tuple = (0.0,) * 7
+    band_start: str = 'hooked'
+
+
+CONDITIONS = (
+    *(Condition('grid', w, h) for h in (0.20, 0.35, 0.45) for w in (1, 2)),
+    Condition('held-out H_ref', 2, 0.30),
+    Condition('held-out H_ref', 2, 0.39),
+    Condition('held-out H_ref', 2, 0.41),
+    Condition('start off the demonstrations (s0 +0.08, e1 -0.08 rad)', 2, 0.35,
+              start_offset=START_OFFSET),
+    Condition('joint-state noise 5 mrad', 2, 0.35, Disturbance(noise_rad=0.005)),
+    Condition('command latency 30 ms', 2, 0.35, Disturbance(latency_s=0.03)),
+    Condition('pushed at 4 s', 2, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
+    Condition('band already wound once', 2, 0.35, band_start='wound1'),
+)
+KINDS = tuple(k.value for k in ControllerKind)
+
+
+@dataclass
+class BaselineRow:
+    condition: str
+    windings_wanted: int
+    hand_ref_m: float
+    results: dict          # controller -> (windings reached, abs(w_T - w_ref), RMSE m)
+
+
+def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 13.0,
+            kin=None, progress=None) -> list[BaselineRow]:
+    """Every condition with every controller, from ``start_right`` (7,) rad."""
+    rows = []
+    left = load_poses()['left_hold']
+    for c in conditions:
+        results = {}
+        for kind in KINDS:
+            run, ctrl = run_model(model, PlannerConfig(windings=c.windings, H_ref=c.hand_ref_m),
+                                  seconds, disturbance=c.disturbance,
+                                  start_right=np.asarray(start_right) + np.array(c.start_offset),
+                                  left=left, kin=kin, band_start=c.band_start, controller=kind,
+                                  demos=demos)
+            results[kind] = (run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
+                             run.hand_rmse_m(c.hand_ref_m))
+        rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m, results))
+        if progress is not None:
+            progress(rows[-1])
+    return rows
+
+
+def table(rows: list[BaselineRow]) -> str:
+    head = ('| condition | case | ' + ' | '.join(
+        f'{k}: windings, abs(w_T - w_ref), RMSE (cm)' for k in KINDS) + ' |')
+    lines = [head, '|' + '---|' * (2 + len(KINDS))]
+    for r in rows:
+        cells = [f'{n} / {r.windings_wanted}, {e:.3f}, {100 * rmse:.1f}'
+                 for n, e, rmse in (r.results[k] for k in KINDS)]
+        lines.append(f'| {r.condition} | {r.windings_wanted}:{r.hand_ref_m:.2f} | '
+                     + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)

@@ -1,0 +1,121 @@
+"""Deliberately wrong implementations, swapped in when KLWIND_MUTANT names one.
+
+test/test_mutants.py runs chosen tests with this folder first on PYTHONPATH, so every Python
+process of the run (pytest and the nodes it starts) imports this file at start-up and applies
+the mutant before any test code runs. Each mutant is a plausible mistake the suite must catch.
+"""
+import os
+
+MUTANT = os.environ.get('KLWIND_MUTANT', '')
+
+
+def _open_loop_replay():
+    """The planner replaced by an open-loop replay of the nearest demonstration."""
+    from klwind_ros.core.control import baselines, controller
+    from klwind_ros.data.default_model import shipped_bags
+    from klwind_ros.data.training_data import demo_tracks
+    cache = {}
+
+    def retarget(self, config):
+        if 'tracks' not in cache:
+            cache['tracks'] = demo_tracks(shipped_bags(), self.rate_hz, self.geom, self.kin)
+        self.demos, self.closed_loop, self.gain = cache['tracks'], False, 1.0
+        baselines.ReplayController.retarget(self, config)
+    controller.Controller.retarget = retarget
+    controller.Controller.tick = baselines.ReplayController.tick
+    controller.Controller.t = baselines.ReplayController.t
+
+
+def _no_gli_feedback():
+    """The planner's belief filter without the measured GLI."""
+    import dataclasses
+
+    from klwind_ros.core.control import controller
+    original = controller.Controller.retarget
+
+    def retarget(self, config):
+        original(self, dataclasses.replace(config, gli_feedback=False))
+    controller.Controller.retarget = retarget
+
+
+def _limiter_nan():
+    """The command limiter passing non-finite targets on (as it once did)."""
+    import numpy as np
+
+    from klwind_ros.core.control import executor
+
+    def call(self, target):
+        step = self.limits.velocity * self.velocity_scale * self.dt_s
+        cmd = self.limits.clip(np.clip(target, self.last - step, self.last + step))
+        self.last = cmd
+        return cmd
+    executor.CommandLimiter.__call__ = call
+
+
+def _hmm_dense():
+    """EM that re-densifies the transition matrix (a small floor on every entry)."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    from klwind_ros.core.learning import hmm
+    original = hmm.SparseGaussianHMM._mstep
+
+    def mstep(self, stats):
+        original(self, stats)
+        dense = self.transmat_.toarray() + 1e-6
+        self.transmat_ = sp.csr_matrix(dense / dense.sum(axis=1, keepdims=True))
+        assert np.all(self.transmat_.data > 0)
+    hmm.SparseGaussianHMM._mstep = mstep
+
+
+def _recorder_drop():
+    """The recorder losing one message in a hundred."""
+    import sys
+
+    from klwind_ros.data import bagio
+    write, count = bagio.BagWriter.write_raw, [0]
+
+    def write_raw(self, *args, **kwargs):
+        # only the recorder's writes (the node runs as __main__, so patch where it writes)
+        if sys._getframe(1).f_code.co_filename.endswith('recorder.py'):
+            count[0] += 1
+            if count[0] % 100 == 0:
+                return None
+        return write(self, *args, **kwargs)
+    bagio.BagWriter.write_raw = write_raw
+
+
+def _kl_no_log_guard():
+    """The KL backward pass's log-sum-exp without the max shift (plain exp, then log)."""
+    import numpy as np
+
+    from klwind_ros.core.control import klcontrol
+
+    def row_logsumexp(matrix, values):
+        k = matrix.shape[0]
+        sums = np.zeros(k)
+        rows = np.repeat(np.arange(k), np.diff(matrix.indptr))
+        np.add.at(sums, rows, np.exp(values))
+        with np.errstate(divide='ignore'):
+            return np.log(sums)
+    klcontrol._row_logsumexp = row_logsumexp
+
+
+def _no_variance_floor():
+    """The trainer skipping the variance floors."""
+    from klwind_ros.core.learning import hmm
+    from klwind_ros.data import training
+    original = training.init_from_sequences
+
+    def init(*args, **kwargs):
+        kwargs['variance_floor'] = 0.0
+        return original(*args, **kwargs)
+    training.init_from_sequences = init
+    hmm.SparseGaussianHMM.floor_covars = lambda self, covars: covars
+
+
+MUTANTS = {name[1:]: fn for name, fn in dict(globals()).items()
+           if name.startswith('_') and callable(fn) and fn.__doc__}
+
+if MUTANT:
+    MUTANTS[MUTANT]()

@@ -1,0 +1,60 @@
+"""Mutants the suite must kill (issue 15): each deliberately wrong implementation of
+test/mutants/sitecustomize.py is swapped in for a run of the tests meant to catch it, and
+those tests must fail. Prints the table: mutant, tests that failed, killed."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO
+
+SIM = 'test/test_simulation.py::'
+MUTANTS = {
+    'open_loop_replay': [SIM + 'test_the_gli_feedback_counts_a_winding_already_on_the_band',
+                         SIM + 'test_the_push_changes_the_commands'],
+    'no_gli_feedback': [SIM + 'test_the_gli_feedback_counts_a_winding_already_on_the_band'],
+    'limiter_nan': ['test/test_controller.py::test_the_limiter_never_passes_a_nan_on',
+                    'test/test_klcontrol.py::test_limiter_keeps_random_commands_safe'],
+    'hmm_dense': ['test/test_hmm.py::test_em_never_lowers_the_likelihood_and_keeps_zeros'],
+    'recorder_drop': ['test/test_record_roundtrip.py::'
+                      'test_replay_at_1khz_is_recorded_without_loss'],
+    'kl_no_log_guard': ['test/test_klcontrol.py::test_large_problem_does_not_underflow',
+                        'test/test_klcontrol.py::test_states_with_no_finite_cost_to_go'],
+    'no_variance_floor': ['test/test_trainer.py::test_small_model_round_trip'],
+}
+
+
+def run_with(mutant: str, tests: list[str]) -> tuple[int, list[str], str]:
+    env = dict(os.environ, KLWIND_MUTANT=mutant, PYTHONPATH=os.pathsep.join(
+        [str(REPO / 'test' / 'mutants'), str(REPO), os.environ.get('PYTHONPATH', '')]))
+    out = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                          '-o', 'addopts=', *tests], capture_output=True, text=True,
+                         cwd=REPO, env=env, timeout=900)
+    failed = re.findall(r'^FAILED (\S+)', out.stdout, re.M)
+    return out.returncode, failed, out.stdout[-2000:]
+
+
+def test_every_mutant_is_killed(paper_model, capsys):
+    """paper_model: the default model is built (and cached) once, for the mutants' runs."""
+    from sitecustomize_names import mutant_names
+    assert set(MUTANTS) == set(mutant_names()), 'a mutant without tests, or tests without one'
+    rows, alive = [], []
+    for mutant, tests in MUTANTS.items():
+        code, failed, tail = run_with(mutant, tests)
+        killed = code != 0 and bool(failed)
+        rows.append(f'| {mutant} | {", ".join(f.split("::")[-1] for f in failed) or "none"} | '
+                    f'{"yes" if killed else "NO"} |')
+        if not killed:
+            alive.append((mutant, tail))
+    with capsys.disabled():
+        print('\n\n| mutant | tests that failed | killed |\n|---|---|---|\n' + '\n'.join(rows))
+    assert not alive, alive
+
+
+@pytest.mark.parametrize('mutant', ['limiter_nan'])
+def test_the_tests_pass_without_the_mutant(mutant):
+    """The control: the same tests pass with no mutant swapped in."""
+    code, failed, tail = run_with('', MUTANTS[mutant])
+    assert code == 0, tail
