@@ -98,8 +98,9 @@ def plot_demo(series: BandSeries, title: str, path: Path) -> None:
 class Job:
     """The main job's state: where it writes, the ROS domain of its nodes, the scene."""
 
-    def __init__(self, out: Path, domain_id, seconds: float, states: int) -> None:
-        self.out, self.seconds, self.states = out, seconds, states
+    def __init__(self, out: Path, domain_id, seconds: float, states: int,
+                 world: str = 'kinematic') -> None:
+        self.out, self.seconds, self.states, self.world = out, seconds, states, world
         self.env = node_env(domain_id, out / 'ros_log')
         self.geom = load_scene(config_path('scene.yaml'))
         self.kin = BaxterKinematics()
@@ -135,7 +136,8 @@ class Job:
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), '
               f'{self.seconds:g} s ...', flush=True)
         bag = closed_loop(model_path, self.out, name, self.env, self.seconds, start_right,
-                          {'windings': windings, 'H_ref': hand_ref}, mock_params, self.watcher)
+                          {'windings': windings, 'H_ref': hand_ref},
+                          {'world': self.world, **(mock_params or {})}, self.watcher)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
                                self.config.velocity_scale, self.geom, self.kin)
         print(f'    -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
@@ -197,6 +199,9 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=13.0,
                         help='closed-loop run per case from the first command, s (the horizon '
                         'is 10 s)')
+    parser.add_argument('--world', choices=('kinematic', 'physics'), default='kinematic',
+                        help='the band world of the closed-loop cases (physics: a MuJoCo band; '
+                        'the model is still trained on the shipped, kinematic demonstrations)')
     parser.add_argument('--domain-id', type=int, help='ROS domain for the nodes '
                         '(default: a private one)')
     args = parser.parse_args(argv)
@@ -214,7 +219,7 @@ def main(argv=None) -> int:
             print(f'error: {demo}: not a bag', file=sys.stderr)
             return 2
     out.mkdir(parents=True, exist_ok=True)
-    job = Job(out, args.domain_id, args.seconds, args.states)
+    job = Job(out, args.domain_id, args.seconds, args.states, args.world)
     t0 = time.monotonic()
     stages = 4 + bool(args.robustness) + bool(args.baselines)
     rows = []
@@ -259,7 +264,7 @@ def main(argv=None) -> int:
         baseline_table = job.baselines(model, start)
     print(f'\n[{stages}/{stages}] report\n')
     print(table(results + robust))
-    print('\n' + invariants(results + robust))
+    print('\n' + invariants(results + robust, args.world))
     if baseline_table:
         print('\nBaselines (core closed loop, the same arm and world; ' + BASELINE_NOTE + '):\n')
         print(baseline_table)

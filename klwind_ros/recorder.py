@@ -51,6 +51,10 @@ class Recorder(Node):
                                        'Folder in which bags are created.'))
         self.bag_name = declare(self, 'bag_name', '',
                                 'Name of the bag directory; default klwind_<start time>.')
+        if self.bag_name and (Path(self.bag_name).name != self.bag_name
+                              or self.bag_name in ('.', '..')):
+            raise ConfigError(f'parameter bag_name: {self.bag_name!r} must be a plain name: '
+                              'the bag is created inside output_dir')
         joint_topic = declare(self, 'joint_states_topic', bagio.JOINT_STATES_TOPIC,
                               'Joint-state topic (always recorded).')
         extra = declare(self, 'topics', [''],

@@ -1,9 +1,13 @@
 """Bad parameters and files: one line naming the parameter or file, non-zero exit."""
+import subprocess
+import sys
+
+import numpy as np
 import pytest
 
 from klwind_ros.data import bagio
 
-from conftest import make_source_bag, run_node
+from conftest import REPO, make_source_bag, run_node
 
 
 def _one_error_line(result):
@@ -85,3 +89,44 @@ def test_bag_tool_errors(tmp_path):
                              str(tmp_path / 'nope')], capture_output=True, text=True)
     assert result.returncode == 2
     assert result.stderr.strip() == f'error: {tmp_path / "nope"}: no such bag'
+
+
+@pytest.mark.parametrize('name', ['../escaped', 'a/b', '..', '/tmp/abs'])
+def test_recorder_bag_name_cannot_escape_output_dir(tmp_path, name):
+    line = _one_error_line(run_node('recorder', {'output_dir': str(tmp_path / 'out'),
+                                                 'bag_name': name}, tmp_path))
+    assert 'parameter bag_name' in line and 'plain name' in line
+    assert not (tmp_path / 'escaped').exists()
+
+
+def test_bag_tool_recover_refuses_a_file_that_is_not_mcap(tmp_path):
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(np.random.default_rng(0).bytes(5000))
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.bag_tool', 'recover',
+                             str(junk)], capture_output=True, text=True, cwd=tmp_path,
+                            timeout=60)
+    assert result.returncode == 2 and 'not an MCAP file' in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['junk.mcap']      # nothing written
+
+
+def test_bag_tool_summary_of_a_torn_bag_fails_and_says_recover(tmp_path):
+    import shutil
+    bag = tmp_path / 'torn'
+    shutil.copytree(REPO / 'bags' / 'demo_00', bag)
+    mcap = bag / 'demo_00.mcap'
+    mcap.write_bytes(mcap.read_bytes()[:mcap.stat().st_size // 2])
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.bag_tool', 'summary', str(bag)],
+                            capture_output=True, text=True, cwd=tmp_path, timeout=60)
+    assert result.returncode == 2 and 'bag_tool recover' in result.stderr
+    assert result.stderr.count('\n') == 1
+
+
+def test_model_files_follow_the_umask(small_model, tmp_path):
+    import os
+    from klwind_ros.data import model_file
+    old = os.umask(0o022)
+    try:
+        path = model_file.save(model_file.load(small_model), tmp_path / 'm.npz')
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644

@@ -133,3 +133,22 @@ def test_a_picture_of_the_scene():
     assert image.ndim == 3 and image.shape[2] == 3
     blue = (image[..., 2] > 150) & (image[..., 0] < 100)
     assert blue.sum() > 50
+
+
+def test_driving_the_hands_together_raises_a_collision():
+    """The right hand brought down onto the tool: the object and the fingers meet the tool and
+    the left hand (they are bodies with contact, not teleported shapes)."""
+    times, path = hand_distance_path(KIN, (0.30, 0.06), LEFT, SEED, hold_s=0.5)
+    states = run(make_world('physics', GEOM), times, path)
+    first = next(i for i, s in enumerate(states) if 'collision' in s.events)
+    assert states[first].hand_distance_m < 0.15
+
+
+@pytest.mark.parametrize('shape', ['rod', 'stick', 'headed'])
+def test_object_shapes_hold_a_hooked_band(shape, schedule_path):
+    world = PhysicsWorld(GEOM, PhysicsSettings(object_shape=shape))
+    times, path = schedule_path
+    states = run(world, times[:150], path[:150])
+    assert abs(states[-1].gli) > 0.7 and not [e for s in states for e in s.events]
+    names = {world.model.geom(i).name for i in range(world.model.ngeom)}
+    assert ('object_head' in names) == (shape == 'headed')

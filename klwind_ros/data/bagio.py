@@ -25,6 +25,8 @@ JOINT_STATES_TOPIC = topics.JOINT_STATES
 BAND_TOPIC = topics.absolute(topics.BAND)
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 COMPRESSIONS = ('none', 'zstd')
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
 
 
 class BagError(ValueError):
@@ -58,7 +60,10 @@ def _open_reader(path: Path) -> Reader:
     try:
         reader.open()
     except Exception as exc:  # rosbags raises several types for damaged files
-        raise BagError(f'{path}: cannot read bag: {exc}') from None
+        hint = ('; if its recorder was killed, `bag_tool recover` may save it'
+                if 'magic' in str(exc).lower() or 'footer' in str(exc).lower()
+                or 'metadata' in str(exc).lower() else '')
+        raise BagError(f'{path}: cannot read bag: {exc}{hint}') from None
     return reader
 
 
@@ -351,6 +356,11 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike | None = None) -> Rec
     files = mcap_files(src) if src.exists() else []
     if not files:
         raise BagError(f'{src}: no .mcap file to recover')
+    for mcap_path in files:
+        with open(mcap_path, 'rb') as stream:
+            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise BagError(f'{mcap_path}: not an MCAP file (no MCAP magic at its start): '
+                               'nothing to recover')
     dst = Path(dst) if dst else src.parent / (src.name.removesuffix('.mcap') + '_recovered')
     if dst.exists():
         raise BagError(f'{dst}: exists already, not overwriting it')
@@ -378,6 +388,9 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike | None = None) -> Rec
                     except Exception as exc:  # the torn tail of a killed recording
                         truncated, error = True, f'{type(exc).__name__}: {exc}'
             counts = dict(bag.counts)
+        if not sum(counts.values()):
+            raise BagError(f'{src}: no complete chunk to recover ({error or "no messages"}); '
+                           'nothing written')
         os.rename(inner, dst)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

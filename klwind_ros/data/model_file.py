@@ -69,6 +69,11 @@ def save(model: TrainedModel, path: str | os.PathLike, force: bool = False) -> P
             np.savez_compressed(out, **arrays)
             out.flush()
             os.fsync(out.fileno())
+        # mkstemp makes the file 0600; a model file is as readable as any file the user
+        # writes (their umask decides)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

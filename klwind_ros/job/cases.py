@@ -17,6 +17,7 @@ from ..data.band_series import read_band_series
 TARGETS = {'gli_error': 0.15, 'hand_rmse_m': 0.03}
 WORLD_TOPICS = tuple(topics.absolute(t) for t in (topics.GLI, topics.HAND_DISTANCE,
                                                   topics.EVENTS))
+TENSION_TOPIC = topics.absolute(topics.TENSION)
 STEP_TOPIC = topics.absolute(topics.PLANNER_STEP)
 
 
@@ -63,6 +64,8 @@ class CaseResult:
     clamped: int
     outside_limits: int
     short: list = field(default_factory=list)      # the targets missed, in words
+    tension_final_n: float | None = None           # where the world models tension
+    event_names: list = field(default_factory=list)  # the world's events, in order
     series: CaseSeries | None = field(default=None, repr=False)
 
     @property
@@ -123,6 +126,10 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         short.append(f'RMSE {100 * rmse:.1f} cm')
     if outside:
         short.append('commands outside the limits')
+    if truth[events_topic]:
+        short.append(f'{len(truth[events_topic])} events')
+    tension = [m.msg.data for m in bagio.iter_messages(bag, [TENSION_TOPIC])
+               if m.log_time_ns >= first]
     row = series.joint_rows[-1]
     q = series.joints.position[row]
     return CaseResult(
@@ -131,5 +138,7 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         gli_error=float(abs(gli[-1] - w_ref)), hand_rmse_m=rmse,
         events=len(truth[events_topic]), commands=len(cmd), clamped=clamped,
         outside_limits=outside, short=short,
+        tension_final_n=float(tension[-1]) if tension else None,
+        event_names=[m.msg.data for m in truth[events_topic]],
         series=CaseSeries(t_s - t_s[0], gli, hand_t_s - t_s[0], hand, series.bands[-1],
                           q[:7], q[7:]))

@@ -114,7 +114,7 @@ class Watcher:
 
 CLOSED_LOOP_TOPICS = tuple(topics.absolute(t) for t in (
     topics.BAND, topics.RIGHT_JOINT_COMMAND, topics.PLANNER_STEP, topics.GLI,
-    topics.HAND_DISTANCE, topics.EVENTS))
+    topics.HAND_DISTANCE, topics.EVENTS, topics.TENSION))
 
 
 def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float,

@@ -4,14 +4,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from ..core.band.scene import rod_polyline
 from .cases import CaseResult
+from .snapshot import draw_3d
 
 COLUMNS = ('case', 'condition', 'windings wanted / reached', 'w_ref', 'final GLI',
-           'abs(w_T - w_ref)', 'H_ref (m)', 'hand distance RMSE (m)', 'events', 'commands',
-           'clamped', 'verdict')
+           'abs(w_T - w_ref)', 'H_ref (m)', 'hand distance RMSE (m)', 'events', 'tension (N)',
+           'commands', 'clamped', 'verdict')
 
 
 def table(results: list[CaseResult]) -> str:
@@ -22,17 +21,25 @@ def table(results: list[CaseResult]) -> str:
         lines.append(
             f'| {r.name} | {r.condition} | {r.windings_wanted} / {r.windings_reached} | '
             f'{r.w_ref:.2f} | {r.gli_final:.3f} | {r.gli_error:.3f} | {r.hand_ref_m:.2f} | '
-            f'{r.hand_rmse_m:.3f} | {r.events} | {r.commands} | {r.clamped} | {r.verdict} |')
+            f'{r.hand_rmse_m:.3f} | {r.events}{_first_events(r)} | '
+            f'{"-" if r.tension_final_n is None else f"{r.tension_final_n:.2f}"} | '
+            f'{r.commands} | {r.clamped} | {r.verdict} |')
     return '\n'.join(lines)
 
 
-def invariants(results: list[CaseResult]) -> str:
+def _first_events(r: CaseResult) -> str:
+    return f' ({", ".join(r.event_names[:3])})' if r.event_names else ''
+
+
+def invariants(results: list[CaseResult], world: str = 'kinematic') -> str:
     """The safety invariants, checked on every case (they hold by construction)."""
     outside = sum(r.outside_limits for r in results)
-    return (f'Safety invariants: commands outside the URDF limits {outside} of '
-            f'{sum(r.commands for r in results)} (the limiter clips each command); '
-            'the kinematic world cannot slip or fall off, so its events count only slack '
-            'and strands through the rod.')
+    text = (f'Safety invariants: commands outside the URDF limits {outside} of '
+            f'{sum(r.commands for r in results)} (the limiter clips each command).')
+    if world == 'kinematic':
+        text += (' The kinematic world cannot slip or fall off: its events count only slack '
+                 'and strands through the rod, and a winding there is no physical one.')
+    return text
 
 
 def write_json(results: list[CaseResult], path: Path) -> Path:
@@ -79,16 +86,8 @@ def plot_cases(results: list[CaseResult], out: Path, geom, prefix: str = '') -> 
         s = r.series
         ax = fig.add_subplot(rows, cols, i + 1, projection='3d')
         rod = rod_polyline(kin.gripper_poses(s.right_end, s.left_end)[0], geom)
-        band = np.vstack([s.band, s.band[:1]])
-        ax.plot(*band.T, color='tab:blue', lw=1.5, label='band')
-        ax.plot(*rod.T, color='tab:red', lw=4, label='object')
         title = r.name if r.condition == 'grid' else r.condition
-        ax.set_title(f'{title}\nGLI {r.gli_final:.2f}', fontsize=9)
-        ax.set_box_aspect((1, 1, 1))
-        center, span = rod.mean(axis=0), 0.2
-        ax.set_xlim(center[0] - span, center[0] + span)
-        ax.set_ylim(center[1] - span, center[1] + span)
-        ax.set_zlim(center[2] - span, center[2] + span)
+        draw_3d(ax, s.band, rod, f'{title}\nGLI {r.gli_final:.2f}')
         if i == 0:
             ax.legend(fontsize=8)
     fig.tight_layout()
