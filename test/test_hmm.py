@@ -202,3 +202,38 @@ def test_log_emission_of_a_subset_is_the_marginal(cov):
         full = np.diag(covars[k]) if cov == 'diag' else covars[k]
         ref = multivariate_normal(means[k, dims], full[np.ix_(dims, dims)]).logpdf(X[:, dims])
         np.testing.assert_allclose(got[:, k], ref, rtol=1e-10)
+
+
+def test_log_domain_smoothing_equals_the_scaled_one():
+    """The log-domain fallback of the backward pass gives the scaled pass's posteriors and
+    expected transitions on a problem where both work."""
+    rng = np.random.default_rng(4)
+    X, lengths, *params = random_problem(rng, 12, 3, 'diag', sparse=True)
+    hmm = SparseGaussianHMM(12, 'diag').set_params(*params)
+    x = X[:lengths[0]]
+    logb = hmm.log_emission(x)
+    alpha, log_scale = hmm._forward(logb)
+    gamma, trans = hmm._smooth(logb, alpha, log_scale, transitions=True)
+    gamma_log, trans_log = hmm._smooth_log(logb, alpha, True)
+    np.testing.assert_allclose(gamma_log, gamma, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(trans_log, trans, rtol=1e-9, atol=1e-9)
+    assert trans.sum() == pytest.approx(len(x) - 1)
+
+
+def test_a_ruled_out_state_that_fits_better_does_not_overflow():
+    """Two chains; the data sits on the one the start probabilities rule out, far (hundreds
+    of standard deviations) from the other: the textbook scaled backward pass overflowed
+    here; the posteriors stay distributions and EM goes on."""
+    k = 4
+    start = np.array([0.5, 0.5, 0.0, 0.0])
+    transmat = np.array([[0.9, 0.1, 0, 0], [0.1, 0.9, 0, 0], [0, 0, 0.9, 0.1],
+                         [0, 0, 0.1, 0.9]])
+    means = np.array([[0.0], [0.3], [40.0], [40.3]])
+    covars = np.full((k, 1), 0.01)
+    x = np.full((300, 1), 38.0)                  # 20 sd from 2 and 3, 380 from 0 and 1
+    hmm = SparseGaussianHMM(k, 'diag', n_iter=3, tol=-np.inf).set_params(
+        start, transmat, means, covars)
+    gamma = hmm.posteriors(x)
+    assert np.all(np.isfinite(gamma)) and np.allclose(gamma.sum(axis=1), 1.0)
+    hmm.fit(x)
+    assert np.all(np.isfinite(hmm.means_)) and np.all(np.isfinite(hmm.transmat_.data))

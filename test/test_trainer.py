@@ -12,7 +12,7 @@ from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES
 from klwind_ros.data import bagio, model_file
 from klwind_ros.data.training_data import bag_sha256
 
-from conftest import REPO
+from conftest import REPO, train
 
 DEMOS = sorted((REPO / 'bags').glob('demo_*'))
 
@@ -162,3 +162,12 @@ def test_model_file_checks(tmp_path):
         model_file.load(tmp_path / 'pickled.npz')
     shutil.copy(out, tmp_path / 'copy.npz')
     assert model_file.load(tmp_path / 'copy.npz').n_states == model_file.load(out).n_states
+
+
+@pytest.mark.parametrize('states', [10, 20])
+def test_trains_at_the_state_counts_that_once_overflowed(tmp_path, states):
+    """On the shipped demonstrations, 10 and 20 states overflowed the backward pass and then
+    failed with 'sample 0 is impossible' (issue 12)."""
+    train(tmp_path / 'm.npz', states, 4)
+    model = model_file.load(tmp_path / 'm.npz')
+    assert np.all(np.isfinite(model.hmm.means_)) and model.n_states >= states // 2

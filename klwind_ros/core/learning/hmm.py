@@ -174,17 +174,75 @@ class SparseGaussianHMM:
                 log_scale[t] = top + np.log(total)
         return alpha, log_scale
 
-    def _backward(self, logb: np.ndarray,
-                  log_scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Scaled backward variables beta (N, K) and e_t = b_t / scale_t (N, K)."""
+    def _smooth(self, logb: np.ndarray, alpha: np.ndarray, log_scale: np.ndarray,
+                transitions: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """Smoothed posteriors gamma (N, K), and with ``transitions`` the expected number of
+        each transition, sum_t xi_t(i, j), in the CSR order of the transition matrix.
+
+        First the scaled recursion (beta_t = A (u_t+1 beta_t+1) with u = b / the forward
+        normaliser), which is fast. Where it cannot be trusted (a non-finite or vanishing
+        number anywhere: a state the filter has ruled out that explains the data far better
+        than the states it has not, as with 10 or 20 states on the shipped demonstrations),
+        the same quantities in the log domain, which cannot overflow."""
+        with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
+            u = np.exp(np.minimum(logb - log_scale[:, None], 700.0))
+            n, k = logb.shape
+            beta = np.empty((n, k))
+            beta[-1] = 1.0
+            for t in range(n - 2, -1, -1):
+                beta[t] = self.transmat_ @ (u[t + 1] * beta[t + 1])
+            gamma = alpha * beta
+            total = gamma.sum(axis=1, keepdims=True)
+            fine = (np.all(np.isfinite(beta)) and np.all(np.isfinite(total))
+                    and np.all(total > 0))
+            if fine and transitions:
+                w = u[1:] * beta[1:]
+                norm = np.einsum('tk,tk->t', (self.transmat_.T @ alpha[:-1].T).T, w)
+                fine = bool(np.all(np.isfinite(norm)) and np.all(norm > 0))
+        if not fine:
+            return self._smooth_log(logb, alpha, transitions)
+        if not transitions:
+            return gamma / total, None
+        # xi_t(i, j) = alpha_t(i) a_ij w_t(j) / norm_t: a factor per step divides out
+        a = self.transmat_.tocoo()
+        w = w / norm[:, None]
+        trans = np.zeros(len(a.data))
+        chunk = max(1, 4_000_000 // max(len(a.data), 1))
+        for t0 in range(0, n - 1, chunk):
+            t1 = min(t0 + chunk, n - 1)
+            trans += np.einsum('tn,tn->n', alpha[t0:t1][:, a.row], w[t0:t1][:, a.col])
+        return gamma / total, trans * a.data
+
+    def _smooth_log(self, logb: np.ndarray, alpha: np.ndarray,
+                    transitions: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`_smooth` in the log domain: log beta_t(i) = logsumexp_j (log a_ij +
+        log b_t+1(j) + log beta_t+1(j)) over the non-zeros of row i, and each xi_t
+        normalised in the log domain."""
+        from ..control.klcontrol import _row_logsumexp
         n, k = logb.shape
-        # b_t(j) / scale_t; capped so a state the filter cannot be in does not overflow
-        e = np.exp(np.minimum(logb - log_scale[:, None], 700.0))
-        beta = np.empty((n, k))
-        beta[-1] = 1.0
-        for t in range(n - 2, -1, -1):
-            beta[t] = self.transmat_ @ (e[t + 1] * beta[t + 1])
-        return beta, e
+        a = self.transmat_
+        rows = np.repeat(np.arange(k), np.diff(a.indptr))
+        cols = a.indices
+        with np.errstate(divide='ignore', invalid='ignore'):
+            log_a = np.log(a.data)
+            log_alpha = np.log(alpha)
+            log_beta = np.zeros((n, k))
+            for t in range(n - 2, -1, -1):
+                log_beta[t] = _row_logsumexp(a, log_a + (logb[t + 1] + log_beta[t + 1])[cols])
+            lg = log_alpha + log_beta
+            gamma = np.exp(lg - np.max(lg, axis=1, keepdims=True))
+            gamma /= gamma.sum(axis=1, keepdims=True)
+            trans = None
+            if transitions:
+                trans = np.zeros(len(cols))
+                for t in range(n - 1):
+                    term = log_alpha[t][rows] + log_a + (logb[t + 1] + log_beta[t + 1])[cols]
+                    top = term.max()
+                    xi = np.exp(term - top)
+                    trans += xi / xi.sum()
+        if not (np.all(np.isfinite(gamma)) and (trans is None or np.all(np.isfinite(trans)))):
+            raise FloatingPointError('the backward pass failed even in the log domain')
+        return gamma, trans
 
     def score_sequence(self, X: np.ndarray) -> float:
         """Log-likelihood of one sequence."""
@@ -204,9 +262,7 @@ class SparseGaussianHMM:
         for x in split(X, lengths):
             logb = self.log_emission(x)
             alpha, log_scale = self._forward(logb)
-            beta, _ = self._backward(logb, log_scale)
-            gamma = alpha * beta
-            out.append(gamma / gamma.sum(axis=1, keepdims=True))
+            out.append(self._smooth(logb, alpha, log_scale)[0])
         return np.vstack(out)
 
     def viterbi(self, X: np.ndarray) -> tuple[float, np.ndarray]:
@@ -240,22 +296,17 @@ class SparseGaussianHMM:
     # learning -----------------------------------------------------------------------------
     def _estep(self, X: np.ndarray, lengths) -> tuple[float, dict]:
         k, d = self.means_.shape
-        coo = self.transmat_.tocoo()
-        rows, cols = coo.row, coo.col
-        stats = {'start': np.zeros(k), 'trans': np.zeros(len(rows)), 'post': np.zeros(k),
-                 'obs': np.zeros((k, d)),
+        # the expected transitions follow the CSR order (tocoo of a sorted csr keeps it)
+        stats = {'start': np.zeros(k), 'trans': np.zeros(self.transmat_.nnz),
+                 'post': np.zeros(k), 'obs': np.zeros((k, d)),
                  'obs2': np.zeros((k, d)) if self.covariance_type == 'diag'
                  else np.zeros((k, d, d))}
-        # the data of coo follows csr order here (tocoo of a sorted csr keeps it)
-        a_data = coo.data
         total = 0.0
         for x in split(X, lengths):
             logb = self.log_emission(x)
             alpha, log_scale = self._forward(logb)
-            beta, e = self._backward(logb, log_scale)
+            gamma, trans = self._smooth(logb, alpha, log_scale, transitions=True)
             total += log_scale.sum()
-            gamma = alpha * beta
-            gamma /= gamma.sum(axis=1, keepdims=True)
             stats['start'] += gamma[0]
             stats['post'] += gamma.sum(axis=0)
             stats['obs'] += gamma.T @ x
@@ -263,13 +314,7 @@ class SparseGaussianHMM:
                 stats['obs2'] += gamma.T @ (x * x)
             else:
                 stats['obs2'] += np.einsum('tk,ti,tj->kij', gamma, x, x)
-            w = e[1:] * beta[1:]
-            chunk = max(1, 4_000_000 // max(len(rows), 1))
-            for t0 in range(0, len(x) - 1, chunk):
-                t1 = min(t0 + chunk, len(x) - 1)
-                stats['trans'] += np.einsum('tn,tn->n', alpha[t0:t1][:, rows],
-                                            w[t0:t1][:, cols])
-        stats['trans'] *= a_data
+            stats['trans'] += trans
         return total, stats
 
     def _mstep(self, stats: dict) -> None:
