@@ -30,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_srvs.srv import Trigger
 
 from .data import bagio
+from .data.stamp_order import StampOrderWriter
 from .ros.nodeutil import ConfigError, StopNode, declare, run
 
 QOS_MODES = ('auto', 'reliable', 'best_effort')
@@ -110,9 +111,8 @@ class Recorder(Node):
         self._types: dict[str, str] = {}
         self._started_at = 0.0
         self._last_counts: dict[str, int] = {}
-        self._pending: list[tuple[int, int, int, str, bytes]] = []   # log time, topic, seq
-        self._seq = 0
-        self._next_flush_ns: int | None = None
+        self._ordered = StampOrderWriter(self.reorder_window_ns,
+                                         int(self.flush_period_s * 1e9))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_service(Trigger, '~/start', self._on_start_service)
         self.create_service(Trigger, '~/stop', self._on_stop_service)
@@ -253,31 +253,16 @@ class Recorder(Node):
                     receive_ns = info['received_timestamp'] or time.time_ns()
                     if by_header:
                         stamp = bagio.header_stamp_ns(data)
-                        self._pending.append((receive_ns if stamp is None else stamp, order,
-                                              self._seq, topic, data))
-                        self._seq += 1
+                        self._ordered.add(receive_ns if stamp is None else stamp, order,
+                                          topic, data)
                     else:
                         self.bag.write_raw(topic, receive_ns, data)
         if by_header:
             self._write_pending()
 
     def _write_pending(self, everything: bool = False) -> None:
-        """Write buffered messages in (stamp, topic, arrival) order, all of them or those
-        older than the reorder window; close a chunk at every flush period of stamp time."""
-        if not self._pending or self.bag is None:
-            return
-        self._pending.sort()
-        limit = self._pending[-1][0] - self.reorder_window_ns
-        period_ns = int(self.flush_period_s * 1e9)
-        n = len(self._pending) if everything else sum(1 for p in self._pending if p[0] <= limit)
-        for log_ns, _, _, topic, data in self._pending[:n]:
-            if self._next_flush_ns is None:
-                self._next_flush_ns = (log_ns // period_ns + 1) * period_ns
-            elif log_ns >= self._next_flush_ns:
-                self.bag.flush()
-                self._next_flush_ns = (log_ns // period_ns + 1) * period_ns
-            self.bag.write_raw(topic, log_ns, data)
-        del self._pending[:n]
+        if self.bag is not None:
+            self._ordered.write_ready(self.bag, everything)
 
     def destroy_node(self) -> None:
         self._reader_node.destroy_node()

@@ -88,3 +88,27 @@ def test_bad_bags_give_errors_naming_the_file(tmp_path):
         bag.write('/chatter', 1, bagio.typestore().types['std_msgs/msg/String'](data='hi'))
     with pytest.raises(bagio.BagError, match='other: no /robot/joint_states'):
         bagio.read_joint_states(tmp_path / 'other', RIGHT_ARM)
+
+
+def test_stamp_order_writer_orders_and_flushes_by_stamp_time():
+    from klwind_ros.data.stamp_order import StampOrderWriter
+
+    class Bag:
+        def __init__(self):
+            self.log = []
+
+        def write_raw(self, topic, t, data):
+            self.log.append(('w', topic, t))
+
+        def flush(self):
+            self.log.append(('flush',))
+
+    bag, writer = Bag(), StampOrderWriter(reorder_window_ns=50, flush_period_ns=100)
+    for t, order, topic in ((30, 0, 'a'), (10, 1, 'b'), (10, 0, 'a'), (120, 0, 'a'),
+                            (90, 1, 'b')):
+        writer.add(t, order, topic, b'')
+    assert writer.write_ready(bag) == 3                       # 10, 10, 30: older than 120-50
+    assert bag.log == [('w', 'a', 10), ('w', 'b', 10), ('w', 'a', 30)]
+    writer.write_ready(bag, everything=True)
+    assert bag.log[3:] == [('w', 'b', 90), ('flush',), ('w', 'a', 120)]   # chunk at 100
+    assert len(writer) == 0
