@@ -5,13 +5,13 @@
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 
 from .core.robot.joints import RIGHT_ARM
 from .data import bagio
+from .data.cli import OneLineParser
 
 
 def _summary(paths) -> None:
@@ -44,7 +44,7 @@ def _recover(path, out) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='bag_tool', description='Summaries of klwind_ros bags and recovery of recordings '
         'whose recorder was killed (SIGKILL, power loss): every complete chunk is kept.')
     sub = parser.add_subparsers(dest='command', required=True)

@@ -12,7 +12,6 @@ byte for byte. ``<out>/demos.json`` lists seeds, parameters, winding levels and 
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import shutil
@@ -29,6 +28,7 @@ from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from .core.synthetic.teacher import Demonstration, generate_set
 from .data import bagio
 from .data.bagio import BAND_TOPIC
+from .data.cli import OneLineParser
 from .data.config import config_path
 from .job.processes import node_env, record_replay
 
@@ -140,7 +140,7 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog='python -m klwind_ros.demos',
+    parser = OneLineParser(prog='python -m klwind_ros.demos',
                                      description=__doc__.split('\n\n')[1])
     parser.add_argument('--out', type=Path, default=Path('bags'), help='folder for the bags')
     parser.add_argument('--count', type=int, default=10, help='number of demonstrations')

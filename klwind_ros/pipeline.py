@@ -47,6 +47,7 @@ from .core.robot.joints import RIGHT_ARM
 from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
 from .data.band_series import BandSeries, read_band_series
+from .data.cli import OneLineParser
 from .data.config import config_path
 from .data.training import TrainerConfig, train
 from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case
@@ -180,7 +181,7 @@ class Job:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog='python -m klwind_ros.pipeline',
+    parser = OneLineParser(prog='python -m klwind_ros.pipeline',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, help='output folder (default out/main_<time>)')
     parser.add_argument('--demo', type=Path, nargs='+', default=[REPO / 'bags' / 'demo_00'],

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from .data import bagio, model_file
+from .data.cli import OneLineParser
 from .data.training import TrainerConfig, train
 
 
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if '--ros-args' in argv:                      # as started by `ros2 run`
         argv = argv[:argv.index('--ros-args')]
-    parser = argparse.ArgumentParser(prog='trainer', description=__doc__.split('\n\n')[1],
+    parser = OneLineParser(prog='trainer', description=__doc__.split('\n\n')[1],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bags', nargs='*', type=Path, help='demonstration bags (dirs or .mcap)')
     parser.add_argument('-o', '--output', type=Path, help='model file to write (.npz)')

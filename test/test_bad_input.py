@@ -123,6 +123,7 @@ def test_bag_tool_summary_of_a_torn_bag_fails_and_says_recover(tmp_path):
 
 def test_model_files_follow_the_umask(small_model, tmp_path):
     import os
+
     from klwind_ros.data import model_file
     old = os.umask(0o022)
     try:
@@ -130,3 +131,64 @@ def test_model_files_follow_the_umask(small_model, tmp_path):
     finally:
         os.umask(old)
     assert path.stat().st_mode & 0o777 == 0o644
+
+
+def _model_variants(src, out):
+    """Broken copies of a good model file: name -> (path, words the error must contain)."""
+    import json
+    data = dict(np.load(src, allow_pickle=False))
+    header = json.loads(str(data['header']))
+    raw = src.read_bytes()
+    files = {}
+
+    def write(name, arrays=None, blob=None, words=''):
+        path = out / f'{name}.npz'
+        if blob is not None:
+            path.write_bytes(blob)
+        else:
+            np.savez(path, **arrays)
+        files[name] = (path, words)
+
+    def with_header(name, words, **changes):
+        h = dict(header)
+        for key, value in changes.items():
+            h.pop(key) if value is None else h.__setitem__(key, value)
+        write(name, dict(data, header=np.array(json.dumps(h))), words=words)
+
+    write('truncated', blob=raw[:len(raw) // 2], words='not a klwind_ros model file')
+    write('empty', blob=b'', words='not a klwind_ros model file')
+    write('random', blob=np.random.default_rng(0).bytes(4000), words='not a klwind_ros model')
+    with_header('no_rate', 'rate_hz', rate_hz=None)
+    with_header('rate_text', 'rate_hz', rate_hz='fast')
+    with_header('rate_negative', 'rate_hz', rate_hz=-5)
+    with_header('no_levels', 'gli_levels', gli_levels=None)
+    with_header('levels_text', 'gli_levels', gli_levels={'hooked': 'x', 'single': 2,
+                                                         'double': 3})
+    with_header('bad_scene', 'scene', scene={'rod_length_m': -1})
+    with_header('future_version', 'version 9', version=9)
+    write('bad_indices', dict(data, transmat_indices=data['transmat_indices'] + 10 ** 4),
+          words='transition indices')
+    write('bad_indptr', dict(data, transmat_indptr=data['transmat_indptr'][:-3]),
+          words='index arrays')
+    write('bad_rows', dict(data, transmat_data=data['transmat_data'] * 2), words='sum to 1')
+    write('nan_gli', dict(data, state_gli=data['state_gli'] * np.nan), words='state_gli')
+    return files
+
+
+def test_every_broken_model_file_is_one_line(small_model, tmp_path):
+    """trainer --inspect, and simulate, on each: one line naming the file, status 2."""
+    for name, (path, words) in _model_variants(small_model, tmp_path).items():
+        for cmd in (['klwind_ros.trainer', '--inspect', str(path)],
+                    ['klwind_ros.simulate', '--model', str(path), '--windings', '1',
+                     '--H-ref', '0.3']):
+            result = subprocess.run([sys.executable, '-m', *cmd], capture_output=True,
+                                    text=True, cwd=tmp_path, timeout=120)
+            lines = result.stderr.strip().splitlines()
+            assert result.returncode == 2 and len(lines) == 1, (name, cmd, result.stderr)
+            assert path.name in lines[0] and words in lines[0], (name, lines[0])
+
+
+def test_the_planner_refuses_a_broken_model_in_one_line(small_model, tmp_path):
+    path, _ = _model_variants(small_model, tmp_path)['bad_indices']
+    line = _one_error_line(run_node('planner', {'model': str(path)}, tmp_path))
+    assert 'parameter model' in line and 'transition indices' in line

@@ -37,5 +37,5 @@ def test_unpaired_polygon_is_an_error_or_skipped(tmp_path):
     with pytest.raises(bagio.BagError, match='has no joint state with that stamp'):
         read_band_series(path, geom)
     series = read_band_series(path, geom, skip_unpaired=True)
-    assert len(series.gli) == 3
+    assert len(series.gli) == 3 and series.unpaired == 1
     assert series.stamp_ns[0] == t0 + 10_000_000

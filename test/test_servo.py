@@ -63,3 +63,19 @@ def test_hold_stops_motion(limits):
     q = servo.q.copy()
     servo.step(0.1)
     np.testing.assert_array_equal(servo.q, q)
+
+
+@pytest.mark.parametrize('names,positions,words', [
+    ([], [], 'names no joints'),
+    (['right_s0', 'right_s0'], [0.1, 0.2], 'names a joint twice'),
+    (['right_s0'], [float('nan')], 'non-finite'),
+    (['right_s0', 'right_s1'], [0.1], '2 names and 1 positions'),
+    (['left_s0'], [0.1], 'does not have'),
+])
+def test_malformed_commands_are_refused(names, positions, words):
+    limits = BaxterKinematics().arm_limits('right')
+    servo = ArmServo(limits, NEUTRAL_ARM)
+    before = servo.target.copy()
+    with pytest.raises(ValueError, match=words):
+        servo.set_target(names, positions)
+    assert np.array_equal(servo.target, before)

@@ -171,3 +171,35 @@ def test_trains_at_the_state_counts_that_once_overflowed(tmp_path, states):
     train(tmp_path / 'm.npz', states, 4)
     model = model_file.load(tmp_path / 'm.npz')
     assert np.all(np.isfinite(model.hmm.means_)) and model.n_states >= states // 2
+
+
+def test_a_torn_bag_says_recover_and_unpaired_polygons_are_counted(tmp_path):
+    """A demonstration cut in half (a killed recording): one line that points to
+    bag_tool recover. A polygon without its joint state: left out and counted, the rest
+    trains."""
+    import shutil
+    torn = tmp_path / 'torn'
+    shutil.copytree(DEMOS[0], torn)
+    mcap = next(torn.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[:mcap.stat().st_size // 2])
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.trainer', str(torn), '-o',
+                             str(tmp_path / 'm.npz'), '--states', '20'], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 2 and 'bag_tool recover' in result.stderr
+    assert result.stderr.count('\n') == 1 and not (tmp_path / 'm.npz').exists()
+    from klwind_ros.core.band.scene import load_scene
+    from klwind_ros.data.training_data import load_demo
+    bag = tmp_path / 'unpaired'
+    from klwind_ros.data.band_series import read_band_series
+    geom = load_scene(REPO / 'config' / 'scene.yaml')
+    lost = int(read_band_series(DEMOS[0], geom).stamp_ns[50])     # a band sample's stamp
+    with bagio.BagWriter(bag) as out:
+        out.add_topic(bagio.JOINT_STATES_TOPIC, bagio.JOINT_STATE_TYPE)
+        out.add_topic(bagio.BAND_TOPIC, 'geometry_msgs/msg/PolygonStamped')
+        for m in bagio.iter_messages(DEMOS[0], [bagio.JOINT_STATES_TOPIC, bagio.BAND_TOPIC]):
+            if m.topic == bagio.BAND_TOPIC:
+                out.write_raw(m.topic, m.log_time_ns, m.raw)
+            elif m.msg.header.stamp.sec * 10 ** 9 + m.msg.header.stamp.nanosec != lost:
+                out.write_raw(m.topic, m.log_time_ns, m.raw)
+    demo = load_demo(bag, 100.0, geom)            # one joint state lost, its polygon left out
+    assert demo.unpaired_polygons == 1 and demo.gli is not None

@@ -31,6 +31,7 @@ class BandSeries:
     joints: bagio.JointStateSeries
     events: list                  # (sample, event)
     bands: list                   # (M,) arrays (n_k, 3)
+    unpaired: int = 0             # polygons left out: no joint state with their stamp
 
 
 def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
@@ -51,10 +52,12 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
     joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
     rows_by_stamp = {int(s): i for i, s in enumerate(joints.stamp_ns)}
     stamps, rows, bands = [], [], []
+    unpaired = 0
     for m in bagio.iter_messages(path, [BAND_TOPIC]):
         stamp = m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec
         if stamp not in rows_by_stamp:
             if skip_unpaired:
+                unpaired += 1
                 continue
             raise bagio.BagError(f'{path}: band polygon at {stamp} ns has no joint state '
                                  'with that stamp')
@@ -72,4 +75,4 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
         events += [(k, e) for e in compatibility_events(band, right_pose, left_pose, geom)]
     stamp_ns = np.array(stamps, dtype=np.int64)
     return BandSeries(stamp_ns, (stamp_ns - stamp_ns[0]) * 1e-9, g, h, np.array(rows), joints,
-                      events, bands)
+                      events, bands, unpaired)

@@ -14,13 +14,16 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
+from ..core.band.scene import scene_from_dict
 from ..core.learning.hmm import SparseGaussianHMM
+from ..core.robot.joints import RIGHT_ARM
 
 FORMAT = 'klwind_ros.model'
 VERSION = 1
@@ -89,8 +92,9 @@ def load(path: str | os.PathLike) -> TrainedModel:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise ValueError(f'{path}: not a klwind_ros model file ({exc})') from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        reason = 'not an .npz of plain arrays' if 'pickle' in str(exc) else str(exc)
+        raise ValueError(f'{path}: not a klwind_ros model file ({reason})') from None
     try:
         header = json.loads(str(arrays['header']))
     except (KeyError, json.JSONDecodeError) as exc:
@@ -104,10 +108,16 @@ def load(path: str | os.PathLike) -> TrainedModel:
                'covars', 'state_gli', 'state_hand_distance_m', 'state_occupancy'} - set(arrays)
     if missing:
         raise ValueError(f'{path}: arrays missing: {sorted(missing)}')
+    _check_header(path, header)
     k = len(arrays['startprob'])
+    indices, indptr = arrays['transmat_indices'], arrays['transmat_indptr']
+    if indices.size and (indices.min() < 0 or indices.max() >= k):
+        raise ValueError(f'{path}: transition indices outside 0..{k - 1}')
+    if indptr.shape != (k + 1,) or indptr[0] != 0 or np.any(np.diff(indptr) < 0) \
+            or indptr[-1] != len(indices) or len(indices) != len(arrays['transmat_data']):
+        raise ValueError(f'{path}: the transition matrix index arrays do not fit {k} states')
     try:
-        transmat = sp.csr_matrix((arrays['transmat_data'], arrays['transmat_indices'],
-                                  arrays['transmat_indptr']), shape=(k, k))
+        transmat = sp.csr_matrix((arrays['transmat_data'], indices, indptr), shape=(k, k))
         hmm = SparseGaussianHMM(k, header['covariance_type']).set_params(
             arrays['startprob'], transmat, arrays['means'], arrays['covars'])
     except (ValueError, KeyError) as exc:
@@ -117,3 +127,37 @@ def load(path: str | os.PathLike) -> TrainedModel:
             raise ValueError(f'{path}: {name} must be {k} finite values')
     return TrainedModel(hmm, arrays['state_gli'], arrays['state_hand_distance_m'],
                         arrays['state_occupancy'], header)
+
+
+def _check_header(path: Path, header: dict) -> None:
+    """The header fields the planner and the tools use: present, of the right type, in range."""
+    def number(value) -> bool:
+        return isinstance(value, (int, float)) and not isinstance(value, bool) \
+            and np.isfinite(value)
+
+    if header.get('covariance_type') not in ('diag', 'full'):
+        raise ValueError(f'{path}: header covariance_type must be diag or full')
+    if not number(header.get('rate_hz')) or not 0 < header['rate_hz'] <= 100_000:
+        raise ValueError(f'{path}: header rate_hz must be a rate in Hz, got '
+                         f'{header.get("rate_hz")!r}')
+    levels = header.get('gli_levels')
+    names = ('hooked', 'single', 'double')
+    if not isinstance(levels, dict) or not all(number(levels.get(n)) for n in names) \
+            or not levels['hooked'] < levels['single'] < levels['double']:
+        raise ValueError(f'{path}: header gli_levels must give hooked < single < double, got '
+                         f'{levels!r}')
+    span = header.get('hand_distance_range_m')
+    if not (isinstance(span, list) and len(span) == 2 and all(number(v) for v in span)
+            and 0 <= span[0] <= span[1]):
+        raise ValueError(f'{path}: header hand_distance_range_m must be [low, high] in m, got '
+                         f'{span!r}')
+    if header.get('joint_names') != list(RIGHT_ARM):
+        raise ValueError(f'{path}: header joint_names must be the right arm s0..w2')
+    if not isinstance(header.get('scene'), dict):
+        raise ValueError(f'{path}: header scene missing')
+    try:
+        scene_from_dict(header['scene'])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: header scene: {exc}') from None
+    if not isinstance(header.get('data'), list):
+        raise ValueError(f'{path}: header data (the training bags) missing')

@@ -133,7 +133,9 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_fil
         demos.append(demo)
         log(f'  {bag}: {len(demo.t_s)} samples at {config.rate_hz:g} Hz '
             f'({demo.t_s[-1]:.1f} s), velocities from {demo.velocity_source}, GLI '
-            f'{demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}')
+            f'{demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}'
+            + (f'; {demo.unpaired_polygons} band polygons without a joint state left out'
+               if demo.unpaired_polygons else ''))
     X = np.vstack([d.observations for d in demos])
     lengths = [len(d.t_s) for d in demos]
     gli = np.concatenate([d.gli for d in demos])

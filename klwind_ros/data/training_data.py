@@ -39,6 +39,7 @@ class Demo:
     hand_distance_m: np.ndarray   # (N,)
     gli: np.ndarray | None        # (N,), None without band polygons
     velocity_source: str          # 'messages' or 'differences'
+    unpaired_polygons: int = 0    # band polygons left out: no joint state with their stamp
 
     @property
     def observations(self) -> np.ndarray:
@@ -93,11 +94,14 @@ def load_demo(path: str | os.PathLike, rate_hz: float, geom: SceneGeometry,
                                           for j in range(a.shape[1])])
     right, left, velocity = resample(pos[:, :7]), resample(pos[:, 7:]), resample(vel)
     hand = np.array([kin.hand_distance(r, lft) for r, lft in zip(right, left)])
-    gli = None
+    gli, unpaired = None, 0
     if bagio.BAND_TOPIC in bagio.summarize(path)['topics']:
-        band = read_band_series(path, geom, kin)
+        # a polygon whose joint state is missing is left out (and counted), not the bag
+        band = read_band_series(path, geom, kin, skip_unpaired=True)
+        unpaired = band.unpaired
         gli = np.interp(grid, band.stamp_ns * 1e-9, band.gli)
-    return Demo(path, bag_sha256(path), grid - grid[0], right, velocity, hand, gli, source)
+    return Demo(path, bag_sha256(path), grid - grid[0], right, velocity, hand, gli, source,
+                unpaired)
 
 
 def winding_levels(demos: list[Demo]) -> dict:
