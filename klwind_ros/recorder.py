@@ -160,11 +160,14 @@ class Recorder(Node):
             return False
         try:
             self._on_poll_tick()      # what is still queued belongs in this bag
+        except StopNode:
+            raise
         except Exception as exc:  # after a signal the context may be gone with its queues
             self.get_logger().debug(f'final take skipped: {exc}')
-        self._write_pending(everything=True)
-        bag, self.bag = self.bag, None
-        bag.close()
+        self._guarded(lambda: self._write_pending(everything=True))
+        bag = self.bag
+        self._guarded(bag.close)
+        self.bag = None
         counts = ', '.join(f'{t}: {n}' for t, n in bag.counts.items()) or 'no messages'
         self.get_logger().info(f'closed {bag.path} ({counts})')
         return True
@@ -243,6 +246,9 @@ class Recorder(Node):
                                    f'{qos.reliability.name.lower()})')
 
     def _on_poll_tick(self) -> None:
+        self._guarded(self._take_and_write)
+
+    def _take_and_write(self) -> None:
         by_header = self.log_time == 'header'
         for order, (topic, sub) in enumerate(self._subs.items()):
             with sub.handle:
@@ -272,7 +278,26 @@ class Recorder(Node):
     def _on_flush_tick(self) -> None:
         if self.bag is None or self.log_time == 'header':   # header: by stamp time instead
             return
-        self.bag.flush()
+        self._guarded(self.bag.flush)
+
+    def _guarded(self, work) -> None:
+        """Run ``work`` (it writes to the bag); a write that fails (a full disk, a vanished
+        folder) ends the recording with one line and exit status 1, keeping what is on disk
+        recoverable."""
+        try:
+            work()
+        except OSError as exc:
+            bag, self.bag = self.bag, None
+            path = bag.path if bag is not None else self.output_dir
+            if bag is not None:
+                try:
+                    bag.close()
+                except Exception:           # noqa: BLE001 (the disk is full: best effort)
+                    pass
+            self.get_logger().error(
+                f'recording stopped: {path}: cannot write ({exc.strerror or exc}); what is on '
+                f'disk can be saved with: bag_tool recover {path}')
+            raise StopNode(1) from None
 
     def _on_status_tick(self) -> None:
         if self.bag is None:

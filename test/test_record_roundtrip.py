@@ -1,5 +1,6 @@
 """Mock replay -> recorder over real DDS, in separate processes, read back by two readers."""
 import signal
+import subprocess
 
 import numpy as np
 import pytest
@@ -163,3 +164,29 @@ def test_messages_queued_at_sigint_are_still_written(nodes, tmp_path, rclpy_cont
         node.destroy_node()
     values = [m.msg.position[0] for m in bagio.iter_messages(tmp_path / 'out' / 'q')]
     assert values == [float(i) for i in range(200)]
+
+
+def test_a_full_disk_ends_the_recording_with_one_line(nodes, tmp_path):
+    """The recorder writes to a 256 kB file system: it stops with one error line naming the
+    bag and exit status 1, and what reached the disk is recoverable."""
+    small = tmp_path / 'small'
+    small.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(small)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f'cannot mount a small tmpfs here ({mounted.stderr.strip()}): needs root')
+    try:
+        make_source_bag(tmp_path / 'src', n=20000, rate_hz=1000.0)
+        recorder = nodes('recorder', {'output_dir': str(small), 'bag_name': 'full',
+                                      'flush_period_s': 0.1})
+        assert recorder.wait_for_output('recording')
+        nodes('mock_baxter', {'mode': 'replay', 'bag': str(tmp_path / 'src'),
+                              'wait_for_subscribers': 1})
+        assert recorder.wait(60) == 1, recorder.output
+        errors = [line for line in recorder.output.splitlines() if '[ERROR]' in line]
+        assert len(errors) == 1 and 'cannot write' in errors[0] and 'bag_tool recover' in \
+            errors[0], recorder.output
+        report = bagio.recover(small / 'full', tmp_path / 'saved')
+        assert report.counts[bagio.JOINT_STATES_TOPIC] > 100
+    finally:
+        subprocess.run(['umount', str(small)], capture_output=True)

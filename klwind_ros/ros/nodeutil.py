@@ -120,7 +120,10 @@ def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     finally:
         if node is not None:
             if on_exit is not None:
-                on_exit(node)
+                try:
+                    on_exit(node)
+                except StopNode as stop:      # the clean-up itself failed, and said why
+                    code = stop.code
             node.destroy_node()
         rclpy.try_shutdown()
     return code
