@@ -9,12 +9,16 @@ import numpy as np
 
 
 def draw_3d(ax, band: np.ndarray, rod: np.ndarray, title: str = '') -> None:
-    """Band (blue, closed) and object (red) on a 3-D matplotlib axis, 0.4 m across."""
+    """Band (blue, closed) and object (red) on a 3-D matplotlib axis, at least 0.4 m
+    across, with both in view."""
     loop = np.vstack([band, band[:1]])
     ax.plot(*loop.T, color='tab:blue', lw=1.5, label='band')
     ax.plot(*rod.T, color='tab:red', lw=4, label='object')
     ax.set_box_aspect((1, 1, 1))
-    centre, span = rod.mean(axis=0), 0.2
+    # both in view: a band that fell off the object hangs on the tool, away from it
+    both = np.vstack([band, rod])
+    centre = 0.5 * (both.min(axis=0) + both.max(axis=0))
+    span = max(0.2, 0.55 * float(np.ptp(both, axis=0).max()))
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
         setter(c - span, c + span)
     if title:
