@@ -245,31 +245,60 @@ def check(demo: Demonstration, kin: BaxterKinematics, max_gli_step: float = 0.02
     return problems
 
 
+def _teach(args):
+    """One demonstration and its check (for a worker process)."""
+    seed, geom, setup, part = args
+    kin = BaxterKinematics()
+    demo = generate(seed, geom, setup, kin, part)
+    return demo, check(demo, kin)
+
+
 def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
                  setup: TeacherSetup = TeacherSetup(), max_tries: int = 100,
-                 progress=None, indices=None) -> list[Demonstration]:
+                 progress=None, indices=None, workers: int | None = None
+                 ) -> list[Demonstration]:
     """``count`` demonstrations that pass :func:`check`, from seeds base_seed, base_seed + 1,
     ... The j-th winds at a hand distance in the middle half of the j-th of ``count`` equal
     parts of HAND_RANGE_M, so the set covers the range evenly.
     A teacher redoes a demonstration that fails; here the next seed is drawn for the same
     part (the seeds used are in each demonstration's ``seed``), so the set is deterministic.
     ``indices`` (default: all) makes only those members of the set, the first from
-    base_seed: with the seed demos.json lists for member j, ``indices=[j]`` remakes it."""
-    kin = BaxterKinematics()
+    base_seed: with the seed demos.json lists for member j, ``indices=[j]`` remakes it.
+
+    The IK is the slow part: ``workers`` processes (default: one per core, at most 4) teach
+    the members at the seeds they get if none fails, all at once; the seeds are then walked in
+    order as above, and a member whose seed moved (after a failure) is taught again. The set
+    is the same, bit for bit, as one process makes."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
     edges = np.linspace(*HAND_RANGE_M, count + 1)
     width = edges[1] - edges[0]
     todo = list(range(count) if indices is None else indices)
     if any(not 0 <= j < count for j in todo):
         raise ValueError(f'indices {todo} are not all in [0, {count})')
+
+    def part(j):
+        return (float(edges[j] + width / 4), float(edges[j + 1] - width / 4))
+    workers = min(os.cpu_count() or 1, 4) if workers is None else max(int(workers), 1)
+    taught = {}
+    if workers > 1 and len(todo) > 1:
+        guesses = [(base_seed + k, j) for k, j in enumerate(todo)]
+        with ProcessPoolExecutor(workers) as pool:
+            results = pool.map(_teach, [(seed, geom, setup, part(j)) for seed, j in guesses])
+            taught = dict(zip(guesses, results))
+    kin = None
     demos, seed = [], base_seed
     while len(demos) < len(todo):
         if seed - base_seed >= max_tries:
             raise RuntimeError(f'only {len(demos)} of {len(todo)} demonstrations passed in '
                                f'{max_tries} tries')
         j = todo[len(demos)]
-        part = (float(edges[j] + width / 4), float(edges[j + 1] - width / 4))
-        demo = generate(seed, geom, setup, kin, part)
-        problems = check(demo, kin)
+        if (seed, j) in taught:
+            demo, problems = taught.pop((seed, j))
+        else:
+            kin = kin or BaxterKinematics()
+            demo = generate(seed, geom, setup, kin, part(j))
+            problems = check(demo, kin)
         if progress is not None:
             progress(demo, problems)
         if not problems:
