@@ -514,14 +514,15 @@ class PhysicsWorld:
                     return True
         return False
 
-    def contact_polygon(self, right_pose: np.ndarray) -> np.ndarray | None:
+    def contact_polygon(self, contacts=None, band=None) -> np.ndarray | None:
         """The paper's 7-vertex contact polygon from the simulated contacts: 3 vertices on
         the tool (ends and middle of the band's contact arc there), 3 on the object, 1 in the
-        middle of the strand from the object back to the tool. None without contact on both."""
-        on_object, on_tool = self._contacts()
+        middle of the strand from the object back to the tool. None without contact on both.
+        ``contacts`` (from :meth:`_contacts`) and ``band`` spare scanning them again."""
+        on_object, on_tool = self._contacts() if contacts is None else contacts
         if not len(on_object) or not len(on_tool):
             return None
-        band = self.band()
+        band = self.band() if band is None else band
         n = len(band)
 
         def arc(elems):
@@ -572,7 +573,8 @@ class PhysicsWorld:
         value = gli(band, rod, closed_a=True)
         tension = self.tension_n()
         events = []
-        on_object, _ = self._contacts()
+        contacts = self._contacts()
+        on_object = contacts[0]
         t = d.time
         weld_p, weld_a = self.weld_error()
         # slack ends only once the tension is back at twice the threshold, so a band that
@@ -602,7 +604,7 @@ class PhysicsWorld:
                 self._active.add(name)
             else:
                 self._active.discard(name)
-        poly = self.contact_polygon(right_pose)
+        poly = self.contact_polygon(contacts, band)
         return BandState(band=band, rod=rod, gli=value,
                          hand_distance_m=hand_distance(right_pose, left_pose), events=events,
                          tension_n=tension,
