@@ -241,9 +241,9 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
     mock = nodes('mock_baxter', {'mode': 'servo', 'initial_right': start})
     assert mock.wait_for_output('servo mode')
     node = rclpy.create_node('closed_loop_listener')
-    gli, hand, commanded = [], [], []
+    gli, hand, commanded, before = [], [], [], []
     node.create_subscription(Float64, '/klwind/gli',
-                             lambda m: commanded and gli.append(m.data), 100)
+                             lambda m: (gli if commanded else before).append(m.data), 100)
     node.create_subscription(Float64, '/klwind/hand_distance',
                              lambda m: commanded and hand.append(m.data), 100)
     node.create_subscription(JointState, '/robot/limb/right/joint_command',
@@ -263,7 +263,10 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
         node.destroy_node()
-    return np.array(gli), np.array(hand), markers
+    # the band's GLI as the run starts (heard before the planner exists: hooked), then from
+    # the first command the listener heard on (it may hear the first commands late:
+    # discovery is not symmetric, and gli[0] was then already partly wound)
+    return np.array(before[:1] + gli), np.array(hand), markers
 
 
 @pytest.mark.parametrize('windings', [1, 2])
