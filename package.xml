@@ -27,6 +27,7 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-hmmlearn-pip</exec_depend>
   <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>

@@ -38,6 +38,9 @@ GRIPPERS = ('l_gripper_l_finger_joint', 'r_gripper_l_finger_joint')
 RECORDER = {'log_time': 'header', 'compression': 'zstd', 'wait_for_all_topics': True,
             'topics': [BAND_TOPIC]}
 MOCK = {'restamp': False, 'wait_for_topics': [BAND_TOPIC]}
+#: Source bags are replayed this much faster than recorded (docs/performance.md: the same
+#: bytes as at 1; mock_baxter replays up to about 2.5 kHz on the 2-core machine).
+RATE_FACTOR = 2.0
 
 
 def write_source(demo: Demonstration, path: Path, start_ns: int) -> Path:
@@ -76,11 +79,17 @@ def sha256(path: Path) -> str:
 
 
 def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Path | None = None,
-             force: bool = False, domain_id: int | None = None, command: str = '') -> dict:
+             force: bool = False, domain_id: int | None = None, command: str = '',
+             rate_factor: float = RATE_FACTOR) -> dict:
     """Teach ``count`` demonstrations from ``seed`` (only ``indices`` if given), record them
     through mock_baxter and the recorder into ``out/demo_<k>/`` and write
     ``out/demos.json``; returns the manifest. Raises FileExistsError for an existing
-    demonstration (unless ``force``) and RuntimeError when a recording differs."""
+    demonstration (unless ``force``) and RuntimeError when a recording differs.
+
+    ``rate_factor`` replays the source bags that much faster than recorded: the recorder
+    logs header stamps and the band world follows the bag's own time, so the bags are the
+    same bytes at any speed at which nothing is lost (and a loss is caught: every recording
+    is compared with its demonstration)."""
     geom = load_scene(scene or config_path('scene.yaml'))
     indices = list(range(count)) if indices is None else list(indices)
     if any(not 0 <= j < count for j in indices):
@@ -110,7 +119,8 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
         for k, name, demo in zip(indices, names, demos):
             source = write_source(demo, tmp / f'{name}_source', EPOCH_NS + k * 100_000_000_000)
             staged = record_replay(source, tmp, name, env, timeout_s=120,
-                                   recorder_params=RECORDER, mock_params=MOCK)
+                                   recorder_params=RECORDER,
+                                   mock_params={**MOCK, 'rate_factor': float(rate_factor)})
             series = bagio.read_joint_states(staged, RIGHT_ARM)
             if not np.array_equal(series.position, demo.right):
                 raise RuntimeError(f'{name}: the recording differs from the demonstration')
@@ -152,11 +162,19 @@ def main(argv=None) -> int:
                         '--seed: the seed demos.json lists for demo_J remakes it')
     parser.add_argument('--force', action='store_true', help='replace existing demo bags')
     parser.add_argument('--domain-id', type=int, help='ROS domain (default: a private one)')
+    parser.add_argument('--rate-factor', type=float, default=RATE_FACTOR,
+                        help='replay the source bags this many times faster than recorded '
+                        f'(default {RATE_FACTOR:g}: the same bytes as at 1; a recording that '
+                        'lost a message is refused)')
     args = parser.parse_args(argv)
+    if not 0.1 <= args.rate_factor <= 10:
+        print(f'error: --rate-factor: {args.rate_factor} is outside [0.1, 10]', file=sys.stderr)
+        return 2
     try:
         make_set(args.out, args.count, args.seed, args.only, args.scene, args.force,
                  args.domain_id,
-                 'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv))
+                 'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv),
+                 args.rate_factor)
     except (ValueError, FileExistsError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -163,15 +163,46 @@ class Job:
                           for k, v in r.results.items()}} for r in rows], indent=1) + '\n')
         return table(rows)
 
-    def other_seed_case(self) -> CaseResult:
-        """The robustness row with another demonstration set: teach and record it (as
-        ``python -m klwind_ros.demos --seed OTHER_SEED`` does), train, and run 2:0.35."""
-        from .demos import make_set
+    def start_other_seed(self) -> None:
+        """Teach and record the demonstration set of the seed-100 row in the background
+        (``python -m klwind_ros.demos --seed OTHER_SEED``, in a ROS domain of its own, at a
+        lower priority): it is CPU work and DDS traffic that the closed-loop stages, paced by
+        the clock, leave room for, and it was the longest stage of the job (docs/
+        performance.md)."""
+        import os
+        import subprocess
         folder = self.out / f'demos_seed{OTHER_SEED}'
-        print(f'  demonstrations from seed {OTHER_SEED} -> {folder} (about 4 min) ...',
+        domain = int(self.env['ROS_DOMAIN_ID'])
+        env = node_env(150 + (domain - 150 + 40) % 80, self.out / 'ros_log')
+        self.other_log = self.out / f'demos_seed{OTHER_SEED}.log'
+        print(f'  in the background: demonstrations from seed {OTHER_SEED} -> {folder} '
+              f'(ROS domain {env["ROS_DOMAIN_ID"]}, log {self.other_log})', flush=True)
+        with open(self.other_log, 'w') as log:
+            self.other_proc = subprocess.Popen(
+                [sys.executable, '-m', 'klwind_ros.demos', '--out', str(folder), '--seed',
+                 str(OTHER_SEED), '--domain-id', env['ROS_DOMAIN_ID']],
+                stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO,
+                preexec_fn=lambda: os.nice(10))
+
+    def stop_other_seed(self) -> None:
+        proc = getattr(self, 'other_proc', None)
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            proc.wait(30)
+
+    def other_seed_case(self) -> CaseResult:
+        """The robustness row with another demonstration set (taught and recorded in the
+        background since :meth:`start_other_seed`): train on it and run 2:0.35."""
+        folder = self.out / f'demos_seed{OTHER_SEED}'
+        print(f'  demonstrations from seed {OTHER_SEED}: waiting for the background job ...',
               flush=True)
-        make_set(folder, seed=OTHER_SEED, domain_id=int(self.env['ROS_DOMAIN_ID']),
-                 command=f'python -m klwind_ros.demos --out {folder} --seed {OTHER_SEED}')
+        t0 = time.monotonic()
+        code = self.other_proc.wait()
+        if code != 0:
+            raise RuntimeError(f'the demonstrations from seed {OTHER_SEED} failed (exit '
+                               f'{code}), see {self.other_log}')
+        print(f'    ready ({time.monotonic() - t0:.0f} s of waiting); '
+              + self.other_log.read_text().strip().splitlines()[-1], flush=True)
         bags = sorted(folder.glob('demo_*'))
         path = self.out / f'model_seed{OTHER_SEED}.npz'
         model = self.train(bags, path)
@@ -223,6 +254,16 @@ def main(argv=None) -> int:
     job = Job(out, args.domain_id, args.seconds, args.states, args.world)
     t0 = time.monotonic()
     stages = 4 + bool(args.robustness) + bool(args.baselines)
+    if args.robustness:
+        job.start_other_seed()
+    try:
+        return _run(args, job, stages, cases, t0)
+    finally:
+        job.stop_other_seed()
+
+
+def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
+    out = job.out
     rows = []
     for demo in args.demo:
         print(f'[1/{stages}] {demo.name}: mock_baxter replays it while the recorder records '

@@ -204,20 +204,51 @@ def test_log_emission_of_a_subset_is_the_marginal(cov):
         np.testing.assert_allclose(got[:, k], ref, rtol=1e-10)
 
 
-def test_log_domain_smoothing_equals_the_scaled_one():
-    """The log-domain fallback of the backward pass gives the scaled pass's posteriors and
-    expected transitions on a problem where both work."""
-    rng = np.random.default_rng(4)
+@pytest.mark.parametrize('seed', [4, 5])
+def test_compiled_passes_equal_the_numpy_ones(seed):
+    """The compiled passes give what the per-sample scipy passes they replaced gave
+    (test/reference_passes.py), in their scaled and their log-domain forms."""
+    import reference_passes as ref
+    rng = np.random.default_rng(seed)
     X, lengths, *params = random_problem(rng, 12, 3, 'diag', sparse=True)
     hmm = SparseGaussianHMM(12, 'diag').set_params(*params)
     x = X[:lengths[0]]
     logb = hmm.log_emission(x)
+    alpha_ref, scale_ref = ref.forward(hmm, logb)
     alpha, log_scale = hmm._forward(logb)
+    np.testing.assert_allclose(alpha, alpha_ref, rtol=1e-12, atol=1e-300)
+    assert rel(log_scale.sum(), scale_ref.sum()) < 1e-12
+    gamma_scaled, trans_scaled = ref.smooth_scaled(hmm, logb, alpha_ref, scale_ref)
+    gamma_log, trans_log = ref.smooth_log(hmm, logb, alpha_ref)
     gamma, trans = hmm._smooth(logb, alpha, log_scale, transitions=True)
-    gamma_log, trans_log = hmm._smooth_log(logb, alpha, True)
-    np.testing.assert_allclose(gamma_log, gamma, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(trans_log, trans, rtol=1e-9, atol=1e-9)
+    for g, tr in ((gamma_scaled, trans_scaled), (gamma_log, trans_log)):
+        np.testing.assert_allclose(gamma, g, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(trans, tr, rtol=1e-9, atol=1e-9)
     assert trans.sum() == pytest.approx(len(x) - 1)
+
+
+def test_the_log_domain_step_of_the_backward_pass():
+    """A step where the filter has all but ruled out the state that explains the future
+    (its scaled beta would be 1e300) goes through the kernel's log-domain branch and still
+    gives the exact posteriors of the sum over the two paths."""
+    # state 0 is certain now, but it leads only to state 1, which explains the next sample
+    # 800 nats worse than state 2 does; state 2 is reachable only from state 2
+    transmat = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    start = np.array([1.0 - 1e-300, 0.0, 1e-300])
+    logb = np.array([[0.0, 0.0, 0.0], [0.0, -800.0, 0.0]])
+    hmm = SparseGaussianHMM(3, 'diag').set_params(start, transmat, np.zeros((3, 1)),
+                                                  np.ones((3, 1)))
+    alpha, log_scale = hmm._forward(logb)
+    assert logb[1, 2] - log_scale[1] > 650                 # the scaled step cannot hold it
+    gamma, trans = hmm._smooth(logb, alpha.copy(), log_scale, transitions=True)
+    # paths 0->1 (weight (1 - 1e-300) e^-800) and 2->2 (weight 1e-300): the second wins
+    w01, w22 = np.log1p(-1e-300) - 800.0, np.log(1e-300)
+    p01, p22 = np.exp(np.array([w01, w22]) - np.logaddexp(w01, w22))
+    assert 0 < p01 < 1e-40
+    np.testing.assert_allclose(gamma[0], [p01, 0.0, p22], rtol=1e-9)
+    np.testing.assert_allclose(gamma[1], [0.0, p01, p22], rtol=1e-9)
+    # the non-zeros in CSR order: 0 -> 1, 1 -> 1, 2 -> 2
+    np.testing.assert_allclose(trans, [p01, 0.0, p22], rtol=1e-9)
 
 
 def test_a_ruled_out_state_that_fits_better_does_not_overflow():

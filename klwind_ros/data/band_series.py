@@ -36,11 +36,14 @@ class BandSeries:
 
 def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
                      kin: BaxterKinematics | None = None,
-                     skip_unpaired: bool = False) -> BandSeries:
+                     skip_unpaired: bool = False,
+                     joints: bagio.JointStateSeries | None = None) -> BandSeries:
     """GLI and hand distance of every band polygon in the bag at ``path``.
 
     ``skip_unpaired`` leaves out polygons whose joint state is not in the bag (a live
     recording can start on a band message whose joint state came just before it subscribed).
+    ``joints``: the bag's joint states (both arms, :data:`RIGHT_ARM` + :data:`LEFT_ARM`) if
+    the caller has read them already (reading them is most of the time this takes).
 
     Raises
     ------
@@ -49,7 +52,8 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
         no joint state.
     """
     kin = kin or BaxterKinematics()
-    joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
+    if joints is None:
+        joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
     rows_by_stamp = {int(s): i for i, s in enumerate(joints.stamp_ns)}
     stamps, rows, bands = [], [], []
     unpaired = 0

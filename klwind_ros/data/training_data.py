@@ -97,7 +97,7 @@ def load_demo(path: str | os.PathLike, rate_hz: float, geom: SceneGeometry,
     gli, unpaired = None, 0
     if bagio.BAND_TOPIC in bagio.summarize(path)['topics']:
         # a polygon whose joint state is missing is left out (and counted), not the bag
-        band = read_band_series(path, geom, kin, skip_unpaired=True)
+        band = read_band_series(path, geom, kin, skip_unpaired=True, joints=series)
         unpaired = band.unpaired
         gli = np.interp(grid, band.stamp_ns * 1e-9, band.gli)
     return Demo(path, bag_sha256(path), grid - grid[0], right, velocity, hand, gli, source,

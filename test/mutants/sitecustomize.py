@@ -86,19 +86,20 @@ def _recorder_drop():
 
 
 def _kl_no_log_guard():
-    """The KL backward pass's log-sum-exp without the max shift (plain exp, then log)."""
+    """The KL backward pass with plain desirabilities, log(P exp(-v)), no shift."""
     import numpy as np
+    import scipy.sparse as sp
 
-    from klwind_ros.core.control import klcontrol
+    from klwind_ros.core.control import kernels
 
-    def row_logsumexp(matrix, values):
-        k = matrix.shape[0]
-        sums = np.zeros(k)
-        rows = np.repeat(np.arange(k), np.diff(matrix.indptr))
-        np.add.at(sums, rows, np.exp(values))
-        with np.errstate(divide='ignore'):
-            return np.log(sums)
-    klcontrol._row_logsumexp = row_logsumexp
+    def backward(indptr, indices, data, log_p, q, g, horizon, settle, value):
+        p = sp.csr_matrix((data, indices, indptr), shape=(len(q), len(q)))
+        value[horizon] = g
+        with np.errstate(divide='ignore', over='ignore'):
+            for t in range(horizon - 1, -1, -1):
+                cost = q + g if t >= horizon - settle else q
+                value[t] = cost - np.log(p @ np.exp(-value[t + 1]))
+    kernels.backward = backward
 
 
 def _no_variance_floor():

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..learning.hmm import SparseGaussianHMM
 from ..robot.kinematics import JointLimits
+from . import kernels
 from .klcontrol import KLPolicy
 
 
@@ -101,7 +102,9 @@ class LatentExecutor:
                                     -0.5 * (POSITIONS * np.log(2 * np.pi)
                                             + np.log(var).sum(axis=1)))
         self.belief: np.ndarray | None = None
-        self._last_u = None
+        self._v_next = None             # v_t+1 of the last command's policy step
+        self._prior = None              # and its prediction u_t^T b_t for the next update
+        self._prior_of = None           # (the belief that prediction was made from)
         self.t = 0
 
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
@@ -122,8 +125,10 @@ class LatentExecutor:
         if self.belief is None:
             prior = np.zeros_like(ll)
         else:
+            if self._prior_of is not self.belief:       # updated twice without a command
+                self._push(self.belief, 1)
             with np.errstate(divide='ignore'):
-                prior = np.log(self._last_u.T @ self.belief)
+                prior = np.log(self._prior)
         la = prior + ll
         top = la.max()
         if not np.isfinite(top):          # the controlled chain cannot explain y: restart
@@ -132,14 +137,21 @@ class LatentExecutor:
         self.belief = b / b.sum()
         return self.belief
 
+    def _push(self, belief: np.ndarray, steps: int) -> np.ndarray:
+        """b u_t^steps under the last command's policy step; keeps u_t^T b for the filter."""
+        p = self.policy.transmat
+        self._prior, ahead = np.empty(len(belief)), np.empty(len(belief))
+        kernels.lookahead(p.indptr, p.indices, p.data, self.policy.log_p, self._v_next,
+                          belief, steps, self._prior, ahead)
+        self._prior_of = belief
+        return ahead
+
     def command(self) -> np.ndarray:
         """Expected right-arm positions ``lookahead`` ticks ahead under the policy (7,), and
         advance the time index."""
-        u = self.policy.transition(self.t)
-        ahead = self.belief
-        for _ in range(self.lookahead):
-            ahead = u.T @ ahead
-        self._last_u = u
+        t = min(max(self.t, 0), self.policy.horizon - 1)
+        self._v_next = self.policy.value[t + 1]
+        ahead = self._push(self.belief, self.lookahead)
         self.t = min(self.t + 1, self.policy.horizon)
         return ahead @ self.hmm.means_[:, :7]
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import kernels
+
 
 def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, hand_ref_m: float,
                     gli_ref: float, weight_hand: float, weight_gli: float
@@ -69,18 +71,16 @@ class KLPolicy:
         """u_t as a sparse matrix with P's sparsity (rows sum to 1), 0 <= t < T."""
         t = min(max(t, 0), self.horizon - 1)
         p = self.transmat
-        cols = p.indices
-        vals = self.log_p - self.value[t + 1][cols]
-        norm = _row_logsumexp(p, vals)
-        row_of = np.repeat(np.arange(p.shape[0]), np.diff(p.indptr))
-        dead = ~np.isfinite(norm[row_of])
-        data = np.where(dead, p.data, np.exp(vals - np.where(dead, 0.0, norm[row_of])))
-        return sp.csr_matrix((data, cols, p.indptr), shape=p.shape)
+        data = np.empty(len(p.data))
+        v_next = self.value[t + 1]
+        for i in range(p.shape[0]):
+            kernels.policy_row(p.indptr, p.indices, p.data, self.log_p, v_next, i, data)
+        return sp.csr_matrix((data, p.indices, p.indptr), shape=p.shape)
 
 
 def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
           horizon: int, settle: int = 0) -> KLPolicy:
-    """Backward pass in the log domain; O(T nnz).
+    """Backward pass in the log domain (compiled: :func:`.kernels.backward`); O(T nnz).
 
     ``settle`` > 0 adds the terminal cost to the running cost of the last ``settle`` steps,
     so the policy must reach the terminal target that many steps before the end and stay
@@ -98,11 +98,9 @@ def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.n
                          f'got {q.shape}, {g.shape}, {horizon}, {settle}')
     if np.any(np.isnan(q)) or np.any(np.isnan(g)):
         raise ValueError('costs contain NaN')
-    log_p = np.log(p.data)
+    with np.errstate(divide='ignore'):
+        log_p = np.log(p.data)
     value = np.empty((horizon + 1, k))
-    value[horizon] = g
-    cols = p.indices
-    for t in range(horizon - 1, -1, -1):
-        cost = q + g if t >= horizon - settle else q
-        value[t] = cost - _row_logsumexp(p, log_p - value[t + 1][cols])
+    kernels.backward(p.indptr, p.indices, p.data, log_p, q, g, int(horizon), int(settle),
+                     value)
     return KLPolicy(p, log_p, q, value)

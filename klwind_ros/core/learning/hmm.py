@@ -4,10 +4,12 @@ EM never turns a zero transition into a non-zero one, so a sparse initial struct
 sparse, and every iteration costs O(N nnz + N K D) instead of hmmlearn's O(N K^2). The
 transition matrix of the fitted model is the planner's free dynamics.
 
-Numerics: the forward pass is computed per step in the log domain and renormalised,
-log(A^T alpha_{t-1}) + log b_t - max, so emissions that underflow relative to each other
-(14-dim Gaussians, thousands of states) never zero the filter. The backward pass uses the
-same per-step scale. Shapes: X is (N, D) with ``lengths`` summing to N; K states.
+Numerics: the forward pass renormalises per step, (A^T alpha_{t-1}) exp(log b_t - max), in
+the log domain where every share would underflow, so emissions that underflow relative to
+each other (14-dim Gaussians, thousands of states) never zero the filter. The backward pass
+uses the same per-step scale and goes to the log domain for a step where that would
+overflow. Both are compiled loops over the CSR arrays (:mod:`.passes`). Shapes: X is (N, D)
+with ``lengths`` summing to N; K states.
 """
 from __future__ import annotations
 
@@ -19,6 +21,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve
 
+from . import passes
+
 COVARIANCE_TYPES = ('diag', 'full')
 #: Occupancies (expected samples) below this are treated as a state not visited at all.
 NEGLIGIBLE = 1e-200
@@ -27,6 +31,8 @@ _LOG_2PI = np.log(2 * np.pi)
 
 def split(X: np.ndarray, lengths: Sequence[int] | None) -> list[np.ndarray]:
     """The sequences of X (N, D) given their lengths (default: one sequence)."""
+    if not np.all(np.isfinite(X)):
+        raise ValueError('observations contain NaN or inf')
     if lengths is None:
         return [X]
     lengths = np.asarray(lengths, dtype=int)
@@ -126,9 +132,11 @@ class SparseGaussianHMM:
         return self.means_.shape[1]
 
     # emissions ----------------------------------------------------------------------------
-    def log_emission(self, X: np.ndarray, dims=None) -> np.ndarray:
-        """log N(x_t | mu_k, Sigma_k), shape (N, K). With ``dims`` (indices), the marginal
-        density of those features of X (N, len(dims)) instead."""
+    def log_emission(self, X: np.ndarray, dims=None, out: np.ndarray | None = None
+                     ) -> np.ndarray:
+        """log N(x_t | mu_k, Sigma_k), shape (N, K) (into ``out`` if given, diagonal
+        covariances). With ``dims`` (indices), the marginal density of those features of X
+        (N, len(dims)) instead."""
         X = np.asarray(X, dtype=float)
         means, covars = self.means_, self.covars_
         if dims is not None:
@@ -138,11 +146,14 @@ class SparseGaussianHMM:
                       else covars[:, dims[:, None], dims[None, :]])
         d = means.shape[1]
         if self.covariance_type == 'diag':
+            # one matrix product, [x^2, x, 1] (N, 2D + 1) by the states' weights, so there is
+            # no (N, K) temporary beside the result (1.6 GB at 1 kHz for all demonstrations)
             prec = 1.0 / covars
-            quad = ((X * X) @ prec.T - 2.0 * X @ (means * prec).T
-                    + np.sum(means ** 2 * prec, axis=1))
-            logdet = np.sum(np.log(covars), axis=1)
-            return -0.5 * (d * _LOG_2PI + logdet + quad)
+            const = -0.5 * (d * _LOG_2PI + np.sum(np.log(covars), axis=1)
+                            + np.sum(means ** 2 * prec, axis=1))
+            weights = np.vstack([-0.5 * prec.T, (means * prec).T, const[None, :]])
+            design = np.hstack([X * X, X, np.ones((len(X), 1))])
+            return np.matmul(design, weights, out=out)
         out = np.empty((len(X), len(means)))
         for k, (mu, cov) in enumerate(zip(means, covars)):
             factor = cho_factor(cov, lower=True)
@@ -153,96 +164,48 @@ class SparseGaussianHMM:
         return out
 
     # inference ----------------------------------------------------------------------------
-    def _forward(self, logb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Filtered posteriors alpha (N, K) (rows sum to 1) and log scale per step (N,)."""
+    def _arrays(self):
+        """The CSR arrays the compiled passes take (A, log A, A^T), cached for the matrix
+        object (set_params and every M-step make a new one; the cache holds it, so its
+        identity cannot be reused)."""
+        a = self.transmat_
+        if getattr(self, '_arrays_of', None) is not a:
+            with np.errstate(divide='ignore'):
+                log_data = np.log(a.data)
+            at = a.T.tocsr()
+            at.sort_indices()
+            self._arrays_cache = (a.indptr, a.indices, a.data, log_data, at.indptr,
+                                  at.indices, at.data)
+            self._arrays_of = a
+        return self._arrays_cache
+
+    def _forward(self, logb: np.ndarray, out: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered posteriors alpha (N, K) (rows sum to 1; into ``out`` if given) and log
+        scale per step (N,)."""
+        logb = np.ascontiguousarray(logb, dtype=float)
         n, k = logb.shape
-        alpha = np.empty((n, k))
+        alpha = np.empty((n, k)) if out is None else out
         log_scale = np.empty(n)
-        transpose = self.transmat_.T.tocsr()
-        predicted = self.startprob_
-        with np.errstate(divide='ignore'):
-            for t in range(n):
-                if t:
-                    predicted = transpose @ alpha[t - 1]
-                la = np.log(predicted) + logb[t]
-                top = la.max()
-                if not np.isfinite(top):
-                    raise FloatingPointError(f'sample {t} is impossible under the model')
-                a = np.exp(la - top)
-                total = a.sum()
-                alpha[t] = a / total
-                log_scale[t] = top + np.log(total)
+        indptr, indices, data, *_ = self._arrays()
+        bad = passes.forward(indptr, indices, data, self.startprob_, logb, alpha, log_scale)
+        if bad >= 0:
+            raise FloatingPointError(f'sample {bad} is impossible under the model')
         return alpha, log_scale
 
     def _smooth(self, logb: np.ndarray, alpha: np.ndarray, log_scale: np.ndarray,
                 transitions: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-        """Smoothed posteriors gamma (N, K), and with ``transitions`` the expected number of
-        each transition, sum_t xi_t(i, j), in the CSR order of the transition matrix.
-
-        First the scaled recursion (beta_t = A (u_t+1 beta_t+1) with u = b / the forward
-        normaliser), which is fast. Where it cannot be trusted (a non-finite or vanishing
-        number anywhere: a state the filter has ruled out that explains the data far better
-        than the states it has not, as with 10 or 20 states on the shipped demonstrations),
-        the same quantities in the log domain, which cannot overflow."""
-        with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
-            u = np.exp(np.minimum(logb - log_scale[:, None], 700.0))
-            n, k = logb.shape
-            beta = np.empty((n, k))
-            beta[-1] = 1.0
-            for t in range(n - 2, -1, -1):
-                beta[t] = self.transmat_ @ (u[t + 1] * beta[t + 1])
-            gamma = alpha * beta
-            total = gamma.sum(axis=1, keepdims=True)
-            fine = (np.all(np.isfinite(beta)) and np.all(np.isfinite(total))
-                    and np.all(total > 0))
-            if fine and transitions:
-                w = u[1:] * beta[1:]
-                norm = np.einsum('tk,tk->t', (self.transmat_.T @ alpha[:-1].T).T, w)
-                fine = bool(np.all(np.isfinite(norm)) and np.all(norm > 0))
-        if not fine:
-            return self._smooth_log(logb, alpha, transitions)
-        if not transitions:
-            return gamma / total, None
-        # xi_t(i, j) = alpha_t(i) a_ij w_t(j) / norm_t: a factor per step divides out
-        a = self.transmat_.tocoo()
-        w = w / norm[:, None]
-        trans = np.zeros(len(a.data))
-        chunk = max(1, 4_000_000 // max(len(a.data), 1))
-        for t0 in range(0, n - 1, chunk):
-            t1 = min(t0 + chunk, n - 1)
-            trans += np.einsum('tn,tn->n', alpha[t0:t1][:, a.row], w[t0:t1][:, a.col])
-        return gamma / total, trans * a.data
-
-    def _smooth_log(self, logb: np.ndarray, alpha: np.ndarray,
-                    transitions: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """:meth:`_smooth` in the log domain: log beta_t(i) = logsumexp_j (log a_ij +
-        log b_t+1(j) + log beta_t+1(j)) over the non-zeros of row i, and each xi_t
-        normalised in the log domain."""
-        from ..control.klcontrol import _row_logsumexp
-        n, k = logb.shape
-        a = self.transmat_
-        rows = np.repeat(np.arange(k), np.diff(a.indptr))
-        cols = a.indices
-        with np.errstate(divide='ignore', invalid='ignore'):
-            log_a = np.log(a.data)
-            log_alpha = np.log(alpha)
-            log_beta = np.zeros((n, k))
-            for t in range(n - 2, -1, -1):
-                log_beta[t] = _row_logsumexp(a, log_a + (logb[t + 1] + log_beta[t + 1])[cols])
-            lg = log_alpha + log_beta
-            gamma = np.exp(lg - np.max(lg, axis=1, keepdims=True))
-            gamma /= gamma.sum(axis=1, keepdims=True)
-            trans = None
-            if transitions:
-                trans = np.zeros(len(cols))
-                for t in range(n - 1):
-                    term = log_alpha[t][rows] + log_a + (logb[t + 1] + log_beta[t + 1])[cols]
-                    top = term.max()
-                    xi = np.exp(term - top)
-                    trans += xi / xi.sum()
-        if not (np.all(np.isfinite(gamma)) and (trans is None or np.all(np.isfinite(trans)))):
-            raise FloatingPointError('the backward pass failed even in the log domain')
-        return gamma, trans
+        """Smoothed posteriors gamma (N, K), written over ``alpha``, and with ``transitions``
+        the expected number of each transition, sum_t xi_t(i, j), in the CSR order of the
+        transition matrix (the log-domain guarantees: :mod:`.passes`)."""
+        arrays = self._arrays()
+        trans = np.zeros(len(arrays[2]))
+        bad = passes.backward(*arrays, np.ascontiguousarray(logb, dtype=float), log_scale,
+                              alpha, trans, bool(transitions))
+        # (the passes make no NaN from finite input; the emissions are checked finite)
+        if bad >= 0 or not np.all(np.isfinite(trans)):
+            raise FloatingPointError(f'the backward pass failed at sample {max(bad, 0)}')
+        return alpha, (trans if transitions else None)
 
     def score_sequence(self, X: np.ndarray) -> float:
         """Log-likelihood of one sequence."""
@@ -301,19 +264,32 @@ class SparseGaussianHMM:
                  'post': np.zeros(k), 'obs': np.zeros((k, d)),
                  'obs2': np.zeros((k, d)) if self.covariance_type == 'diag'
                  else np.zeros((k, d, d))}
+        seqs = split(X, lengths)
+        # two (longest sequence, K) buffers for all sequences and, within fit, all
+        # iterations: freshly allocated, each would page-fault its way in (at 1 kHz that
+        # cost more than the passes themselves)
+        n_max = max(len(x) for x in seqs)
+        work = getattr(self, '_work', None)
+        if work is None or work[0].shape[0] < n_max or work[0].shape[1] != k:
+            work = (np.empty((n_max, k)), np.empty((n_max, k)))
+        if getattr(self, '_keep_work', False):
+            self._work = work
         total = 0.0
-        for x in split(X, lengths):
-            logb = self.log_emission(x)
-            alpha, log_scale = self._forward(logb)
+        for x in seqs:
+            n = len(x)
+            if self.covariance_type == 'diag':
+                logb = self.log_emission(x, out=work[0][:n])
+            else:
+                logb = self.log_emission(x)
+            alpha, log_scale = self._forward(logb, out=work[1][:n])
             gamma, trans = self._smooth(logb, alpha, log_scale, transitions=True)
             total += log_scale.sum()
             stats['start'] += gamma[0]
-            stats['post'] += gamma.sum(axis=0)
-            stats['obs'] += gamma.T @ x
+            x = np.ascontiguousarray(x, dtype=float)
             if self.covariance_type == 'diag':
-                stats['obs2'] += gamma.T @ (x * x)
+                passes.moments(gamma, x, stats['post'], stats['obs'], stats['obs2'])
             else:
-                stats['obs2'] += np.einsum('tk,ti,tj->kij', gamma, x, x)
+                passes.moments_full(gamma, x, stats['post'], stats['obs'], stats['obs2'])
             stats['trans'] += trans
         return total, stats
 
@@ -371,15 +347,19 @@ class SparseGaussianHMM:
         """
         self._check()
         self.monitor_ = Monitor(self.tol, self.n_iter)
-        for it in range(1, self.n_iter + 1):
-            t0 = time.perf_counter()
-            logprob = self.em_step(X, lengths)
-            self.monitor_.history.append(logprob)
-            self.monitor_.seconds.append(time.perf_counter() - t0)
-            if progress is not None:
-                progress(it, logprob, self.monitor_.seconds[-1])
-            if self.monitor_.converged:
-                break
+        self._keep_work = True
+        try:
+            for it in range(1, self.n_iter + 1):
+                t0 = time.perf_counter()
+                logprob = self.em_step(X, lengths)
+                self.monitor_.history.append(logprob)
+                self.monitor_.seconds.append(time.perf_counter() - t0)
+                if progress is not None:
+                    progress(it, logprob, self.monitor_.seconds[-1])
+                if self.monitor_.converged:
+                    break
+        finally:
+            self._keep_work, self._work = False, None
         self._check()
         return self
 

@@ -20,10 +20,40 @@ from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.cluster.vq import kmeans2
+from scipy.cluster.vq import vq
 from scipy.spatial import cKDTree
 
 from .hmm import SparseGaussianHMM, split
+
+
+def nearest(data: np.ndarray, code_book: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """Index of the nearest code (Euclidean) of each row of data (N, D), (N,) int32.
+    scipy's ``vq`` row by row, in chunks: it holds an (N, K) array otherwise (1.6 GB at
+    1 kHz and K = 2000)."""
+    labels = np.empty(len(data), dtype=np.int32)
+    for s in range(0, len(data), chunk):
+        labels[s:s + chunk] = vq(data[s:s + chunk], code_book, check_finite=False)[0]
+    return labels
+
+
+def kmeans(data: np.ndarray, k: int, iterations: int, rng: np.random.Generator
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Lloyd's k-means from k distinct rows drawn by ``rng``: codes (k, D) and the labels
+    (N,) of the last assignment, as scipy's ``kmeans2(minit='points', missing='warn')``
+    computes them (same draws, same assignment, same sums; test_hmm checks the two agree),
+    in O(N + k) memory. A code that loses all its rows keeps its place (the caller drops
+    the states no row is labelled with)."""
+    code_book = data[rng.choice(len(data), size=int(k), replace=False)]
+    labels = np.zeros(len(data), dtype=np.int32)
+    for _ in range(iterations):
+        labels = nearest(data, code_book)
+        counts = np.bincount(labels, minlength=len(code_book))
+        sums = np.zeros_like(code_book)
+        np.add.at(sums, labels, data)
+        members = counts > 0
+        code_book = code_book.copy()
+        code_book[members] = sums[members] / counts[members, None]
+    return code_book, labels
 
 
 def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, seed: int = 0,
@@ -64,9 +94,9 @@ def init_from_sequences(X: np.ndarray, lengths: Sequence[int], n_states: int, se
         c_scale = context.std(axis=0)
         c_scale[c_scale == 0] = 1.0
         Z = np.hstack([Z, context_weight * (context - context.mean(axis=0)) / c_scale])
-    rng = np.random.default_rng(seed)
-    centers, labels = kmeans2(Z, n_states, iter=kmeans_iter, minit=kmeans_init, seed=rng,
-                              missing='warn')
+    if kmeans_init != 'points':
+        raise ValueError(f"kmeans_init must be 'points', got {kmeans_init!r}")
+    centers, labels = kmeans(Z, n_states, kmeans_iter, np.random.default_rng(seed))
     used = np.unique(labels)
     remap = -np.ones(n_states, dtype=int)
     remap[used] = np.arange(len(used))
