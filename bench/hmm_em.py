@@ -8,6 +8,12 @@ init_from_sequences (k-means, temporal succession, 4 neighbours). hmmlearn's Gau
 (implementation='log', dense transitions, the same initial parameters) runs one EM iteration
 on the first ``--hmmlearn-samples`` samples; its time is scaled to N (it is linear in N).
 Peak memory is the process's maximum resident set size.
+
+``--peer``: dynamax's DiagonalGaussianHMM (JAX, compiled, float64; dense transitions: O(N K^2)
+per pass) runs one EM iteration on the first demonstration from the same parameters, timed
+after a first, compiling call and scaled to N; its log-likelihood of that demonstration is
+compared with ours. Bench-only: ``.venv/bin/python -m pip install -r
+bench/requirements-peer.txt``.
 """
 from __future__ import annotations
 
@@ -49,7 +55,9 @@ def ours(X, lengths, k, iterations):
     model.n_iter, model.tol = iterations, -np.inf
     model.fit(X, lengths, progress=lambda i, ll, s: print(
         f'    iteration {i}: log-likelihood {ll:.1f}, {s:.2f} s', flush=True))
-    return model, t_init, float(np.mean(model.monitor_.seconds))
+    seconds = model.monitor_.seconds
+    # the first iteration also loads the compiled kernels and pages in the work buffers
+    return model, t_init, float(np.mean(seconds[1:] if len(seconds) > 1 else seconds))
 
 
 def hmmlearn_iteration(model, X, n_samples):
@@ -69,12 +77,37 @@ def hmmlearn_iteration(model, X, n_samples):
     return time.perf_counter() - t0
 
 
+def peer_iteration(model, x):
+    """dynamax: seconds of one EM iteration on x (compiled already), and its log-likelihood
+    of x under the initial parameters."""
+    import jax
+    jax.config.update('jax_enable_x64', True)
+    import jax.numpy as jnp
+    from dynamax.hidden_markov_model import DiagonalGaussianHMM
+    k, d = model.means_.shape
+    hmm = DiagonalGaussianHMM(k, d)
+    params, props = hmm.initialize(
+        initial_probs=jnp.asarray(model.startprob_),
+        transition_matrix=jnp.asarray(model.transmat_.toarray()),
+        emission_means=jnp.asarray(model.means_),
+        emission_scale_diags=jnp.asarray(np.sqrt(model.covars_)))
+    emissions = jnp.asarray(x)
+    loglik = float(hmm.marginal_log_prob(params, emissions))
+    hmm.fit_em(params, props, emissions, num_iters=1, verbose=False)    # compiles
+    t0 = time.perf_counter()
+    fitted, _ = hmm.fit_em(params, props, emissions, num_iters=1, verbose=False)
+    jax.block_until_ready(fitted)
+    return time.perf_counter() - t0, loglik
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--states', type=int, default=2000)
     parser.add_argument('--iterations', type=int, default=3)
     parser.add_argument('--hmmlearn-samples', type=int, default=400)
     parser.add_argument('--skip-1khz', action='store_true')
+    parser.add_argument('--peer', action='store_true',
+                        help='also dynamax (bench/requirements-peer.txt)')
     args = parser.parse_args()
     print(f'EM at K = {args.states}, numpy {np.__version__}')
     rows = []
@@ -83,26 +116,42 @@ def main() -> int:
             continue
         X, lengths = load(step)
         print(f'  {label}: N = {len(X)}, D = {X.shape[1]}, {len(lengths)} sequences', flush=True)
-        iters = args.iterations if step == 10 else 1
+        iters = args.iterations if step == 10 else 2
         model, t_init, t_iter = ours(X, lengths, args.states, iters)
         row = {'data': label, 'N': len(X), 'K': model.means_.shape[0],
                'nnz': model.transmat_.nnz, 'init_s': t_init, 'iter_s': t_iter,
-               'total_s': t_init + sum(model.monitor_.seconds), 'peak_mb': peak_mb()}
+               'total_s': t_init + sum(model.monitor_.seconds), 'peak_mb': peak_mb(),
+               'first_s': model.monitor_.seconds[0]}
         if step == 10:
             t_ref = hmmlearn_iteration(model, X, args.hmmlearn_samples)
             row['hmmlearn_iter_s'] = t_ref * len(X) / args.hmmlearn_samples
             print(f'    hmmlearn: {t_ref:.1f} s for one iteration on {args.hmmlearn_samples} '
                   f'samples, {row["hmmlearn_iter_s"]:.0f} s scaled to N', flush=True)
+        if args.peer:
+            x = X[:lengths[0]]
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore')
+                fresh = init_from_sequences(X, lengths, args.states, seed=0)
+            t_peer, ll_peer = peer_iteration(fresh, x)
+            ll_ours = fresh.score(x)
+            row['peer_iter_s'] = t_peer * len(X) / len(x)
+            print(f'    dynamax: {t_peer:.2f} s for one iteration on {len(x)} samples, '
+                  f'{row["peer_iter_s"]:.1f} s scaled to N; log-likelihood of the first '
+                  f'demonstration {ll_peer:.3f} (ours {ll_ours:.3f}, relative difference '
+                  f'{abs(ll_peer - ll_ours) / abs(ll_ours):.1e})', flush=True)
         rows.append(row)
     print('\n| data | N | K | transitions | init (s) | EM iteration (s) | hmmlearn iteration '
-          '(s, scaled) | speed-up | peak memory (MB) |')
-    print('|---|---|---|---|---|---|---|---|---|')
+          '(s, scaled) | speed-up | dynamax iteration (s, scaled) | speed-up | peak memory '
+          '(MB) |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     for r in rows:
-        ref = r.get('hmmlearn_iter_s')
-        ref_text = f'{ref:.0f}' if ref else '-'
-        ratio = f'{ref / r["iter_s"]:.0f}x' if ref else '-'
+        cells = []
+        for key in ('hmmlearn_iter_s', 'peer_iter_s'):
+            ref = r.get(key)
+            cells += [f'{ref:.1f}', f'{ref / r["iter_s"]:.0f}x'] if ref else ['-', '-']
         print(f'| {r["data"]} | {r["N"]} | {r["K"]} | {r["nnz"]} | {r["init_s"]:.1f} | '
-              f'{r["iter_s"]:.2f} | {ref_text} | {ratio} | {r["peak_mb"]:.0f} |')
+              f'{r["iter_s"]:.2f} (first {r["first_s"]:.2f}) | ' + ' | '.join(cells)
+              + f' | {r["peak_mb"]:.0f} |')
     return 0
 
 

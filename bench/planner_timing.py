@@ -35,12 +35,14 @@ def main() -> int:
     args = parser.parse_args()
     model = model_file.load(args.model)
     k, nnz = model.n_states, model.hmm.transmat_.nnz
-    config = PlannerConfig(windings=2, H_ref=0.35)          # the planner's defaults
+    rate = float(model.header['rate_hz'])
+    # the planner's defaults, their tick settings kept in seconds at the model's rate
+    config = PlannerConfig(windings=2, H_ref=0.35).scaled_to(rate)
     controller = Controller(model, config)
     solve_s = min(_timed(lambda: controller.retarget(config)) for _ in range(3))
 
     demo = bagio.read_joint_states(REPO / 'bags' / 'demo_00', RIGHT_ARM)
-    obs = np.hstack([demo.position, demo.velocity])[::10][:1000]
+    obs = np.hstack([demo.position, demo.velocity])[::int(round(1000 / rate))][:1000]
     ticks = []
     for y in obs:
         t0 = time.perf_counter()
@@ -49,9 +51,10 @@ def main() -> int:
     ticks = np.array(ticks[1:]) * 1e3
     p50, p99, worst = np.percentile(ticks, 50), np.percentile(ticks, 99), ticks.max()
 
-    intervals = _jitter(args.model, args.seconds)
-    print(f'planner timing, K = {k}, {nnz} transitions, T = {config.horizon}, settle '
-          f'{config.settle_ticks}, {os.cpu_count()} cores')
+    ticks_params = {n: getattr(config, n) for n in ('horizon', 'settle_ticks', 'lookahead')}
+    intervals = _jitter(args.model, args.seconds, ticks_params)
+    print(f'planner timing, K = {k}, {nnz} transitions, {rate:g} Hz, T = {config.horizon}, '
+          f'settle {config.settle_ticks}, lookahead {config.lookahead}, {os.cpu_count()} cores')
     print('| measure | value | target |')
     print('|---|---|---|')
     print(f'| backward pass (K = {k}, T = {config.horizon}) | {solve_s:.3f} s | <= 1 s |')
@@ -59,7 +62,7 @@ def main() -> int:
           f'{worst:.2f} ms | p99 <= 2 ms |')
     if len(intervals):
         iv = intervals * 1e3
-        print(f'| command interval at 100 Hz over {args.seconds:g} s: mean / std / p1 / p99 / '
+        print(f'| command interval at {rate:g} Hz over {args.seconds:g} s: mean / std / p1 / p99 / '
               f'max | {iv.mean():.2f} / {iv.std():.2f} / {np.percentile(iv, 1):.2f} / '
               f'{np.percentile(iv, 99):.2f} / {iv.max():.2f} ms ({len(iv)} intervals) | - |')
     return 0
@@ -71,7 +74,7 @@ def _timed(fn) -> float:
     return time.perf_counter() - t0
 
 
-def _jitter(model: Path, seconds: float) -> np.ndarray:
+def _jitter(model: Path, seconds: float, params: dict) -> np.ndarray:
     import tempfile
 
     from klwind_ros.job.processes import node_env, start_node
@@ -84,8 +87,8 @@ def _jitter(model: Path, seconds: float) -> np.ndarray:
     start = bagio.read_joint_states(REPO / 'bags' / 'demo_00', RIGHT_ARM).position[0].tolist()
     mock = start_node('mock_baxter', {'mode': 'servo', 'initial_right': start},
                       log / 'mock.log', env)
-    planner = start_node('planner', {'model': str(model), 'windings': 2}, log / 'planner.log',
-                         env)
+    planner = start_node('planner', {'model': str(model), 'windings': 2, **params},
+                         log / 'planner.log', env)
     rclpy.init()
     node = rclpy.create_node('jitter_listener')
     arrivals = []

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .core.band.scene import load_scene
-from .core.control.config import PlannerConfig
+from .core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
 from .core.robot.joints import RIGHT_ARM
 from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
@@ -100,16 +100,20 @@ class Job:
     """The main job's state: where it writes, the ROS domain of its nodes, the scene."""
 
     def __init__(self, out: Path, domain_id, seconds: float, states: int,
-                 world: str = 'kinematic') -> None:
+                 world: str = 'kinematic', rate_hz: float = TrainerConfig.rate_hz) -> None:
         self.out, self.seconds, self.states, self.world = out, seconds, states, world
+        self.rate_hz = rate_hz
         self.env = node_env(domain_id, out / 'ros_log')
         self.geom = load_scene(config_path('scene.yaml'))
         self.kin = BaxterKinematics()
-        self.config = PlannerConfig()
+        # the planner's tick settings kept in seconds at the model rate
+        self.config = PlannerConfig().scaled_to(rate_hz)
+        self.ticks = ({} if rate_hz == DEFAULT_RATE_HZ else
+                      {name: getattr(self.config, name) for name in TICK_SETTINGS})
         self.watcher: Watcher | None = None
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
-        model = train(bags, TrainerConfig(states=self.states),
+        model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz),
                       log=lambda line: print(line, flush=True))
         model_file.save(model, path)
         print(f'      model: {path} ({model.n_states} states, GLI levels '
@@ -137,7 +141,7 @@ class Job:
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), '
               f'{self.seconds:g} s ...', flush=True)
         bag = closed_loop(model_path, self.out, name, self.env, self.seconds, start_right,
-                          {'windings': windings, 'H_ref': hand_ref},
+                          {'windings': windings, 'H_ref': hand_ref, **self.ticks},
                           {'world': self.world, **(mock_params or {})}, self.watcher)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
                                self.config.velocity_scale, self.geom, self.kin)
@@ -234,6 +238,10 @@ def main(argv=None) -> int:
     parser.add_argument('--world', choices=('kinematic', 'physics'), default='kinematic',
                         help='the band world of the closed-loop cases (physics: a MuJoCo band; '
                         'the model is still trained on the shipped, kinematic demonstrations)')
+    parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
+                        help='model rate, Hz (100; the paper recorded at 1000: the planner then '
+                        'ticks at 1 kHz, and its horizon, settle and lookahead ticks are scaled '
+                        'to keep their durations, 10 s, 1.5 s, 0.15 s)')
     parser.add_argument('--domain-id', type=int, help='ROS domain for the nodes '
                         '(default: a private one)')
     args = parser.parse_args(argv)
@@ -241,6 +249,10 @@ def main(argv=None) -> int:
         cases = [(c, *parse_case(c)) for c in args.cases]
     except ValueError as exc:
         print(f'error: --cases: {exc}', file=sys.stderr)
+        return 2
+    if not 10.0 <= args.rate_hz <= 1000.0:
+        print(f'error: --rate-hz: {args.rate_hz} is outside [10, 1000] (the demonstrations are '
+              'recorded at 1 kHz)', file=sys.stderr)
         return 2
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
@@ -251,7 +263,7 @@ def main(argv=None) -> int:
             print(f'error: {demo}: not a bag', file=sys.stderr)
             return 2
     out.mkdir(parents=True, exist_ok=True)
-    job = Job(out, args.domain_id, args.seconds, args.states, args.world)
+    job = Job(out, args.domain_id, args.seconds, args.states, args.world, args.rate_hz)
     t0 = time.monotonic()
     stages = 4 + bool(args.robustness) + bool(args.baselines)
     if args.robustness:

@@ -41,6 +41,8 @@ from .ros.commands import INTERFACES, CommandPublisher
 from .ros.nodeutil import ConfigError, declare, declare_spec, run
 
 MARKER_RATE_HZ = 10.0
+#: A horizon shorter than this is warned about (the demonstrations wind in about 10 s), s.
+SHORT_HORIZON_S = 5.0
 SENSOR_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -89,7 +91,8 @@ class Planner(Node):
         self.get_logger().info(
             f'model {path}: {model.n_states} states, levels {levels["single"]:.2f} / '
             f'{levels["double"]:.2f}; w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
-            f'T {c.config.horizon} at {c.rate_hz:g} Hz, {interface} on '
+            f'T {c.config.horizon} ticks ({c.config.seconds(c.rate_hz):g} s) at {c.rate_hz:g} '
+            f'Hz, {interface} on '
             f'{self.commands.topic}')
         self._log_solved()
 
@@ -117,6 +120,14 @@ class Planner(Node):
         else:
             self.get_logger().info(text)
         self.get_logger().info(f'policy solved in {self.controller.solve_seconds_:.2f} s')
+        c = self.controller
+        if c.config.seconds(c.rate_hz) < SHORT_HORIZON_S:
+            scaled = c.config.scaled_to(c.rate_hz)
+            self.get_logger().warning(
+                f'horizon {c.config.horizon} ticks is {c.config.seconds(c.rate_hz):g} s at this '
+                f'model\'s {c.rate_hz:g} Hz; the demonstrations wind in about 10 s (the '
+                f'defaults are for 100 Hz: horizon:={scaled.horizon} settle_ticks:='
+                f'{scaled.settle_ticks} lookahead:={scaled.lookahead} keep their durations)')
 
     # parameters ---------------------------------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:

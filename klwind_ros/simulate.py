@@ -113,8 +113,9 @@ def main(argv=None) -> int:
         return 2
     settings = {'windings': args.windings} if args.windings else {'w_ref': args.w_ref}
     try:
+        # the tick defaults are 100 Hz durations: kept in seconds for a model at another rate
         config = PlannerConfig(H_ref=args.H_ref, gli_feedback=not args.no_gli_feedback,
-                               **settings)
+                               **settings).scaled_to(float(model.header['rate_hz']))
         disturbance = Disturbance(args.noise_rad, args.noise_seed, args.latency_s,
                                   args.push_at_s, args.push_rad or (0.0,) * 7)
         start = np.array(load_poses()['start_right'])

@@ -168,3 +168,35 @@ def test_the_limiter_never_passes_a_nan_on():
     assert np.all(np.isfinite(out)) and out[2] == start[2]
     out = limiter(start + 0.001)                   # and the joint is not stuck at NaN after
     assert np.all(np.isfinite(out)) and out[2] == pytest.approx(start[2] + 0.001)
+
+
+def test_tick_settings_keep_their_durations_at_another_model_rate():
+    """A 1 kHz model needs ten times the ticks for the same 10 s horizon, 1.5 s settle and
+    0.15 s lookahead; at 100 Hz nothing changes; other settings are kept."""
+    config = PlannerConfig(windings=2, H_ref=0.3)
+    fast = config.scaled_to(1000.0)
+    assert (fast.horizon, fast.settle_ticks, fast.lookahead) == (10000, 1500, 150)
+    assert fast.seconds(1000.0) == config.seconds(100.0) == 10.0
+    assert (fast.windings, fast.H_ref, fast.weight_gli) == (2, 0.3, config.weight_gli)
+    assert config.scaled_to(100.0) == config
+    with pytest.raises(ValueError, match='rate'):
+        config.scaled_to(0.0)
+
+
+def test_h_ref_beyond_what_the_model_can_reach_is_refused(paper_model):
+    """The commands are convex combinations of the states' poses: a hand distance beyond
+    the states' (0.55 m: the demonstrations wound at 0.20 to 0.50 m) is refused at start and
+    as a change, naming the range; the ends of the demonstrated range are accepted."""
+    model = model_file.load(paper_model)
+    controller = Controller(model, PlannerConfig(windings=2, H_ref=0.35))
+    lo, hi = controller.hand_range_m
+    hands = model.state_hand_distance_m
+    assert lo == pytest.approx(max(hands.min(), controller.geom.rest_length_m))
+    assert hi == pytest.approx(hands.max()) and 0.45 < hi < 0.55
+    for bad in (0.55, hi + 0.005, lo - 0.005):
+        with pytest.raises(ValueError, match=rf'H_ref: {bad} m is outside the range the model '
+                           rf'can reach, \[{lo:.3f}, {hi:.3f}\] m'):
+            controller.retarget(controller.config.replace(H_ref=bad))
+    assert controller.config.H_ref == 0.35                 # a refused change changes nothing
+    for good in (0.20, 0.45, 0.49):
+        controller.check(controller.config.replace(H_ref=good))

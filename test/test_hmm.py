@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from klwind_ros.core.learning.hmm import SparseGaussianHMM
+from klwind_ros.core.learning.hmm import NEGLIGIBLE, SparseGaussianHMM
 from klwind_ros.core.learning.hmm_init import init_from_sequences
 
 hmmlearn = pytest.importorskip('hmmlearn.hmm', reason='hmmlearn is the reference (setup.sh)')
@@ -268,3 +268,71 @@ def test_a_ruled_out_state_that_fits_better_does_not_overflow():
     assert np.all(np.isfinite(gamma)) and np.allclose(gamma.sum(axis=1), 1.0)
     hmm.fit(x)
     assert np.all(np.isfinite(hmm.means_)) and np.all(np.isfinite(hmm.transmat_.data))
+
+
+def test_a_filter_that_underflows_to_a_few_states_equals_hmmlearn():
+    """Trajectory-like data far from most of 300 tight states, as on the demonstrations:
+    the filter keeps a few states per sample (the rest underflow to exact zeros, which the
+    compiled forward pass skips) and the log-likelihood and one EM step still equal
+    hmmlearn's, and the per-sample scipy passes they replaced."""
+    import reference_passes as ref
+    rng = np.random.default_rng(21)
+    k, d = 300, 6
+    path = np.cumsum(rng.normal(scale=0.3, size=(k, d)), axis=0)       # a chain of states
+    means = path
+    covars = np.full((k, d), 0.01)
+    transmat = np.zeros((k, k))
+    transmat[np.arange(k), np.arange(k)] = 0.8
+    transmat[np.arange(k - 1), np.arange(1, k)] = 0.2
+    transmat[k - 1, k - 1] = 1.0
+    start = np.full(k, 1.0 / k)
+    x = np.repeat(path, 3, axis=0)[:600] + rng.normal(scale=0.1, size=(600, d))
+    hmm = SparseGaussianHMM(k, 'diag').set_params(start, transmat, means, covars)
+    alpha, log_scale = hmm._forward(hmm.log_emission(x))
+    assert np.mean(alpha > 0) < 0.05                    # the filter did underflow to zeros
+    expected = reference(k, 'diag', start, transmat, means, covars)
+    assert rel(hmm.score(x), expected.score(x)) < 1e-9
+    assert rel(log_scale.sum(), ref.forward(hmm, hmm.log_emission(x))[1].sum()) < 1e-12
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        expected.fit(x)
+    occupancy = hmm.posteriors(x).sum(axis=0)
+    hmm.em_step(x)
+    # states visited at all; below NEGLIGIBLE (here two, 1e-202 and 1e-316 samples) ours keep
+    # their parameters on purpose and hmmlearn's divide by next to nothing (or by 0: NaN)
+    seen = occupancy >= NEGLIGIBLE
+    assert 150 < seen.sum() < k
+    assert rel(hmm.means_[seen], expected.means_[seen]) < 1e-9
+    assert rel(hmm.transmat_.toarray()[seen], expected.transmat_[seen]) < 1e-9
+
+
+def test_kmeans_is_scipys_kmeans2_in_less_memory():
+    """The initialisation's k-means gives scipy's kmeans2(minit='points') codes and labels,
+    bit for bit, with the same generator."""
+    from scipy.cluster.vq import kmeans2
+
+    from klwind_ros.core.learning.hmm_init import kmeans
+    data = np.random.default_rng(3).normal(size=(3000, 5))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        codes, labels = kmeans2(data, 200, iter=10, minit='points',
+                                seed=np.random.default_rng(7), missing='warn')
+    got_codes, got_labels = kmeans(data, 200, 10, np.random.default_rng(7))
+    assert np.array_equal(got_codes, codes) and np.array_equal(got_labels, labels)
+
+
+def test_a_contribution_that_underflows_is_counted_once():
+    """The forward pass scatters the prediction from the states with mass; a successor first
+    reached through a product that underflows to 0 (1e-300 x 1e-30) and then through a real
+    one is still one state: the scaled likelihood is the reference's, not 1.5 times it."""
+    import reference_passes as ref
+    eps = 1e-300
+    start = np.array([eps, 1.0 - eps, 0.0])
+    transmat = np.array([[1.0 - 1e-30, 0.0, 1e-30], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
+    hmm = SparseGaussianHMM(3, 'diag').set_params(start, transmat, np.zeros((3, 1)),
+                                                  np.ones((3, 1)))
+    logb = np.zeros((2, 3))
+    alpha, log_scale = hmm._forward(logb)
+    alpha_ref, scale_ref = ref.forward(hmm, logb)
+    np.testing.assert_allclose(log_scale, scale_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(alpha, alpha_ref, rtol=1e-12)

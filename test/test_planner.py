@@ -33,7 +33,7 @@ def test_bad_input(small_models, tmp_path):
     assert 'parameter model' in line and 'x.npz' in line
     model = str(small_models[0])
     line = _error(run_node('planner', {'model': model, 'H_ref': 0.05}, tmp_path))
-    assert "parameter H_ref: 0.05 m is outside the band's feasible range" in line
+    assert "parameter H_ref: 0.05 m is outside the range the model can reach" in line
     line = _error(run_node('planner', {'model': model, 'w_ref': '.nan'}, tmp_path))
     assert 'parameter w_ref' in line
     line = _error(run_node('planner', {'model': model, 'command_interface': 'baxter'},
@@ -323,7 +323,7 @@ def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclp
 
         refused = set_one('H_ref', 0.05)
         assert not refused.successful
-        assert "H_ref: 0.05 m is outside the band's feasible range" in refused.reason
+        assert "H_ref: 0.05 m is outside the range the model can reach" in refused.reason
         # as at start: types and ranges, integers for floats included; read-only ones stay
         for name, value, reason in (('w_ref', 'high', 'parameter w_ref: expected a number'),
                                     ('weight_gli', -1, 'parameter weight_gli: -1.0 is outside'),

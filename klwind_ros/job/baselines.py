@@ -60,8 +60,9 @@ def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 1
     for c in conditions:
         results = {}
         for kind in KINDS:
-            run, ctrl = run_model(model, PlannerConfig(windings=c.windings, H_ref=c.hand_ref_m),
-                                  seconds, disturbance=c.disturbance,
+            config = PlannerConfig(windings=c.windings, H_ref=c.hand_ref_m).scaled_to(
+                float(model.header['rate_hz']))
+            run, ctrl = run_model(model, config, seconds, disturbance=c.disturbance,
                                   start_right=np.asarray(start_right) + np.array(c.start_offset),
                                   left=left, kin=kin, band_start=c.band_start, controller=kind,
                                   demos=demos)

@@ -14,6 +14,12 @@ import math
 from dataclasses import dataclass, field
 
 
+#: The model rate the tick defaults are meant for, Hz (the trainer's default).
+DEFAULT_RATE_HZ = 100.0
+#: Settings counted in ticks at the model rate.
+TICK_SETTINGS = ('horizon', 'settle_ticks', 'lookahead')
+
+
 def _setting(default, description: str, lo=None, hi=None):
     return field(default=default, metadata={'description': description, 'range': (lo, hi)})
 
@@ -27,8 +33,8 @@ class PlannerConfig:
     windings: int = _setting(0, "Windings to reach (1 or 2): w_ref is then the model's "
                              'measured level; 0 uses w_ref.', 0, 2)
     H_ref: float = _setting(0.35, 'Target hand distance, m.', 0.0, 2.0)
-    horizon: int = _setting(1000, 'Horizon T, ticks at the model rate (100 Hz: 10 s).',
-                            1, 100000)
+    horizon: int = _setting(1000, 'Horizon T, ticks at the model rate (100 Hz: 10 s; a 1 kHz '
+                            'model needs 10000 for the same 10 s).', 1, 100000)
     weight_hand: float = _setting(50.0, 'Running cost weight on (H_ref - H)^2, per m^2.',
                                   0.0, 1e6)
     weight_gli: float = _setting(2000.0, 'Terminal cost weight on (w_ref - w)^2.', 0.0, 1e6)
@@ -65,6 +71,23 @@ class PlannerConfig:
             lo, hi = f.metadata['range']
             if not math.isfinite(value) or not lo <= value <= hi:
                 raise ValueError(f'parameter {f.name}: {value!r} is outside [{lo}, {hi}]')
+
+    def scaled_to(self, rate_hz: float, from_hz: float = DEFAULT_RATE_HZ) -> 'PlannerConfig':
+        """A copy whose tick settings (horizon, settle_ticks, lookahead) last as long in
+        seconds at ``rate_hz`` as these do at ``from_hz`` (the defaults are meant for a
+        100 Hz model: a 10 s horizon; a 1 kHz model needs 10000 ticks for the same)."""
+        factor = float(rate_hz) / float(from_hz)
+        if not math.isfinite(factor) or factor <= 0:
+            raise ValueError(f'rate {rate_hz!r} Hz: expected a positive rate')
+        if factor == 1.0:
+            return self
+        return self.replace(**{name: max(int(round(getattr(self, name) * factor)), 1 if
+                                         name != 'settle_ticks' else 0)
+                               for name in TICK_SETTINGS})
+
+    def seconds(self, rate_hz: float) -> float:
+        """The horizon in seconds at ``rate_hz``."""
+        return self.horizon / float(rate_hz)
 
     def replace(self, **changes) -> 'PlannerConfig':
         """A copy with ``changes``, checked; ValueError names the first bad one."""

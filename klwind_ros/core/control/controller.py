@@ -28,8 +28,6 @@ from .config import PlannerConfig
 from .executor import CommandLimiter, LatentExecutor
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
-#: H_ref may lie this far beyond the largest demonstrated hand distance, m.
-HAND_MARGIN_M = 0.05
 LEVEL_NAMES = ('hooked', 'single', 'double')
 
 
@@ -87,9 +85,12 @@ class Controller:
         self.limits: JointLimits = self.kin.arm_limits('right')
         self.geom: SceneGeometry = scene_from_dict(model.header['scene'])
         self.rate_hz = float(model.header['rate_hz'])
-        demonstrated = model.header.get('hand_distance_range_m', [0.0, np.inf])
-        # taut (at least the rest length) and at most a margin beyond what was demonstrated
-        self.hand_range_m = (self.geom.rest_length_m, float(demonstrated[1]) + HAND_MARGIN_M)
+        # what the policy can reach: its commands are convex combinations of the states'
+        # poses, so the hand distance stays between the states' least and largest (and a
+        # band shorter than its rest length is slack)
+        hands = np.asarray(model.state_hand_distance_m, dtype=float)
+        self.hand_range_m = (max(self.geom.rest_length_m, float(hands.min())),
+                             float(hands.max()))
         self.untrusted_ = 0
         self.config: PlannerConfig | None = None
         self.retarget(config)
@@ -104,9 +105,9 @@ class Controller:
         w_ref = target_gli(config, self.levels)
         lo, hi = self.hand_range_m
         if not lo <= config.H_ref <= hi:
-            raise ValueError(f"parameter H_ref: {config.H_ref} m is outside the band's "
-                             f'feasible range [{lo:.3f}, {hi:.3f}] m (rest length to '
-                             f'{HAND_MARGIN_M * 100:g} cm beyond the largest demonstrated)')
+            raise ValueError(f'parameter H_ref: {config.H_ref} m is outside the range the '
+                             f'model can reach, [{lo:.3f}, {hi:.3f}] m (the hand distances of '
+                             'its states)')
         return w_ref
 
     def retarget(self, config: PlannerConfig) -> None:
