@@ -1,8 +1,8 @@
 """Cost-weight sensitivity: the paper's grid in the core closed loop over weight_hand x
 weight_gli (issue 11, item 4).
 
-  .venv/bin/python bench/cost_weights.py [MODEL.npz] [--hand 1 5 50 500] [--gli 1 20 200 2000 20000]
-                                         [--workers 2] [--json out.json]
+  .venv/bin/python bench/cost_weights.py [MODEL.npz] [--hand 1 5 50 500]
+      [--gli 1 20 200 2000 20000] [--workers 2] [--json out.json]
 
 For every pair of weights, the six cases of the paper's grid (one and two windings x H_ref
 0.20, 0.35, 0.45 m) run closed loop in the core (the planner's controller, the mock's arm,

@@ -62,8 +62,8 @@ def main() -> int:
           f'{worst:.2f} ms | p99 <= 2 ms |')
     if len(intervals):
         iv = intervals * 1e3
-        print(f'| command interval at {rate:g} Hz over {args.seconds:g} s: mean / std / p1 / p99 / '
-              f'max | {iv.mean():.2f} / {iv.std():.2f} / {np.percentile(iv, 1):.2f} / '
+        print(f'| command interval at {rate:g} Hz over {args.seconds:g} s: mean / std / p1 / '
+              f'p99 / max | {iv.mean():.2f} / {iv.std():.2f} / {np.percentile(iv, 1):.2f} / '
               f'{np.percentile(iv, 99):.2f} / {iv.max():.2f} ms ({len(iv)} intervals) | - |')
     return 0
 

@@ -13,7 +13,6 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-
 #: The model rate the tick defaults are meant for, Hz (the trainer's default).
 DEFAULT_RATE_HZ = 100.0
 #: Settings counted in ticks at the model rate.
