@@ -25,7 +25,7 @@ import numpy as np
 from .core.band.levels import series_levels
 from .core.band.scene import load_scene
 from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-from .core.synthetic.teacher import Demonstration, generate_set
+from .core.synthetic.teacher import Demonstration, Style, generate_set
 from .data import bagio
 from .data.bagio import BAND_TOPIC
 from .data.cli import OneLineParser
@@ -80,7 +80,7 @@ def sha256(path: Path) -> str:
 
 def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Path | None = None,
              force: bool = False, domain_id: int | None = None, command: str = '',
-             rate_factor: float = RATE_FACTOR) -> dict:
+             rate_factor: float = RATE_FACTOR, style: Style = Style.SCRIPTED) -> dict:
     """Teach ``count`` demonstrations from ``seed`` (only ``indices`` if given), record them
     through mock_baxter and the recorder into ``out/demo_<k>/`` and write
     ``out/demos.json``; returns the manifest. Raises FileExistsError for an existing
@@ -108,10 +108,11 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
               f'{demo.hand_distance_m.max():.2f} m: {verdict}', flush=True)
 
     print(f'[1/2] teaching {count} demonstrations from seed {seed}')
-    demos = generate_set(count, geom, seed, progress=progress, indices=indices)
+    demos = generate_set(count, geom, seed, progress=progress, indices=indices, style=style)
     print(f'[2/2] recording them through mock_baxter -> recorder into {out}/')
     env = node_env(domain_id)
     manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK,
+                'style': Style(style).value,
                 'command': command, 'demos': []}
     with tempfile.TemporaryDirectory(prefix='klwind_demos_') as tmp:
         tmp = Path(tmp)
@@ -166,6 +167,10 @@ def main(argv=None) -> int:
                         help='replay the source bags this many times faster than recorded '
                         f'(default {RATE_FACTOR:g}: the same bytes as at 1; a recording that '
                         'lost a message is refused)')
+    parser.add_argument('--style', choices=[s.value for s in Style], default='scripted',
+                        help='the teacher: scripted (one start pose, steady stirring, the hand '
+                        'distances stratified over the range) or human (varied start, speed, '
+                        'pauses, drifting height, tremor; core/synthetic/human.py)')
     args = parser.parse_args(argv)
     if not 0.1 <= args.rate_factor <= 10:
         print(f'error: --rate-factor: {args.rate_factor} is outside [0.1, 10]', file=sys.stderr)
@@ -174,7 +179,7 @@ def main(argv=None) -> int:
         make_set(args.out, args.count, args.seed, args.only, args.scene, args.force,
                  args.domain_id,
                  'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv),
-                 args.rate_factor)
+                 args.rate_factor, Style(args.style))
     except (ValueError, FileExistsError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -27,6 +27,7 @@ no slack or contact-loss event in the winding world.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -196,6 +197,19 @@ def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(
     wrist0, _ = ik.forward(np.asarray(setup.right_base))
     wrist = wrist0 + dz[:, None] * np.array([0.0, 0.0, 1.0]) + _tremor(rng, t, 0.002, 3)
     u = _cone_direction(alpha, psi)
+    demo = execute(seed, t, wrist, u, geom, setup, kin, p)
+    p['duration_s'] = duration
+    return demo
+
+
+def execute(seed: int, t: np.ndarray, wrist: np.ndarray, u: np.ndarray, geom: SceneGeometry,
+            setup: TeacherSetup, kin: BaxterKinematics, p: dict) -> Demonstration:
+    """A demonstration from its task-space path: the IK of the wrist centre ``wrist`` (N, 3)
+    and rod direction ``u`` (N, 3) from the base pose, sample by sample, the joints
+    quantised, velocities by central differences, and the winding world's GLI, hand distance
+    and events along it. ``p`` (the parameters) gets the IK's worst error."""
+    n = len(t)
+    ik = ArmIK(kin, 'right', setup.right_base, position_frame='right_w1')
     q = np.asarray(setup.right_base, dtype=float)
     right = np.empty((n, 7))
     worst = 0.0
@@ -209,7 +223,6 @@ def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(
     velocity = np.round(velocity / QUANTUM_RAD) * QUANTUM_RAD
     left = np.round(left_arm_pose(kin, setup) / QUANTUM_RAD) * QUANTUM_RAD
     p['ik_worst_error'] = worst
-    p['duration_s'] = duration
 
     world = WindingWorld(geom)
     phi, gli, hand, events = np.empty(n), np.empty(n), np.empty(n), []
@@ -245,21 +258,38 @@ def check(demo: Demonstration, kin: BaxterKinematics, max_gli_step: float = 0.02
     return problems
 
 
+class Style(str, Enum):
+    """Who teaches: the scripted teacher of this module, or the second demonstrator of
+    :mod:`.human` (varied start, speed, pauses, drifting height, tremor)."""
+
+    SCRIPTED = 'scripted'
+    HUMAN = 'human'
+
+
+def _generator(style: Style):
+    if Style(style) is Style.HUMAN:
+        from .human import generate as human
+        return human
+    return generate
+
+
 def _teach(args):
     """One demonstration and its check (for a worker process)."""
-    seed, geom, setup, part = args
+    seed, geom, setup, part, style = args
     kin = BaxterKinematics()
-    demo = generate(seed, geom, setup, kin, part)
+    demo = _generator(style)(seed, geom, setup, kin, part)
     return demo, check(demo, kin)
 
 
 def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
                  setup: TeacherSetup = TeacherSetup(), max_tries: int = 100,
-                 progress=None, indices=None, workers: int | None = None
-                 ) -> list[Demonstration]:
+                 progress=None, indices=None, workers: int | None = None,
+                 style: Style = Style.SCRIPTED) -> list[Demonstration]:
     """``count`` demonstrations that pass :func:`check`, from seeds base_seed, base_seed + 1,
-    ... The j-th winds at a hand distance in the middle half of the j-th of ``count`` equal
-    parts of HAND_RANGE_M, so the set covers the range evenly.
+    ... With the scripted style the j-th winds at a hand distance in the middle half of the
+    j-th of ``count`` equal parts of HAND_RANGE_M, so the set covers the range evenly; with
+    the human style every member draws its hand distance from all of HAND_RANGE_M (a set
+    nobody laid out).
     A teacher redoes a demonstration that fails; here the next seed is drawn for the same
     part (the seeds used are in each demonstration's ``seed``), so the set is deterministic.
     ``indices`` (default: all) makes only those members of the set, the first from
@@ -278,13 +308,17 @@ def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
         raise ValueError(f'indices {todo} are not all in [0, {count})')
 
     def part(j):
+        if Style(style) is Style.HUMAN:
+            return tuple(float(h) for h in HAND_RANGE_M)
         return (float(edges[j] + width / 4), float(edges[j + 1] - width / 4))
+    make = _generator(style)
     workers = min(os.cpu_count() or 1, 4) if workers is None else max(int(workers), 1)
     taught = {}
     if workers > 1 and len(todo) > 1:
         guesses = [(base_seed + k, j) for k, j in enumerate(todo)]
         with ProcessPoolExecutor(workers) as pool:
-            results = pool.map(_teach, [(seed, geom, setup, part(j)) for seed, j in guesses])
+            results = pool.map(_teach, [(seed, geom, setup, part(j), style)
+                                        for seed, j in guesses])
             taught = dict(zip(guesses, results))
     kin = None
     demos, seed = [], base_seed
@@ -297,7 +331,7 @@ def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
             demo, problems = taught.pop((seed, j))
         else:
             kin = kin or BaxterKinematics()
-            demo = generate(seed, geom, setup, kin, part(j))
+            demo = make(seed, geom, setup, kin, part(j))
             problems = check(demo, kin)
         if progress is not None:
             progress(demo, problems)

@@ -1,0 +1,121 @@
+"""H_ref sweep: the final hand distance against H_ref, every 0.01 m over the range the model
+can reach, for the KL policy and the replay baselines (issue 11).
+
+  .venv/bin/python bench/href_sweep.py [MODEL.npz] [--step 0.01] [--workers 2]
+      [--png href_sweep.png] [--json out.json]
+
+Core closed loop (the planner's controller, the mock's arm, the kinematic winding world, 13 s
+from the demonstrations' start) for one and two windings at each H_ref. Per controller and
+winding count: how many H_ref end with the intended count, and the hand-distance RMSE (the
+issue's target: <= 1.5 cm at every H_ref in range). The figure plots the median hand
+distance of the last 3 s against H_ref, with the diagonal.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+
+KINDS = ('kl', 'replay', 'replay-closed-loop')
+_STATE = {}
+
+
+def _setup(path: str | None):
+    if 'model' not in _STATE:
+        from klwind_ros.core.band.scene import scene_from_dict
+        from klwind_ros.data import model_file
+        from klwind_ros.data.default_model import default_model, shipped_bags
+        from klwind_ros.data.training_data import demo_tracks
+        model = (model_file.load(path) if path else default_model(log=lambda line: None)[0])
+        _STATE['model'] = model
+        _STATE['demos'] = demo_tracks(shipped_bags(), float(model.header['rate_hz']),
+                                      scene_from_dict(model.header['scene']))
+    return _STATE['model'], _STATE['demos']
+
+
+def run_one(args) -> dict:
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.core.simulation import run_model
+    path, kind, windings, hand_ref = args
+    model, demos = _setup(path)
+    config = PlannerConfig(windings=windings, H_ref=hand_ref).scaled_to(
+        float(model.header['rate_hz']))
+    run, _ = run_model(model, config, controller=kind, demos=demos)
+    hand = np.asarray(run.hand_m)
+    tail = hand[-int(3.0 * float(model.header['rate_hz'])):]
+    return {'controller': kind, 'windings': windings, 'H_ref_m': hand_ref,
+            'reached': int(run.windings(model.levels)), 'hand_rmse_m': float(run.hand_rmse_m(
+                hand_ref)), 'final_hand_m': float(np.median(tail))}
+
+
+def plot(results: list[dict], path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    for ax, windings in zip(axes, (1, 2)):
+        for kind, marker in zip(KINDS, 'os^'):
+            rows = [r for r in results if r['controller'] == kind and r['windings'] == windings]
+            ax.plot([r['H_ref_m'] for r in rows], [r['final_hand_m'] for r in rows],
+                    marker=marker, ms=4, lw=1, label=kind)
+        refs = [r['H_ref_m'] for r in results]
+        ax.plot([min(refs), max(refs)], [min(refs), max(refs)], 'k--', lw=0.8, label='H = H_ref')
+        ax.set_title(f'{windings} winding{"s" if windings > 1 else ""}')
+        ax.set_xlabel('H_ref (m)')
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel('hand distance, median of the last 3 s (m)')
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('model', nargs='?', help='model file (default: the default model)')
+    parser.add_argument('--step', type=float, default=0.01, help='H_ref step, m')
+    parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--png', type=Path, default=Path('href_sweep.png'))
+    parser.add_argument('--json', type=Path)
+    args = parser.parse_args()
+    model, _ = _setup(args.model)
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.core.control.controller import Controller
+    lo, hi = Controller(model, PlannerConfig(windings=2)).hand_range_m
+    refs = np.round(np.arange(np.ceil(lo / args.step) * args.step, hi + 1e-9, args.step), 3)
+    jobs = [(args.model, kind, w, float(h)) for kind in KINDS for w in (1, 2) for h in refs]
+    print(f'H_ref {refs[0]:.2f} to {refs[-1]:.2f} m (the model reaches [{lo:.3f}, {hi:.3f}] m), '
+          f'{len(jobs)} runs', flush=True)
+    t0 = time.monotonic()
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = list(pool.map(run_one, jobs))
+    print(f'{time.monotonic() - t0:.0f} s\n')
+    print('| controller | windings | H_ref with the intended count | RMSE <= 1.5 cm | RMSE '
+          'median / worst (cm) | worst H_ref |')
+    print('|---|---|---|---|---|---|')
+    for kind in KINDS:
+        for w in (1, 2):
+            rows = [r for r in results if r['controller'] == kind and r['windings'] == w]
+            rmse = np.array([r['hand_rmse_m'] for r in rows]) * 100
+            worst = rows[int(np.argmax(rmse))]
+            print(f'| {kind} | {w} | {sum(r["reached"] == w for r in rows)} of {len(rows)} | '
+                  f'{int(np.sum(rmse <= 1.5))} of {len(rows)} | {np.median(rmse):.1f} / '
+                  f'{rmse.max():.1f} | {worst["H_ref_m"]:.2f} m (ends at '
+                  f'{worst["final_hand_m"]:.3f}) |')
+    plot(results, args.png)
+    print(f'\nfigure: {args.png}')
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
