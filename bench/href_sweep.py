@@ -85,13 +85,15 @@ def main() -> int:
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--png', type=Path, default=Path('href_sweep.png'))
     parser.add_argument('--json', type=Path)
+    parser.add_argument('--controllers', nargs='+', default=list(KINDS), choices=KINDS)
     args = parser.parse_args()
     model, _ = _setup(args.model)
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.control.controller import Controller
     lo, hi = Controller(model, PlannerConfig(windings=2)).hand_range_m
     refs = np.round(np.arange(np.ceil(lo / args.step) * args.step, hi + 1e-9, args.step), 3)
-    jobs = [(args.model, kind, w, float(h)) for kind in KINDS for w in (1, 2) for h in refs]
+    kinds = [k for k in KINDS if k in args.controllers]
+    jobs = [(args.model, kind, w, float(h)) for kind in kinds for w in (1, 2) for h in refs]
     print(f'H_ref {refs[0]:.2f} to {refs[-1]:.2f} m (the model reaches [{lo:.3f}, {hi:.3f}] m), '
           f'{len(jobs)} runs', flush=True)
     t0 = time.monotonic()
@@ -101,7 +103,7 @@ def main() -> int:
     print('| controller | windings | H_ref with the intended count | RMSE <= 1.5 cm | RMSE '
           'median / worst (cm) | worst H_ref |')
     print('|---|---|---|---|---|---|')
-    for kind in KINDS:
+    for kind in kinds:
         for w in (1, 2):
             rows = [r for r in results if r['controller'] == kind and r['windings'] == w]
             rmse = np.array([r['hand_rmse_m'] for r in rows]) * 100

@@ -100,9 +100,10 @@ class Job:
     """The main job's state: where it writes, the ROS domain of its nodes, the scene."""
 
     def __init__(self, out: Path, domain_id, seconds: float, states: int,
-                 world: str = 'kinematic', rate_hz: float = TrainerConfig.rate_hz) -> None:
+                 world: str = 'kinematic', rate_hz: float = TrainerConfig.rate_hz,
+                 interpolate: int = 0) -> None:
         self.out, self.seconds, self.states, self.world = out, seconds, states, world
-        self.rate_hz = rate_hz
+        self.rate_hz, self.interpolate = rate_hz, interpolate
         self.env = node_env(domain_id, out / 'ros_log')
         self.geom = load_scene(config_path('scene.yaml'))
         self.kin = BaxterKinematics()
@@ -113,7 +114,8 @@ class Job:
         self.watcher: Watcher | None = None
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
-        model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz),
+        model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz,
+                                          interpolate=self.interpolate),
                       log=lambda line: print(line, flush=True))
         model_file.save(model, path)
         print(f'      model: {path} ({model.n_states} states, GLI levels '
@@ -242,6 +244,9 @@ def main(argv=None) -> int:
                         help='model rate, Hz (100; the paper recorded at 1000: the planner then '
                         'ticks at 1 kHz, and its horizon, settle and lookahead ticks are scaled '
                         'to keep their durations, 10 s, 1.5 s, 0.15 s)')
+    parser.add_argument('--interpolate', type=int, default=0, metavar='N',
+                        help='train with N blends of each pair of neighbouring demonstrations '
+                        '(the trainer\'s --interpolate; 0: none)')
     parser.add_argument('--domain-id', type=int, help='ROS domain for the nodes '
                         '(default: a private one)')
     args = parser.parse_args(argv)
@@ -263,7 +268,8 @@ def main(argv=None) -> int:
             print(f'error: {demo}: not a bag', file=sys.stderr)
             return 2
     out.mkdir(parents=True, exist_ok=True)
-    job = Job(out, args.domain_id, args.seconds, args.states, args.world, args.rate_hz)
+    job = Job(out, args.domain_id, args.seconds, args.states, args.world, args.rate_hz,
+              args.interpolate)
     t0 = time.monotonic()
     stages = 4 + bool(args.robustness) + bool(args.baselines)
     if args.robustness:

@@ -93,6 +93,10 @@ def main(argv=None) -> int:
     parser.add_argument('--min-std-velocity', type=float, default=0.1,
                         help='least standard deviation of a state\'s joint velocities, rad/s')
     parser.add_argument('--scene', type=Path, help='scene YAML (default config/scene.yaml)')
+    parser.add_argument('--interpolate', type=int, default=0, metavar='N',
+                        help='add N blends of each pair of demonstrations neighbouring in hand '
+                        'distance, each checked in the winding world (0: none; 2 puts states '
+                        'between the branches: docs/results.md, the H_ref sweep)')
     parser.add_argument('--force', action='store_true', help='replace an existing model file')
     parser.add_argument('--inspect', type=Path, metavar='MODEL', help='summarise a model')
     parser.add_argument('--plot', type=Path, help='with --inspect: write a PNG of the states')
@@ -113,7 +117,8 @@ def main(argv=None) -> int:
                                iterations=args.iterations, tol=args.tol,
                                covariance=args.covariance, seed=args.seed,
                                min_std_position=args.min_std_position,
-                               min_std_velocity=args.min_std_velocity, scene=args.scene)
+                               min_std_velocity=args.min_std_velocity, scene=args.scene,
+                               interpolate=args.interpolate)
         print(f'[1/4] reading {len(args.bags)} bags', flush=True)
         model = train(args.bags, config, log=lambda line: print(line, flush=True))
         model_file.save(model, args.output, force=args.force)

@@ -203,3 +203,13 @@ def test_a_torn_bag_says_recover_and_unpaired_polygons_are_counted(tmp_path):
                 out.write_raw(m.topic, m.log_time_ns, m.raw)
     demo = load_demo(bag, 100.0, geom)            # one joint state lost, its polygon left out
     assert demo.unpaired_polygons == 1 and demo.gli is not None
+
+
+@pytest.mark.parametrize('value', ['-1', '10'])
+def test_interpolate_out_of_range_is_one_line(tmp_path, value):
+    out = tmp_path / 'm.npz'
+    result = run_trainer(DEMOS[0], '-o', out, '--states', 20, '--interpolate', value)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert lines[0].startswith('error: --interpolate must be an integer in 0..9'), lines[0]
+    assert not out.exists()

@@ -44,6 +44,9 @@ class TrainerConfig:
         hold still to the last bit; without floors a servo's first correction looks
         impossible to the filter).
     scene : scene YAML (None: config/scene.yaml).
+    interpolate : blends per pair of neighbouring demonstrations added to the data
+        (:mod:`klwind_ros.data.interpolation`; 0: none): states between the branches, so
+        the planner can end between the demonstrated hand distances.
     """
 
     states: int = 2000
@@ -55,6 +58,7 @@ class TrainerConfig:
     min_std_position: float = 0.005
     min_std_velocity: float = 0.1
     scene: Path | None = None
+    interpolate: int = 0
 
     def __post_init__(self) -> None:
         def finite_positive(name):
@@ -64,6 +68,8 @@ class TrainerConfig:
                                  f'got {value}')
         if self.states < 2 or self.iterations < 1:
             raise ValueError('--states must be >= 2 and --iterations >= 1')
+        if not isinstance(self.interpolate, int) or not 0 <= self.interpolate <= 9:
+            raise ValueError(f'--interpolate must be an integer in 0..9, got {self.interpolate}')
         for name in ('rate_hz', 'min_std_position', 'min_std_velocity'):
             finite_positive(name)
         if not math.isfinite(self.tol):
@@ -136,6 +142,27 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_fil
             f'{demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}'
             + (f'; {demo.unpaired_polygons} band polygons without a joint state left out'
                if demo.unpaired_polygons else ''))
+    levels = winding_levels(demos)             # measured on the recorded ones only
+    if config.interpolate:
+        from .config import load_poses
+        from .interpolation import interpolate
+        blends = interpolate(demos, config.interpolate, levels, geom, kin,
+                             np.asarray(load_poses()['left_hold'], dtype=float))
+        for b in blends:
+            log(f'  {b.name}: winds at {b.end_hand_m:.3f} m, GLI {b.end_gli:.2f}, '
+                f'{b.events} events: ' + ('kept' if b.demo is not None else 'dropped'))
+        kept = [b.demo for b in blends if b.demo is not None]
+        log(f'  {len(kept)} of {len(blends)} interpolated demonstrations kept')
+        demos = demos + kept
+    return train_demos(demos, config, geom, kin, log, t0, levels)
+
+
+def train_demos(demos: list, config: TrainerConfig, geom, kin: BaxterKinematics, log=print,
+                t0: float | None = None, levels: dict | None = None
+                ) -> model_file.TrainedModel:
+    """:func:`train` on demonstrations already read (:class:`Demo`, each with its GLI);
+    ``levels``: the winding levels (default: measured on ``demos``)."""
+    t0 = time.monotonic() if t0 is None else t0
     X = np.vstack([d.observations for d in demos])
     lengths = [len(d.t_s) for d in demos]
     gli = np.concatenate([d.gli for d in demos])
@@ -163,7 +190,7 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_fil
     if pruned:
         hmm = prune(hmm, keep)
     occupancy, state_gli, state_hand = state_features(hmm, X, lengths, gli, hand)
-    levels = winding_levels(demos)
+    levels = winding_levels(demos) if levels is None else levels
     limits = kin.arm_limits('right')
     header = {
         'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
@@ -171,7 +198,8 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_fil
                        'iterations': config.iterations, 'tol': config.tol, 'seed': config.seed,
                        'covariance_type': config.covariance,
                        'min_std_position_rad': config.min_std_position,
-                       'min_std_velocity_rad_s': config.min_std_velocity},
+                       'min_std_velocity_rad_s': config.min_std_velocity,
+                       'interpolate': config.interpolate},
         'versions': _versions(),
         'data': [{'bag': str(d.path), 'sha256': d.sha256, 'samples': len(d.t_s)}
                  for d in demos],
