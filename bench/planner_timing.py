@@ -38,6 +38,8 @@ def main() -> int:
     rate = float(model.header['rate_hz'])
     # the planner's defaults, their tick settings kept in seconds at the model's rate
     config = PlannerConfig(windings=2, H_ref=0.35).scaled_to(rate)
+    if rate > 100.0:            # as the main job runs a faster model: controlled at 100 Hz
+        config = config.replace(control_rate_hz=100.0)
     controller = Controller(model, config)
     solve_s = min(_timed(lambda: controller.retarget(config)) for _ in range(3))
 
@@ -51,7 +53,8 @@ def main() -> int:
     ticks = np.array(ticks[1:]) * 1e3
     p50, p99, worst = np.percentile(ticks, 50), np.percentile(ticks, 99), ticks.max()
 
-    ticks_params = {n: getattr(config, n) for n in ('horizon', 'settle_ticks', 'lookahead')}
+    ticks_params = {n: getattr(config, n) for n in ('horizon', 'settle_ticks', 'lookahead',
+                                                     'control_rate_hz')}
     intervals = _jitter(args.model, args.seconds, ticks_params)
     print(f'planner timing, K = {k}, {nnz} transitions, {rate:g} Hz, T = {config.horizon}, '
           f'settle {config.settle_ticks}, lookahead {config.lookahead}, {os.cpu_count()} cores')
@@ -62,9 +65,10 @@ def main() -> int:
           f'{worst:.2f} ms | p99 <= 2 ms |')
     if len(intervals):
         iv = intervals * 1e3
-        print(f'| command interval at {rate:g} Hz over {args.seconds:g} s: mean / std / p1 / '
-              f'p99 / max | {iv.mean():.2f} / {iv.std():.2f} / {np.percentile(iv, 1):.2f} / '
-              f'{np.percentile(iv, 99):.2f} / {iv.max():.2f} ms ({len(iv)} intervals) | - |')
+        print(f'| command interval at {controller.tick_hz:g} Hz over {args.seconds:g} s: mean / '
+              f'std / p1 / p99 / max | {iv.mean():.2f} / {iv.std():.2f} / '
+              f'{np.percentile(iv, 1):.2f} / {np.percentile(iv, 99):.2f} / {iv.max():.2f} ms '
+              f'({len(iv)} intervals) | - |')
     return 0
 
 

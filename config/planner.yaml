@@ -1,7 +1,8 @@
 # Parameters of the planner (ros2 run klwind_ros planner --ros-args --params-file ...).
 # The settings (all but the first and the last five) are klwind_ros.core.control.config's
-# PlannerConfig: its defaults, checked by test/test_controller.py. All of them can be changed
-# at run time (the policy is solved again); model, the interface and the topics cannot.
+# PlannerConfig: its defaults, checked by test/test_controller.py. All of them but
+# control_rate_hz can be changed at run time (the policy is solved again); control_rate_hz,
+# model, the interface and the topics cannot.
 # docs/results.md has the figures these defaults give on the mock Baxter.
 planner:
   ros__parameters:
@@ -18,6 +19,7 @@ planner:
     gli_sigma: 0.1                   # trust in the measured GLI (std of its likelihood)
     observe_velocities: false        # filter with joint positions only (see core.control.executor)
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
+    control_rate_hz: 0.0             # Hz, control ticks (0: the model rate; 100 for a 1 kHz model)
     stale_timeout_s: 0.2             # s, no command while joint states are older
     command_interface: joint_state   # joint_state | baxter | float64_array | trajectory
     command_topic: ''                # default per interface

@@ -109,8 +109,11 @@ class Job:
         self.kin = BaxterKinematics()
         # the planner's tick settings kept in seconds at the model rate
         self.config = PlannerConfig().scaled_to(rate_hz)
+        # a faster model is controlled at 100 Hz: the planner node cannot tick at 1 kHz
+        # (docs/performance.md), and each tick advances the policy by the model ticks elapsed
         self.ticks = ({} if rate_hz == DEFAULT_RATE_HZ else
-                      {name: getattr(self.config, name) for name in TICK_SETTINGS})
+                      {**{name: getattr(self.config, name) for name in TICK_SETTINGS},
+                       'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
         self.watcher: Watcher | None = None
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
@@ -242,8 +245,9 @@ def main(argv=None) -> int:
                         'the model is still trained on the shipped, kinematic demonstrations)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
                         help='model rate, Hz (100; the paper recorded at 1000: the planner then '
-                        'ticks at 1 kHz, and its horizon, settle and lookahead ticks are scaled '
-                        'to keep their durations, 10 s, 1.5 s, 0.15 s)')
+                        'controls at 100 Hz, 10 model ticks a control tick, and its horizon, '
+                        'settle and lookahead ticks are scaled to keep their durations, 10 s, '
+                        '1.5 s, 0.15 s)')
     parser.add_argument('--interpolate', type=int, default=0, metavar='N',
                         help='train with N blends of each pair of neighbouring demonstrations '
                         '(the trainer\'s --interpolate; 0: none)')

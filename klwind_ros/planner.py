@@ -43,6 +43,8 @@ from .ros.nodeutil import ConfigError, declare, declare_spec, run
 MARKER_RATE_HZ = 10.0
 #: A horizon shorter than this is warned about (the demonstrations wind in about 10 s), s.
 SHORT_HORIZON_S = 5.0
+#: Settings fixed at start (read-only parameters).
+FIXED_SETTINGS = ('control_rate_hz',)
 SENSOR_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -54,7 +56,9 @@ class Planner(Node):
         path = declare(self, 'model', '', 'Model file written by the trainer (.npz); empty: '
                        'the default model, trained once from the shipped demonstrations.')
         model, path = self._load_model(path)
-        values = {s.name: declare_spec(self, s, read_only=False) for s in parameter_specs()}
+        # the control rate sets the timer: fixed for the node's life
+        values = {s.name: declare_spec(self, s, read_only=s.name in FIXED_SETTINGS)
+                  for s in parameter_specs()}
         try:
             self.controller = Controller(model, PlannerConfig(**values))
         except ValueError as exc:
@@ -66,7 +70,7 @@ class Planner(Node):
                               'Joint states of the robot.')
         band_topic = declare(self, 'band_topic', topics.BAND,
                              'Measured band polygon (geometry_msgs/PolygonStamped).')
-        self.commands = CommandPublisher(self, interface, topic, self.controller.rate_hz)
+        self.commands = CommandPublisher(self, interface, topic, self.controller.tick_hz)
         self.merger = JointStateMerger()
         self._last_state = None          # monotonic time of the last trusted right-arm state
         self._band = None
@@ -81,18 +85,18 @@ class Planner(Node):
         self._pub_gli_source = self.create_publisher(String, topics.PLANNER_GLI_SOURCE, 10)
         self._pub_hand = self.create_publisher(Float64, topics.PLANNER_HAND_DISTANCE, 10)
         self._pub_markers = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, 10)
-        self._marker_every = max(int(round(self.controller.rate_hz / MARKER_RATE_HZ)), 1)
+        self._marker_every = max(int(round(self.controller.tick_hz / MARKER_RATE_HZ)), 1)
         self._ticks = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.create_timer(1.0 / self.controller.rate_hz, self._on_control_tick)
+        self.create_timer(1.0 / self.controller.tick_hz, self._on_control_tick)
         c = self.controller
         levels = c.levels
         self.get_logger().info(
             f'model {path}: {model.n_states} states, levels {levels["single"]:.2f} / '
             f'{levels["double"]:.2f}; w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
             f'T {c.config.horizon} ticks ({c.config.seconds(c.rate_hz):g} s) at {c.rate_hz:g} '
-            f'Hz, {interface} on '
+            f'Hz, control at {c.tick_hz:g} Hz, {interface} on '
             f'{self.commands.topic}')
         self._log_solved()
 

@@ -10,7 +10,7 @@ from klwind_ros.core.band.world import make_world
 from klwind_ros.core.control.config import PlannerConfig, parameter_specs
 from klwind_ros.core.control.controller import Controller
 from klwind_ros.core.robot.arm import SimulatedArm
-from klwind_ros.core.simulation import simulate
+from klwind_ros.core.simulation import run_model, simulate
 from klwind_ros.data import model_file
 from klwind_ros.data.config import load_poses
 
@@ -200,3 +200,18 @@ def test_h_ref_beyond_what_the_model_can_reach_is_refused(paper_model):
     assert controller.config.H_ref == 0.35                 # a refused change changes nothing
     for good in (0.20, 0.45, 0.49):
         controller.check(controller.config.replace(H_ref=good))
+
+
+def test_a_slower_control_rate_advances_the_policy_by_the_model_ticks_elapsed(paper_model):
+    """At 50 Hz on the 100 Hz model each control tick advances the policy two model ticks
+    (and the filter predicts two steps): the run has half the ticks and still winds twice
+    within the targets; a rate that does not divide the model rate is refused by name."""
+    model = model_file.load(paper_model)
+    config = PlannerConfig(windings=2, H_ref=0.35, control_rate_hz=50.0)
+    run, ctrl = run_model(model, config)
+    assert ctrl.tick_hz == 50.0 and len(run.t_s) == 650
+    assert ctrl.t == config.horizon                       # the 10 s horizon in 500 ticks
+    assert run.windings(model.levels) == 2 and run.hand_rmse_m(0.35) < 0.03
+    assert abs(run.gli[-1] - ctrl.w_ref_) < 0.15
+    with pytest.raises(ValueError, match='parameter control_rate_hz: 30 Hz does not divide'):
+        ctrl.retarget(config.replace(control_rate_hz=30.0))

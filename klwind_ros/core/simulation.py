@@ -62,7 +62,7 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
     each command."""
     kin = controller.kin
     left = np.asarray(left, dtype=float)
-    rate = controller.rate_hz
+    rate = controller.tick_hz
     substeps = max(int(round(1.0 / (rate * ARM_STEP_S))), 1)
     dt = 1.0 / (rate * substeps)
     ticks = int(round(seconds * rate))

@@ -87,6 +87,10 @@ class ReplayController(Controller):
     def t(self) -> int:
         return self._t
 
+    @property
+    def tick_hz(self) -> float:
+        return self.rate_hz
+
     def tick(self, q, qdot=None, gli=None):
         joints = self.trusted_joints(q, qdot)
         if joints is None:

@@ -48,6 +48,10 @@ class PlannerConfig:
                                         'too (default: positions only).')
     velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '
                                      'use.', 1e-3, 1.0)
+    control_rate_hz: float = _setting(0.0, 'Control ticks per second (0: the model rate). The '
+                                      'model rate must be a whole multiple: each tick then '
+                                      'advances the policy by that many model ticks.',
+                                      0.0, 10000.0)
     stale_timeout_s: float = _setting(0.2, 'No command while joint states are older than '
                                       'this, s.', 1e-3, 10.0)
 

@@ -103,12 +103,29 @@ class Controller:
         """The target GLI of ``config`` for this model; ValueError naming the parameter if
         the targets do not fit the model."""
         w_ref = target_gli(config, self.levels)
+        self.step_ticks_for(config)
         lo, hi = self.hand_range_m
         if not lo <= config.H_ref <= hi:
             raise ValueError(f'parameter H_ref: {config.H_ref} m is outside the range the '
                              f'model can reach, [{lo:.3f}, {hi:.3f}] m (the hand distances of '
                              'its states)')
         return w_ref
+
+    def step_ticks_for(self, config: PlannerConfig) -> int:
+        """Model ticks per control tick for ``config``; ValueError naming control_rate_hz if
+        the model rate is not a whole multiple of it."""
+        if not config.control_rate_hz:
+            return 1
+        steps = self.rate_hz / config.control_rate_hz
+        if steps < 1 or abs(steps - round(steps)) > 1e-9:
+            raise ValueError(f'parameter control_rate_hz: {config.control_rate_hz:g} Hz does '
+                             f'not divide the model rate {self.rate_hz:g} Hz')
+        return int(round(steps))
+
+    @property
+    def tick_hz(self) -> float:
+        """Control ticks per second (the model rate unless control_rate_hz says less)."""
+        return self.rate_hz / self.executor.step_ticks
 
     def retarget(self, config: PlannerConfig) -> None:
         """Check ``config``, solve its control problem and start again from the measured pose
@@ -123,8 +140,8 @@ class Controller:
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,
             self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
-            config.observe_velocities)
-        self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.rate_hz)
+            config.observe_velocities, self.step_ticks_for(config))
+        self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
 
     # measurements -------------------------------------------------------------------------

@@ -83,17 +83,19 @@ class LatentExecutor:
     state_gli : (K,) expected GLI per state, for the GLI feedback (None: no GLI feedback).
     gli_sigma : standard deviation of the measured GLI around a state's GLI.
     observe_velocities : filter with the joint velocities too (default: positions only).
+    step_ticks : model ticks per control tick (1: the controller ticks at the model rate).
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
                  state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
-                 observe_velocities: bool = False) -> None:
+                 observe_velocities: bool = False, step_ticks: int = 1) -> None:
         self.hmm = hmm
         self.policy = policy
         self.lookahead = max(int(lookahead), 1)
         self.state_gli = None if state_gli is None else np.asarray(state_gli, dtype=float)
         self.gli_sigma = gli_sigma
         self.observe_velocities = bool(observe_velocities)
+        self.step_ticks = max(int(step_ticks), 1)
         self._position_model = None
         if not self.observe_velocities and hmm.covariance_type == 'diag':
             # the positions' marginal, precomputed: the filter runs every tick
@@ -138,21 +140,22 @@ class LatentExecutor:
         return self.belief
 
     def _push(self, belief: np.ndarray, steps: int) -> np.ndarray:
-        """b u_t^steps under the last command's policy step; keeps u_t^T b for the filter."""
+        """b u_t^steps under the last command's policy step; keeps b u_t^step_ticks, the
+        prediction for the next update (one control tick on)."""
         p = self.policy.transmat
         self._prior, ahead = np.empty(len(belief)), np.empty(len(belief))
         kernels.lookahead(p.indptr, p.indices, p.data, self.policy.log_p, self._v_next,
-                          belief, steps, self._prior, ahead)
+                          belief, steps, self.step_ticks, self._prior, ahead)
         self._prior_of = belief
         return ahead
 
     def command(self) -> np.ndarray:
         """Expected right-arm positions ``lookahead`` ticks ahead under the policy (7,), and
-        advance the time index."""
+        advance the time index by ``step_ticks`` (the model ticks of one control tick)."""
         t = min(max(self.t, 0), self.policy.horizon - 1)
         self._v_next = self.policy.value[t + 1]
         ahead = self._push(self.belief, self.lookahead)
-        self.t = min(self.t + 1, self.policy.horizon)
+        self.t = min(self.t + self.step_ticks, self.policy.horizon)
         return ahead @ self.hmm.means_[:, :7]
 
     def expected(self, feature: np.ndarray) -> float:

@@ -102,10 +102,11 @@ def policy_row(indptr, indices, data, log_p, v_next, i, out):
 
 
 @njit(cache=True, nogil=True)
-def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior, ahead):
-    """Push the belief (K,) ``steps`` times through the policy u_t (from v_t+1): the first
-    push into ``prior`` (the next tick's filter prediction, u_t^T b), the last into
-    ``ahead`` (b u_t^steps). Only the rows of states with mass are built, and only once."""
+def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior_steps, prior, ahead):
+    """Push the belief (K,) through the policy u_t (from v_t+1): after ``prior_steps`` pushes
+    into ``prior`` (the next tick's filter prediction, b u_t^prior_steps: one model step per
+    control tick, or more when the planner ticks slower than the model), after ``steps``
+    into ``ahead``. Only the rows of states with mass are built, and only once."""
     k = len(belief)
     u = np.empty(len(data))
     built = np.zeros(k, dtype=np.bool_)
@@ -120,7 +121,7 @@ def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior, ahead)
             cur[i] = belief[i]
             support[n_s] = i
             n_s += 1
-    for step in range(steps):
+    for step in range(max(steps, prior_steps)):
         n_new = 0
         for q in range(n_s):
             i = support[q]
@@ -144,11 +145,12 @@ def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior, ahead)
             seen[j] = False
             support[q] = j
         n_s = n_new
-        if step == 0:
+        if step == prior_steps - 1:
             for j in range(k):
                 prior[j] = cur[j]
-    for j in range(k):
-        ahead[j] = cur[j]
+        if step == steps - 1:
+            for j in range(k):
+                ahead[j] = cur[j]
 
 
 def warm_up() -> None:
@@ -158,4 +160,5 @@ def warm_up() -> None:
     data, log_p, cost = np.ones(1), np.zeros(1), np.zeros(1)
     value = np.empty((2, 1))
     backward(indptr, indices, data, log_p, cost, cost, 1, 0, value)
-    lookahead(indptr, indices, data, log_p, value[1], np.ones(1), 1, np.empty(1), np.empty(1))
+    lookahead(indptr, indices, data, log_p, value[1], np.ones(1), 1, 1, np.empty(1),
+              np.empty(1))
