@@ -73,14 +73,11 @@ def starts(bags) -> list[list[float]]:
 def winding_distances(bags) -> list[float]:
     """Each demonstration's hand distance at its end (median of the last 3 s), m."""
     from klwind_ros.core.band.scene import load_scene
-    from klwind_ros.data.band_series import read_band_series
     from klwind_ros.data.config import config_path
+    from klwind_ros.data.interpolation import end_hand_distance
+    from klwind_ros.data.training_data import load_demo
     geom = load_scene(config_path('scene.yaml'))
-    out = []
-    for b in bags:
-        s = read_band_series(b, geom)
-        out.append(float(np.median(s.hand_distance_m[s.t_s > s.t_s[-1] - 3.0])))
-    return out
+    return [end_hand_distance(load_demo(b, 100.0, geom)) for b in bags]
 
 
 def main() -> int:

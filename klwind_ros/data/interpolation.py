@@ -18,14 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from ..core.band.scene import SceneGeometry
-from ..core.band.winding import WindingWorld
 from ..core.robot.kinematics import BaxterKinematics
+from ..core.synthetic.teacher import wind
 from .training_data import Demo
 
 #: GLI margin that marks a turn leaving one level and reaching the next.
 LEVEL_MARGIN = 0.05
 #: A blend must end within this of the double-winding level.
 END_TOLERANCE = 0.1
+#: Where a demonstration wound: its hand distance over this last stretch, s.
+END_WINDOW_S = 3.0
 
 
 @dataclass
@@ -55,7 +57,7 @@ def landmarks(demo: Demo, levels: dict) -> np.ndarray:
     return np.maximum.accumulate(np.asarray(marks))
 
 
-def end_hand_distance(demo: Demo, seconds: float = 3.0) -> float:
+def end_hand_distance(demo: Demo, seconds: float = END_WINDOW_S) -> float:
     """Median hand distance of the last ``seconds``, m: where the demonstration wound."""
     return float(np.median(demo.hand_distance_m[demo.t_s > demo.t_s[-1] - seconds]))
 
@@ -75,17 +77,12 @@ def interpolate(demos: list[Demo], per_pair: int, levels: dict, geom: SceneGeome
         for k in range(1, per_pair + 1):
             f = k / (per_pair + 1)
             q = (1 - f) * da.position + f * qb
-            world = WindingWorld(geom)
-            gli, hand, events = np.empty(len(q)), np.empty(len(q)), 0
-            for i in range(len(q)):
-                right_pose, left_pose = kin.gripper_poses(q[i], left)
-                state = world.update(right_pose, left_pose)
-                gli[i], hand[i], events = state.gli, state.hand_distance_m, events + len(
-                    state.events)
+            _, gli, hand, events = wind(q, left, geom, kin)
+            events = len(events)
             name = f'interpolated:{Path(da.path).name}+{Path(db.path).name}@{f:.2f}'
             ok = events == 0 and abs(gli[-1] - levels['double']) <= END_TOLERANCE
             demo = (Demo(Path(name), '', da.t_s, q, np.gradient(q, da.t_s, axis=0), hand, gli,
                          'differences') if ok else None)
-            end = float(np.median(hand[da.t_s > da.t_s[-1] - 3.0]))
+            end = float(np.median(hand[da.t_s > da.t_s[-1] - END_WINDOW_S]))
             out.append(Blend(name, demo, end, float(gli[-1]), events))
     return out

@@ -12,28 +12,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ..learning.passes import EXP_ZERO, row_lse
+
 #: A row sum of the shifted desirabilities below this is recomputed by a log-sum-exp.
 TINY = 1e-280
-#: exp(x) is exactly 0 below this (the smallest denormal is exp(-745.13)): no need to call it.
-EXP_ZERO = -745.2
-
-
-@njit(cache=True, nogil=True)
-def _row_lse(indptr, indices, log_p, neg_v, i):
-    """log sum_j P_ij exp(-v_j) over row i's non-zeros, in the log domain (-inf if none)."""
-    m = -math.inf
-    for p in range(indptr[i], indptr[i + 1]):
-        x = log_p[p] + neg_v[indices[p]]
-        if x > m:
-            m = x
-    if not m > -math.inf or m == math.inf:
-        return m
-    s = 0.0
-    for p in range(indptr[i], indptr[i + 1]):
-        x = log_p[p] + neg_v[indices[p]] - m
-        if x > EXP_ZERO:
-            s += math.exp(x)
-    return m + math.log(s)
 
 
 @njit(cache=True, nogil=True)
@@ -71,7 +53,7 @@ def backward(indptr, indices, data, log_p, running_cost, terminal_cost, horizon,
             if s > TINY:
                 lse = math.log(s) - low
             else:
-                lse = _row_lse(indptr, indices, log_p, neg_v, i)
+                lse = row_lse(indptr, indices, log_p, neg_v, i)
             cost = running_cost[i]
             if t >= horizon - settle:
                 cost += terminal_cost[i]

@@ -32,28 +32,6 @@ def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, ha
     return q, g
 
 
-def _row_logsumexp(matrix: sp.csr_matrix, values: np.ndarray) -> np.ndarray:
-    """log sum_j exp(values[j]) over the non-zeros of each row (values at the columns), with
-    -inf for rows whose entries are all -inf or that have none."""
-    k = matrix.shape[0]
-    out = np.full(k, -np.inf)
-    nonempty = np.flatnonzero(np.diff(matrix.indptr))
-    if not len(nonempty):
-        return out
-    starts = matrix.indptr[nonempty]
-    top = np.maximum.reduceat(values, starts)
-    finite = np.isfinite(top)
-    row_of = np.repeat(np.arange(k), np.diff(matrix.indptr))
-    row_top = np.full(k, -np.inf)
-    row_top[nonempty] = top
-    shifted = np.exp(values - np.where(np.isfinite(row_top[row_of]), row_top[row_of], 0.0))
-    shifted[~np.isfinite(row_top[row_of])] = 0.0
-    sums = np.add.reduceat(shifted, starts)
-    with np.errstate(divide='ignore'):
-        out[nonempty] = np.where(finite, top + np.log(np.where(finite, sums, 1.0)), -np.inf)
-    return out
-
-
 @dataclass
 class KLPolicy:
     """The solved control problem: cost-to-go v (T + 1, K) and what the policy needs."""

@@ -113,8 +113,9 @@ def forward(indptr, indices, data, startprob, logb, alpha, log_scale):
 
 
 @njit(cache=True, nogil=True)
-def _row_lse(indptr, indices, log_data, v, i):
-    """log sum_j a_ij exp(v_j) over row i's non-zeros (-inf for none)."""
+def row_lse(indptr, indices, log_data, v, i):
+    """log sum_j a_ij exp(v_j) over row i's non-zeros, in the log domain (-inf if none).
+    Shared with the KL backward pass (:mod:`klwind_ros.core.control.kernels`)."""
     m = -math.inf
     for p in range(indptr[i], indptr[i + 1]):
         x = log_data[p] + v[indices[p]]
@@ -124,7 +125,9 @@ def _row_lse(indptr, indices, log_data, v, i):
         return m
     s = 0.0
     for p in range(indptr[i], indptr[i + 1]):
-        s += math.exp(log_data[p] + v[indices[p]] - m)
+        x = log_data[p] + v[indices[p]] - m
+        if x > EXP_ZERO:
+            s += math.exp(x)
     return m + math.log(s)
 
 
@@ -233,7 +236,7 @@ def backward(indptr, indices, data, log_data, t_indptr, t_indices, t_data, logb,
         m = -math.inf
         top = -math.inf
         for i in range(k):
-            lbeta[i] = _row_lse(indptr, indices, log_data, v, i)
+            lbeta[i] = row_lse(indptr, indices, log_data, v, i)
             if lbeta[i] > top:
                 top = lbeta[i]
             x = math.log(alpha[t, i]) + lbeta[i] if alpha[t, i] > 0.0 else -math.inf

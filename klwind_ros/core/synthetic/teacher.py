@@ -224,6 +224,16 @@ def execute(seed: int, t: np.ndarray, wrist: np.ndarray, u: np.ndarray, geom: Sc
     left = np.round(left_arm_pose(kin, setup) / QUANTUM_RAD) * QUANTUM_RAD
     p['ik_worst_error'] = worst
 
+    phi, gli, hand, events = wind(right, left, geom, kin)
+    return Demonstration(seed, t, right, velocity, left, phi, gli, hand, events, p)
+
+
+def wind(right: np.ndarray, left: np.ndarray, geom: SceneGeometry, kin: BaxterKinematics
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """A right-arm path (N, 7) through the winding world from the hooked band, the left arm
+    held at ``left`` (7,): winding progress (turns), GLI and hand distance (m) per sample,
+    (N,) each, and the events as (index, event) pairs."""
+    n = len(right)
     world = WindingWorld(geom)
     phi, gli, hand, events = np.empty(n), np.empty(n), np.empty(n), []
     for i in range(n):
@@ -231,7 +241,7 @@ def execute(seed: int, t: np.ndarray, wrist: np.ndarray, u: np.ndarray, geom: Sc
         state = world.update(pr, pl)
         phi[i], gli[i], hand[i] = state.winding_turns, state.gli, state.hand_distance_m
         events += [(i, e) for e in state.events]
-    return Demonstration(seed, t, right, velocity, left, phi, gli, hand, events, p)
+    return phi, gli, hand, events
 
 
 def check(demo: Demonstration, kin: BaxterKinematics, max_gli_step: float = 0.02) -> list[str]:
