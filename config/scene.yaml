@@ -5,6 +5,8 @@ scene:
   rod_length_m: 0.16          # object held by the right gripper, along its approach (z) axis
   rod_radius_m: 0.015
   rod_offset_m: 0.0           # rod base beyond the gripper frame origin
+  rod_direction: [0.0, 0.0, 1.0]   # the rod's axis in the gripper frame: along the approach
+                              # axis, as the demonstrations hold it ([1, 0, 0]: crosswise)
   rod_segments: 7             # object polyline segments (paper: 7)
   tool_vertices_m:            # band contact on the left-hand tool, left gripper frame
     - [0.0, 0.015, 0.0]

@@ -67,3 +67,24 @@ def test_named_frames_and_bad_input(kin):
         kin.gripper_poses([0.0] * 6, NEUTRAL_ARM)
     with pytest.raises(ValueError, match='7 finite'):
         kin.gripper_poses([np.nan] * 7, NEUTRAL_ARM)
+
+
+def test_full_pose_ik_reaches_a_turned_pose_and_reports_what_it_cannot(kin):
+    """solve_pose turns the gripper about an axis other than its own (here 30 deg about the
+    vertical, which the direction-only IK leaves to the free roll) to 1e-6, and a pose out of
+    reach comes back with its error, not as success."""
+    import pinocchio as pin
+
+    from klwind_ros.core.robot.ik import ArmIK
+    from klwind_ros.data.config import load_poses
+    q0 = np.array(load_poses()['start_right'])
+    pose = kin.frame_poses(('right_gripper',), right=q0, left=np.zeros(7))[0]
+    target = pin.exp3(np.array([0.0, 0.0, np.radians(30.0)])) @ pose[:3, :3]
+    ik = ArmIK(kin, 'right', q0)
+    result = ik.solve_pose(q0, pose[:3, 3] + [0.0, 0.0, 0.02], target, iterations=100)
+    assert result.position_error_m < 1e-6 and result.direction_error_rad < 1e-6
+    reached = kin.frame_poses(('right_gripper',), right=result.q, left=np.zeros(7))[0]
+    assert np.allclose(reached[:3, :3], target, atol=1e-5)
+    assert np.all(kin.arm_limits('right').contains(result.q[None])[0])
+    far = ik.solve_pose(q0, pose[:3, 3] + [2.0, 0.0, 0.0], target, iterations=50)
+    assert far.position_error_m > 0.5

@@ -99,6 +99,7 @@ def test_a_simulation_that_diverges_stops_with_a_message():
     ('band_mass_kg: 0', 'band_mass_kg'), ('band_ea_n: -1', 'band_ea_n'),
     ('timestep_s: 0.05', 'timestep_s'), ('nodes: 3', 'nodes'),
     ('object_shape: sphere', 'object_shape'), ('stiffness: 3', 'unknown physics settings'),
+    ('fork_width_m: -0.02', 'fork_width_m'),
 ])
 def test_bad_settings_name_the_setting(tmp_path, line, setting):
     scene = tmp_path / 'scene.yaml'
@@ -150,11 +151,122 @@ def test_driving_the_hands_together_raises_a_collision():
     assert world._arms_overlap()
 
 
-@pytest.mark.parametrize('shape', ['rod', 'stick', 'headed'])
+@pytest.mark.parametrize('shape', ['rod', 'stick', 'headed', 'collared'])
 def test_object_shapes_hold_a_hooked_band(shape, schedule_path):
     world = PhysicsWorld(GEOM, PhysicsSettings(object_shape=shape))
     times, path = schedule_path
     states = run(world, times[:150], path[:150])
     assert abs(states[-1].gli) > 0.7 and not [e for s in states for e in s.events]
     names = {world.model.geom(i).name for i in range(world.model.ngeom)}
-    assert ('object_head' in names) == (shape == 'headed')
+    assert ('object_head' in names) == (shape in ('headed', 'collared'))
+    assert ('object_collar' in names) == (shape == 'collared')
+
+
+def test_a_fork_spreads_the_band_over_both_its_pegs(schedule_path):
+    """fork_width_m 0.08: the band rests on both pegs (contacts on each) and runs between
+    them across the band line, 8 cm wide at the tool, and holds hooked like the peg."""
+    import mujoco
+    world = PhysicsWorld(GEOM, PhysicsSettings(object_shape='collared', fork_width_m=0.08))
+    times, path = schedule_path
+    states = run(world, times[:150], path[:150])
+    assert abs(states[-1].gli) > 0.7 and not [e for s in states for e in s.events]
+    m, d = world.model, world.data
+    pegs = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f'tool_peg{k}') for k in (0, 1)]
+    touched = {int(g) for c in range(d.ncon) for g in d.contact.geom[c] if g in pegs}
+    assert touched == set(pegs)
+    centres = np.array([d.geom_xpos[g] for g in pegs])
+    assert abs(np.linalg.norm(centres[0] - centres[1]) - 0.08) < 1e-3
+    band = states[-1].band
+    low = band[band[:, 2] < band[:, 2].min() + 0.03]      # the band's part at the tool
+    assert np.ptp(low @ (centres[0] - centres[1]) / 0.08) > 0.07
+
+
+def test_a_crosswise_object_is_one_object_in_both_worlds():
+    """rod_direction [1, 0, 0]: the rod runs along the gripper's x axis in the scene, in the
+    kinematic world's band and in the MuJoCo object, not along the approach axis."""
+    import dataclasses
+
+    import mujoco
+
+    from klwind_ros.core.band.scene import rod_axis
+    geom = dataclasses.replace(GEOM, rod_direction=(1.0, 0.0, 0.0))
+    q = POSES['start_right']
+    right, left = KIN.gripper_poses(q, LEFT)
+    base, u = rod_axis(right, geom)
+    assert np.allclose(u, right[:3, 0]) and not np.allclose(u, right[:3, 2])
+    world = PhysicsWorld(geom, PhysicsSettings(object_shape='collared'))
+    state = advance(world, KIN, q, LEFT, 0.0)
+    assert np.allclose(state.rod[-1] - state.rod[0], geom.rod_length_m * u)
+    rod = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_GEOM, 'object_rod')
+    axis = world.data.geom_xmat[rod].reshape(3, 3)[:, 2]
+    assert abs(abs(float(axis @ u)) - 1.0) < 1e-6
+    kinematic = make_world('kinematic', geom).update(right, left)
+    on_rod = kinematic.band[3:-3] - base                   # the helix vertices
+    axial = on_rod @ u
+    assert axial.min() > -1e-9 and axial.max() <= geom.rod_length_m + 1e-9
+    radial = np.linalg.norm(on_rod - axial[:, None] * u, axis=1)
+    assert np.allclose(radial[:-2], geom.rod_radius_m, atol=1e-6)
+
+
+@pytest.fixture(scope='module')
+def plunge_setup():
+    from klwind_ros.core.synthetic.moves import holding_pose
+    from klwind_ros.core.synthetic.plunge import load_plunge, plunge_path
+    physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    q0 = holding_pose(KIN, 0.30, LEFT, SEED)
+    times, path, worst = plunge_path(KIN, q0, LEFT, GEOM, physics.peg_offset_m,
+                                     physics.peg_axis, plunge)
+    return physics, times, path, worst
+
+
+def test_the_plunge_is_a_motion_the_right_arm_can_execute(plunge_setup):
+    """Every pose reached by the IK, every joint within its URDF limits and speed limit."""
+    _, times, path, worst = plunge_setup
+    assert worst[0] < 1e-3 and worst[1] < 1e-3
+    limits = KIN.arm_limits('right')
+    assert np.all(limits.contains(path))
+    speed = np.abs(np.diff(path, axis=0)) / np.diff(times)[:, None]
+    assert np.all(speed <= limits.velocity)
+    # it ends level again, at the holding pose's position, rolled about the object's axis
+    start, end = (KIN.gripper_poses(q, LEFT)[0] for q in (path[0], path[-1]))
+    assert np.linalg.norm(start[:3, 3] - end[:3, 3]) < 1e-3
+    assert start[:3, 2] @ end[:3, 2] > 0.999 and abs(path[-1][6] - path[0][6]) > 1.0
+
+
+def test_the_plunge_winds_the_physics_band_once_and_the_winding_holds(plunge_setup):
+    """From hooked (GLI about 0.87) to wound once (about 1.85, as the band started wound once
+    measures), with no event but the band sliding down the object on the way (slip), then
+    through 0.30 -> 0.20 -> 0.45 -> 0.30 m without losing it. The same motion on the
+    single-peg tool does not wind: the fork is what makes it work, not the GLI measure."""
+    physics, times, path, _ = plunge_setup
+    world = PhysicsWorld(GEOM, physics)
+    states = run(world, times, path)
+    gli = np.array([s.gli for s in states])
+    assert 0.75 < gli[0] < 1.0 and gli[-1] > 1.7
+    assert {e for s in states for e in s.events} <= {'slip'}
+    hold_t, hold_path = hand_distance_path(KIN, (0.30, 0.20, 0.45, 0.30), LEFT, path[-1])
+    after = run(world, hold_t + times[-1] + 0.01, hold_path)
+    assert min(s.gli for s in after) > 1.7 and not [e for s in after for e in s.events]
+    import dataclasses
+    peg = PhysicsWorld(GEOM, dataclasses.replace(physics, fork_width_m=0.0))
+    assert abs(run(peg, times, path)[-1].gli) < 1.2
+
+
+@pytest.mark.parametrize('text,words', [
+    ('plunge:\n  push_m: 0.5\n', 'push_m'), ('plunge:\n  roll_s: 0\n', 'roll_s'),
+    ('plunge:\n  speed: 3\n', 'speed'), ('physics:\n  fork_width_m: -1\n', 'fork_width_m'),
+    ('plunge: [\n', 'cannot read'),
+])
+def test_a_bad_plunge_file_is_named_with_what_is_wrong(tmp_path, text, words):
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    path = tmp_path / 'plunge.yaml'
+    path.write_text(text)
+    with pytest.raises(ValueError, match=words) as info:
+        load_plunge(path)
+    assert str(path) in str(info.value) and '\n' not in str(info.value)
+
+
+def test_a_bad_rod_direction_is_named():
+    import dataclasses
+    with pytest.raises(ValueError, match='rod_direction'):
+        dataclasses.replace(GEOM, rod_direction=(0.0, 0.0, 0.0))

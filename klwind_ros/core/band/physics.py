@@ -8,6 +8,12 @@ bodies with the URDF's collision primitives, so no motion passes the band or the
 through the robot. Gripper motion is interpolated between updates (positions linearly,
 orientations by slerp) over sub-steps of ``timestep_s``.
 
+The object (``object_shape``) is a rod, a box-section stick, a rod with a head on its free
+end, a headed rod or stick with a collar, or a spool (round collar and head); it lies along
+the scene's ``rod_direction`` in the right gripper frame. The tool is one peg, or with
+``fork_width_m`` > 0 two pegs that spread the band (the world the plunge of
+:mod:`klwind_ros.core.synthetic.plunge` winds; ``config/plunge.yaml``).
+
 It follows :class:`~klwind_ros.core.band.world.BandWorld`; what it adds to the kinematic world's
 outputs is what only physics knows: the band tension, and events detected from the simulation
 itself (each reported once, when it begins):
@@ -39,7 +45,7 @@ import numpy as np
 import yaml
 
 from .gli import gli
-from .scene import SceneGeometry, hand_distance, rod_axis, rod_polyline
+from .scene import SceneGeometry, hand_distance, object_mount, rod_axis, rod_polyline
 from .world import BandState
 
 # offscreen rendering without a display: EGL, unless the user chose (read when mujoco loads)
@@ -58,6 +64,9 @@ class ObjectShape(str, enum.Enum):
     ROD = 'rod'               # a capsule of the scene's radius and length
     STICK = 'stick'           # a box-section stick, 2 rod radii wide, like the paper's
     HEADED = 'headed'         # the rod with a box head on its free end
+    COLLARED = 'collared'     # the headed rod with a collar (a thin box) between hook and head
+    COLLARED_STICK = 'collared_stick'   # the same on a box-section stick
+    SPOOL = 'spool'           # the rod with round flanges: a disc collar and a disc head
 
 
 class Start(str, enum.Enum):
@@ -97,8 +106,11 @@ class PhysicsSettings:
     peg_axis: tuple = (0.857, 0.516, 0.0)  # in the left gripper frame (horizontal when held)
     flange_radius_m: float = 0.02
     flange_half_thickness_m: float = 0.002
+    fork_width_m: float = 0.0              # > 0: two pegs this far apart that spread the band
     object_shape: str = ObjectShape.ROD.value
     head_size_m: tuple = (0.04, 0.06, 0.03)
+    collar_size_m: tuple = (0.08, 0.08, 0.012)
+    collar_position_m: float = 0.07        # collar centre from the rod base (collared only)
     body_mass_kg: float = 0.2              # object and tool, each
     slack_tension_n: float = 0.1
     contact_loss_s: float = 0.2
@@ -114,10 +126,10 @@ class PhysicsSettings:
                 if value not in [s.value for s in ObjectShape]:
                     raise ValueError(f'physics setting object_shape: {value!r} is not one of '
                                      f'{[s.value for s in ObjectShape]}')
-            elif f.name == 'head_size_m':
+            elif f.name in ('head_size_m', 'collar_size_m'):
                 size = np.asarray(value, dtype=float)
                 if size.shape != (3,) or not np.all(size > 0):
-                    raise ValueError(f'physics setting head_size_m: 3 sizes > 0, got {value}')
+                    raise ValueError(f'physics setting {f.name}: 3 sizes > 0, got {value}')
             elif f.name == 'peg_axis':
                 axis = np.asarray(value, dtype=float)
                 if axis.shape != (3,) or not np.isfinite(axis).all() or \
@@ -128,7 +140,8 @@ class PhysicsSettings:
                     raise ValueError(f'physics setting nodes: an integer in [8, 400], got '
                                      f'{value!r}')
             elif not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                if f.name == 'peg_offset_m' and isinstance(value, (int, float)) and value == 0:
+                if f.name in ('peg_offset_m', 'fork_width_m') and \
+                        isinstance(value, (int, float)) and value == 0:
                     continue
                 raise ValueError(f'physics setting {f.name}: must be a finite number > 0, '
                                  f'got {value!r}')
@@ -143,13 +156,14 @@ def load_physics(path: str | Path) -> PhysicsSettings:
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f'{path}: cannot read physics settings: {exc}') from None
+        raise ValueError(f'{path}: cannot read physics settings: '
+                         f'{" ".join(str(exc).split())}') from None
     section = data.get('physics') or {}
     known = {f.name for f in dataclasses.fields(PhysicsSettings)}
     unknown = sorted(set(section) - known)
     if unknown:
         raise ValueError(f'{path}: unknown physics settings {unknown}')
-    for key in ('head_size_m', 'peg_axis'):
+    for key in ('head_size_m', 'collar_size_m', 'peg_axis'):
         if key in section:
             section[key] = tuple(section[key])
     try:
@@ -219,10 +233,12 @@ def _resample_closed(points: np.ndarray, n: int) -> np.ndarray:
 
 def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndarray,
                 peg_axis: np.ndarray, wrap_r: float, peg_wrap_r: float, turns: int,
-                pitch: float, samples: int = 400) -> np.ndarray:
+                pitch: float, samples: int = 400, spread: np.ndarray | None = None
+                ) -> np.ndarray:
     """A taut closed band around the object and the peg: it leaves the peg, wraps the object
     (half a turn and ``turns`` more, advancing ``pitch`` a turn toward the free end) and goes
-    back round the peg. Points (samples, 3)."""
+    back round the peg. With ``spread`` (3,) m, the tool is two pegs at peg +- spread / 2 and
+    the band goes round the outside of both. Points (samples, 3)."""
     contact = rod_base + hook_s * u
     to_peg = peg - contact
     e_t = to_peg - np.dot(to_peg, u) * u
@@ -232,15 +248,28 @@ def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndar
     s = hook_s + pitch * (theta - theta[0]) / (2 * np.pi)
     wrap = (rod_base + s[:, None] * u + wrap_r * (np.cos(theta)[:, None] * e_t
                                                     + np.sin(theta)[:, None] * e_b))
-    # round the peg: a half circle about its axis on the side away from the object
     a = peg_axis / np.linalg.norm(peg_axis)
     away = peg - contact - np.dot(peg - contact, a) * a
     away /= np.linalg.norm(away)
-    side = np.cross(a, away)
-    if np.dot(side, wrap[-1] - peg) < 0:
-        side = -side
-    phi = np.linspace(0.0, np.pi, 100)
-    around = peg + peg_wrap_r * (np.cos(phi)[:, None] * side + np.sin(phi)[:, None] * away)
+    if spread is None:
+        # round the peg: a half circle about its axis on the side away from the object
+        side = np.cross(a, away)
+        if np.dot(side, wrap[-1] - peg) < 0:
+            side = -side
+        phi = np.linspace(0.0, np.pi, 100)
+        around = peg + peg_wrap_r * (np.cos(phi)[:, None] * side + np.sin(phi)[:, None] * away)
+    else:
+        # round the outside of the peg on wrap[-1]'s side, across, round the other one
+        half = 0.5 * np.asarray(spread, dtype=float)
+        out = half / np.linalg.norm(half)
+        if np.dot(out, wrap[-1] - wrap[0]) < 0:
+            out, half = -out, -half
+        phi = np.linspace(0.0, 0.5 * np.pi, 50)
+        first = peg + half + peg_wrap_r * (np.cos(phi)[:, None] * out
+                                           + np.sin(phi)[:, None] * away)
+        second = peg - half + peg_wrap_r * (np.sin(phi)[:, None] * -out
+                                            + np.cos(phi)[:, None] * away)
+        around = np.vstack([first, second])
     return _resample_closed(np.vstack([wrap, around]), samples)
 
 
@@ -285,24 +314,47 @@ class PhysicsWorld:
         obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
                f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
                f'{obj_contact}/>']
-        if s.object_shape == ObjectShape.STICK.value:
+        if s.object_shape in (ObjectShape.STICK.value, ObjectShape.COLLARED_STICK.value):
             w = g.rod_radius_m
             obj = [f'<geom name="object_rod" type="box" size="{w} {w} {0.5 * g.rod_length_m}" '
                    f'pos="0 0 {g.rod_offset_m + 0.5 * g.rod_length_m}" {obj_contact}/>']
-        elif s.object_shape == ObjectShape.HEADED.value:
+        if s.object_shape in (ObjectShape.HEADED.value, ObjectShape.COLLARED.value,
+                              ObjectShape.COLLARED_STICK.value):
             hx, hy, hz = (0.5 * np.asarray(s.head_size_m)).tolist()
             obj.append(f'<geom name="object_head" type="box" size="{hx} {hy} {hz}" '
                        f'pos="0 0 {g.rod_offset_m + g.rod_length_m + hz}" {obj_contact}/>')
+        if s.object_shape == ObjectShape.SPOOL.value:
+            # discs: the size's first entry is the diameter, the last the thickness
+            for name, size, centre in (
+                    ('object_head', s.head_size_m,
+                     g.rod_offset_m + g.rod_length_m + 0.5 * s.head_size_m[2]),
+                    ('object_collar', s.collar_size_m, g.rod_offset_m + s.collar_position_m)):
+                obj.append(f'<geom name="{name}" type="cylinder" '
+                           f'size="{0.5 * size[0]} {0.5 * size[2]}" pos="0 0 {centre}" '
+                           f'{obj_contact}/>')
+        if s.object_shape in (ObjectShape.COLLARED.value, ObjectShape.COLLARED_STICK.value):
+            cx, cy, cz = (0.5 * np.asarray(s.collar_size_m)).tolist()
+            obj.append(f'<geom name="object_collar" type="box" size="{cx} {cy} {cz}" '
+                       f'pos="0 0 {g.rod_offset_m + s.collar_position_m}" {obj_contact}/>')
         axis = np.asarray(s.peg_axis, dtype=float)
         axis /= np.linalg.norm(axis)
         centre = np.array([0.0, 0.0, s.peg_offset_m])
-        ends = [centre - s.peg_half_length_m * axis, centre + s.peg_half_length_m * axis]
-        tool = [f'<geom name="tool_peg" type="capsule" size="{s.peg_radius_m}" '
-                f'fromto="{_xyz(ends[0])} {_xyz(ends[1])}" {tool_contact}/>']
-        for k, end in enumerate(ends):
-            tool.append(f'<geom name="tool_flange{k}" type="cylinder" '
-                        f'size="{s.flange_radius_m} {s.flange_half_thickness_m}" '
-                        f'pos="{_xyz(end)}" zaxis="{_xyz(axis)}" {tool_contact}/>')
+        centres = [centre] if not s.fork_width_m else \
+            [centre + 0.5 * s.fork_width_m * self._spread_local,
+             centre - 0.5 * s.fork_width_m * self._spread_local]
+        tool = []
+        for k, c in enumerate(centres):
+            ends = [c - s.peg_half_length_m * axis, c + s.peg_half_length_m * axis]
+            tool.append(f'<geom name="tool_peg{k}" type="capsule" size="{s.peg_radius_m}" '
+                        f'fromto="{_xyz(ends[0])} {_xyz(ends[1])}" {tool_contact}/>')
+            for j, end in enumerate(ends):
+                tool.append(f'<geom name="tool_flange{k}{j}" type="cylinder" '
+                            f'size="{s.flange_radius_m} {s.flange_half_thickness_m}" '
+                            f'pos="{_xyz(end)}" zaxis="{_xyz(axis)}" {tool_contact}/>')
+        if s.fork_width_m:          # the fork's bridge, behind the band
+            tool.append(f'<geom name="tool_bridge" type="capsule" size="{s.peg_radius_m}" '
+                        f'fromto="{_xyz(centres[0] - s.peg_half_length_m * axis)} '
+                        f'{_xyz(centres[1] - s.peg_half_length_m * axis)}" {tool_contact}/>')
         links = []
         for name, (side, prims) in self._links.items():
             geoms = []
@@ -321,6 +373,8 @@ class PhysicsWorld:
         elements = ' '.join(f'{i} {(i + 1) % n}' for i in range(n))
         pts = ' '.join(f'{v:.7f}' for v in points.ravel())
         mass = s.body_mass_kg
+        mount = ' '.join(f'{v:.9g}' for v in _quat(object_mount(g)))
+        centre_of_mass = _xyz(object_mount(g)[:, 2] * 0.05)     # 5 cm along the object
         return f'''<mujoco model="klwind_band">
   <option timestep="{s.timestep_s}" integrator="implicitfast" cone="elliptic" impratio="1"
           iterations="50"/>
@@ -329,8 +383,8 @@ class PhysicsWorld:
   <worldbody>
     <body name="right_target" mocap="true"/>
     <body name="left_target" mocap="true"/>
-    <body name="object"><freejoint/><inertial pos="0 0 0.05" mass="{mass}"
-        diaginertia="1e-4 1e-4 1e-4"/>{"".join(obj)}</body>
+    <body name="object"><freejoint/><inertial pos="{centre_of_mass}" mass="{mass}"
+        diaginertia="1e-4 1e-4 1e-4"/><frame quat="{mount}">{"".join(obj)}</frame></body>
     <body name="tool"><freejoint/><inertial pos="0 0 0" mass="{mass}"
         diaginertia="1e-4 1e-4 1e-4"/>{"".join(tool)}</body>
     {"".join(links)}
@@ -353,11 +407,16 @@ class PhysicsWorld:
         s, g = self.settings, self.geom
         base, u = rod_axis(right_pose, g)
         peg = left_pose[:3, :3] @ np.array([0.0, 0.0, s.peg_offset_m]) + left_pose[:3, 3]
-        points = loop_around(base, u, g.hook_position_m, peg,
-                             left_pose[:3, :3] @ np.asarray(s.peg_axis, dtype=float),
+        peg_axis = left_pose[:3, :3] @ np.asarray(s.peg_axis, dtype=float)
+        # a fork spreads the band across its line to the object, along the tool's pegs' normal
+        across = np.cross(peg_axis, base + g.hook_position_m * u - peg)
+        across /= np.linalg.norm(across)
+        self._spread_local = left_pose[:3, :3].T @ across
+        points = loop_around(base, u, g.hook_position_m, peg, peg_axis,
                              g.rod_radius_m + s.band_radius_m + 0.0007,
                              s.peg_radius_m + s.band_radius_m + 0.0007, self.start.turns,
-                             s.wind_pitch_m)
+                             s.wind_pitch_m,
+                             spread=s.fork_width_m * across if s.fork_width_m else None)
         points = _resample_closed(points, s.nodes)
         try:
             self.model = mujoco.MjModel.from_xml_string(self._xml(points))
@@ -365,7 +424,7 @@ class PhysicsWorld:
             raise ValueError(f'physics world: MuJoCo refused the model: {exc}') from None
         m = self.model
         # the band's rest length: slack once the hands are closer than the scene's rest length
-        rest_loop = (2 * g.rest_length_m
+        rest_loop = (2 * g.rest_length_m + s.fork_width_m
                      + np.pi * (g.rod_radius_m + s.peg_radius_m + 2 * s.band_radius_m))
         rest_edge = rest_loop / s.nodes
         m.flexedge_length0[:] = rest_edge
@@ -377,10 +436,9 @@ class PhysicsWorld:
                                   *self._links)}
         self._mocap = {name: m.body_mocapid[i] for name, i in self._ids.items()
                        if m.body_mocapid[i] >= 0}
-        self._object_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
-                              for n in ('object_rod', 'object_head')} - {-1}
-        self._tool_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
-                            for n in ('tool_peg', 'tool_flange0', 'tool_flange1')} - {-1}
+        self._object_geoms, self._tool_geoms = (
+            {i for i in range(m.ngeom) if m.geom_bodyid[i] == self._ids[body]}
+            for body in ('object', 'tool'))
         self._side_geoms = {side: [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f'{n}_{j}')
                                    for n, (sd, prims) in self._links.items() if sd == side
                                    for j in range(len(prims))]

@@ -37,6 +37,7 @@ class SceneGeometry:
     rod_length_m: float = 0.16
     rod_radius_m: float = 0.015
     rod_offset_m: float = 0.0
+    rod_direction: tuple = (0.0, 0.0, 1.0)
     rod_segments: int = 7
     tool_vertices_m: tuple = ((0.0, 0.015, 0.0), (0.0, 0.0, 0.0), (0.0, -0.015, 0.0))
     hook_position_m: float = 0.03
@@ -62,6 +63,11 @@ class SceneGeometry:
         if not 0 <= self.hook_position_m < self.rod_length_m:
             problems.append(f'hook_position_m must be in [0, rod_length_m), got '
                             f'{self.hook_position_m}')
+        direction = np.asarray(self.rod_direction, dtype=float)
+        if direction.shape != (3,) or not np.all(np.isfinite(direction)) or \
+                np.linalg.norm(direction) < 1e-6:
+            problems.append(f'rod_direction must be a 3-vector (the object axis in the right '
+                            f'gripper frame), got {self.rod_direction}')
         if np.asarray(self.tool_vertices_m, dtype=float).reshape(-1, 3).shape[0] < 1:
             problems.append('tool_vertices_m needs at least one vertex')
         if problems:
@@ -72,6 +78,7 @@ class SceneGeometry:
         d.pop('extra')
         d['tool_vertices_m'] = [list(v) for v in self.tool_vertices_m]
         d['middle_offset_m'] = list(self.middle_offset_m)
+        d['rod_direction'] = list(self.rod_direction)
         return d
 
 
@@ -81,7 +88,8 @@ def load_scene(path: str | Path) -> SceneGeometry:
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f'{path}: cannot read scene geometry: {exc}') from None
+        raise ValueError(f'{path}: cannot read scene geometry: '
+                         f'{" ".join(str(exc).split())}') from None
     data = (data or {}).get('scene', data) or {}
     try:
         return scene_from_dict(data)
@@ -96,15 +104,36 @@ def scene_from_dict(data: dict) -> SceneGeometry:
     if unknown:
         raise ValueError(f'unknown scene keys {unknown}')
     data = dict(data)
-    for key in ('tool_vertices_m', 'middle_offset_m'):
+    for key in ('tool_vertices_m', 'middle_offset_m', 'rod_direction'):
         if key in data:
             data[key] = tuple(tuple(v) if isinstance(v, list) else v for v in data[key])
     return SceneGeometry(**data)
 
 
+def object_mount(geom: SceneGeometry) -> np.ndarray:
+    """Rotation (3, 3) from the object frame (z along the rod) to the right gripper frame:
+    the identity for a rod along the approach axis, else the shortest turn of z onto
+    ``rod_direction`` (a rod held crosswise in the fingers)."""
+    d = np.asarray(geom.rod_direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s, c = np.linalg.norm(axis), float(np.dot(z, d))
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+
+
+def object_frame(right_pose: np.ndarray, geom: SceneGeometry) -> np.ndarray:
+    """Orientation (3, 3) of the object in the base frame: its z along the rod."""
+    return right_pose[:3, :3] @ object_mount(geom)
+
+
 def rod_axis(right_pose: np.ndarray, geom: SceneGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Base point (3,) and unit direction (3,) of the rod from the right gripper pose (4, 4)."""
-    u = right_pose[:3, 2]
+    u = object_frame(right_pose, geom)[:, 2]
     return right_pose[:3, 3] + geom.rod_offset_m * u, u
 
 

@@ -45,7 +45,8 @@ class WindingWorld:
         return line / np.linalg.norm(line)
 
     def _advance(self, right_pose: np.ndarray, line: np.ndarray) -> None:
-        u, ref = right_pose[:3, 2], right_pose[:3, 0]
+        frame = scene.object_frame(right_pose, self.geom)
+        u, ref = frame[:, 2], frame[:, 0]
         perp = line - np.dot(line, u) * u
         if np.linalg.norm(perp) < 1e-9:      # band line along the rod: azimuth undefined
             return

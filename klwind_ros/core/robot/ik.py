@@ -105,3 +105,37 @@ class ArmIK:
         p, u = self.forward(q)
         return IKResult(q, float(np.linalg.norm(position - p)),
                         float(np.arccos(np.clip(np.dot(u, direction), -1, 1))), it)
+
+    def solve_pose(self, q0, position, rotation, iterations: int = 30,
+                   tolerance: float = 1e-6) -> IKResult:
+        """Joints that put the gripper frame at ``position`` (m) with orientation
+        ``rotation`` (3, 3): all 6 degrees of freedom, for motions that turn the held object
+        about axes other than its own (a twist about the band line, a spin about the
+        vertical), where the free roll of :meth:`solve` would not follow. The seventh joint
+        goes to the posture task. ``direction_error_rad`` is the whole rotation error."""
+        q = np.clip(np.asarray(q0, dtype=float), self.lower, self.upper)
+        position = np.asarray(position, dtype=float)
+        rotation = np.asarray(rotation, dtype=float)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for it in range(1, iterations + 1):
+            self._q_full[self.q_idx] = q
+            pin.computeJointJacobians(self.model, self.data, self._q_full)
+            pin.updateFramePlacements(self.model, self.data)
+            placement = self.data.oMf[self.frame_id]
+            e = np.concatenate([position - placement.translation,
+                                pin.log3(rotation @ placement.rotation.T)])
+            if np.linalg.norm(e) < tolerance:
+                break
+            j_task = pin.getFrameJacobian(self.model, self.data, self.frame_id,
+                                          frame)[:, self.v_idx]
+            j_scaled = j_task * self._scale
+            jjt = j_scaled @ j_scaled.T + self.damping * np.eye(6)
+            z = j_scaled.T @ np.linalg.solve(jjt, e)
+            null = np.eye(7) - np.linalg.pinv(j_scaled, rcond=1e-6) @ j_scaled
+            z += null @ (self.posture_gain * (self.posture - q) / self._scale)
+            q = np.clip(q + self._scale * z, self.lower, self.upper)
+        self._q_full[self.q_idx] = q
+        pin.framesForwardKinematics(self.model, self.data, self._q_full)
+        placement = self.data.oMf[self.frame_id]
+        return IKResult(q, float(np.linalg.norm(position - placement.translation)),
+                        float(np.linalg.norm(pin.log3(rotation @ placement.rotation.T))), it)

@@ -76,3 +76,25 @@ def tip_at_tool_path(kin: BaxterKinematics, left_q, seed_q, hand_m: float = 0.30
         path.append(q)
     path += [q] * int(round(hold_s * rate_hz))
     return np.arange(len(path)) / rate_hz, np.array(path)
+
+
+def ik_path(kin: BaxterKinematics, q0, targets, full_pose: bool = True, rate_hz: float = 100.0,
+            speed_margin: float = 0.95) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """Right-arm joints through ``targets`` (gripper position (3,) and rotation (3, 3), or
+    with ``full_pose`` False position and approach direction (3,)), one every 1 / rate_hz s,
+    each solved from the last: times (N + 1,) s (a step lasts longer where a joint would pass
+    ``speed_margin`` of its URDF speed limit), joints (N + 1, 7) from ``q0``, and the worst
+    IK error (m, rad) so that a caller can refuse a path the arm cannot follow."""
+    ik = ArmIK(kin, 'right', q0)
+    q = np.asarray(q0, dtype=float)
+    path, worst = [q], (0.0, 0.0)
+    for position, orientation in targets:
+        r = (ik.solve_pose(q, position, orientation, iterations=30) if full_pose
+             else ik.solve(q, position, orientation, iterations=30))
+        q = r.q
+        worst = (max(worst[0], r.position_error_m), max(worst[1], r.direction_error_rad))
+        path.append(q)
+    path = np.array(path)
+    steps = np.abs(np.diff(path, axis=0)) / (speed_margin * kin.arm_limits('right').velocity)
+    dt = np.maximum(steps.max(axis=1), 1.0 / rate_hz)
+    return np.concatenate([[0.0], np.cumsum(dt)]), path, worst

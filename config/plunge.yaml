@@ -1,0 +1,21 @@
+# The plunge (klwind_ros.core.synthetic.plunge): the right-arm manoeuvre that winds the
+# physics band once, and the physics world it needs. Read by bench/physics_search.py and the
+# tests; docs/physics_world.md has how it was found, what each part does and how robust it is.
+# `physics:` overrides the physics: section of scene.yaml.
+physics:
+  object_shape: collared      # a collar holds the existing wrap, a head the new one
+  fork_width_m: 0.11          # two pegs spread the band into a wide loop (0.08 to 0.11 wind)
+  peg_offset_m: 0.06          # pegs beyond the left fingertips: the head clears the fingers
+plunge:
+  hand_m: 0.30                # hand above the fork while the object points down at it
+  roll_deg: 180.0             # roll about the object's own axis: the strands cross
+  roll_s: 1.5
+  push_m: 0.10                # down the band line: the head goes through the crossing
+  push_s: 1.5
+  roll2_deg: -90.0            # roll back part of the way (gives the wrist roll room again)
+  roll2_s: 1.5
+  enter_s: 1.5
+  leave_s: 1.5
+  lean_deg: 0.0
+  preroll_deg: 0.0
+  hold_s: 1.0

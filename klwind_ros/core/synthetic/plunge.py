@@ -1,0 +1,168 @@
+"""The plunge: a right-arm manoeuvre that winds a physical band once (issue 16).
+
+Found by reasoning about what the physics searches measured and tuned by search in the
+physics world (``bench/physics_search.py``; figures in docs/physics_world.md). It needs the
+``collared`` object (a collar that holds the existing wrap, a head on the free end) and a
+fork on the left tool (two pegs ``fork_width_m`` apart that spread the band into a wide
+loop). From the holding pose (object level, at right angles to the band, band hooked):
+
+1. enter: the object turns to point down the band line at the tool, the hand straight above
+   the fork's middle (the band slides down to the collar);
+2. roll: the object rolls about its own axis (the strands cross between collar and fork);
+3. push: the hand goes down the band line, so the head goes through the crossing;
+4. roll back part of the way (``roll2_deg``; this also gives the wrist roll its range back);
+5. up again, and back to the holding pose, level;
+6. hold.
+
+Every pose goes through the arm's full-pose IK (:meth:`~klwind_ros.core.robot.ik.ArmIK.
+solve_pose`, seeded with the last), and every step is stretched until each joint is within
+its URDF speed limit, so the path is one the Baxter's right arm can execute.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pinocchio as pin
+
+from ..band.scene import SceneGeometry, object_mount
+from ..robot.kinematics import BaxterKinematics
+from .moves import ik_path
+
+RATE_HZ = 100.0
+SPEED_MARGIN = 0.95          # of the URDF velocity limits
+
+
+@dataclass(frozen=True)
+class Plunge:
+    """The plunge's parameters (see the module docstring), angles in degrees."""
+
+    hand_m: float = 0.30            # hand above the tool's peg while the object points down
+    roll_deg: float = 180.0
+    roll_s: float = 1.5
+    push_m: float = 0.10            # down the band line
+    push_s: float = 1.5
+    roll2_deg: float = -90.0
+    roll2_s: float = 1.5
+    enter_s: float = 1.5
+    leave_s: float = 1.5
+    lean_deg: float = 0.0           # the pointing direction leaned toward one of the pegs
+    preroll_deg: float = 0.0        # roll on the way down
+    hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f'plunge {f.name}: a finite number, got {value!r}')
+            if f.name.endswith('_s') and value <= 0:
+                raise ValueError(f'plunge {f.name}: a duration > 0 s, got {value}')
+        if not 0.1 <= self.hand_m <= 0.6 or not 0.0 <= self.push_m < self.hand_m:
+            raise ValueError(f'plunge: hand_m in [0.1, 0.6] m and 0 <= push_m < hand_m, got '
+                             f'{self.hand_m}, {self.push_m}')
+
+
+def _rot(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, dtype=float)
+    return pin.exp3(axis / np.linalg.norm(axis) * angle)
+
+
+def _turn(a, b) -> np.ndarray:
+    """The shortest rotation (3, 3) taking direction a onto direction b."""
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(np.dot(a, b))
+    return np.eye(3) if s < 1e-12 else _rot(axis, math.atan2(s, c))
+
+
+def _part(r: np.ndarray, fraction: float) -> np.ndarray:
+    """The rotation r taken ``fraction`` of the way (about the same axis)."""
+    return pin.exp3(fraction * pin.log3(r))
+
+
+def _smooth(n: int) -> np.ndarray:
+    x = np.arange(1, n + 1) / n
+    return 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+
+
+def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.ndarray,
+                 geom: SceneGeometry) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Gripper (position (3,), rotation (3, 3)) every 1 / RATE_HZ s of the plunges
+    ``plunges`` (one :class:`Plunge`, or one per pass) in a row, each from where the last
+    left the object, from the gripper pose ``right_pose`` (4, 4), for the tool's peg (or the
+    fork's middle) at ``peg`` (3,) with its axis ``peg_axis`` (3,), base frame."""
+    plunges = [plunges] if isinstance(plunges, Plunge) else list(plunges)
+    mount = object_mount(geom)
+    start_p, start_r = right_pose[:3, 3].copy(), right_pose[:3, :3].copy()
+    u0 = (start_r @ mount)[:, 2]
+    poses: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def phase(seconds, fn):
+        for a in _smooth(max(int(round(seconds * RATE_HZ)), 1)):
+            poses.append(fn(a))
+        return poses[-1]
+
+    def rolled(r, deg, a):
+        return _rot((r @ mount)[:, 2], math.radians(deg) * a) @ r
+
+    r_pass = start_r
+    for k, p in enumerate(plunges):
+        above = peg + np.array([0.0, 0.0, p.hand_m])
+        down = (peg - above) / np.linalg.norm(peg - above)
+        spread = np.cross(peg_axis, -down)
+        spread /= np.linalg.norm(spread)
+        lean = math.radians(p.lean_deg)
+        want = math.cos(lean) * down + math.sin(lean) * spread
+        turn = _rot(want, math.radians(p.preroll_deg)) @ _turn((r_pass @ mount)[:, 2], want)
+        r_from = r_pass
+        phase(p.enter_s, lambda a: (start_p + a * (above - start_p), _part(turn, a) @ r_from))
+        p1, r1 = phase(p.roll_s, lambda a: (above, rolled(turn @ r_from, p.roll_deg, a)))
+        low = above + p.push_m * want
+        phase(p.push_s, lambda a: (p1 + a * (low - p1), r1))
+        p2, r2 = phase(p.roll2_s, lambda a: (low, rolled(r1, p.roll2_deg, a)))
+        p3, r3 = phase(p.push_s, lambda a: (p2 + a * (above - p2), r2))
+        back = _turn((r3 @ mount)[:, 2], u0)
+        phase(p.leave_s, lambda a: (p3 + a * (start_p - p3), _part(back, a) @ r3))
+        r_pass = poses[-1][1]
+        hold = p.hold_s if k == len(plunges) - 1 else 0.5
+        poses += [poses[-1]] * int(round(hold * RATE_HZ))
+    return poses
+
+
+def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom: SceneGeometry,
+                peg_offset_m: float, peg_axis_local, plunges=Plunge()
+                ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """Times (N,) s, right-arm joints (N, 7) from ``q0``, and the worst IK error (m, rad) of
+    the plunges (one :class:`Plunge` or one per pass), the left arm at ``left_q``; the tool's
+    peg ``peg_offset_m`` beyond the left gripper along its approach axis, its axis
+    ``peg_axis_local`` in the left gripper frame."""
+    right, left_pose = kin.gripper_poses(q0, left_q)
+    peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, peg_offset_m])
+    axis = left_pose[:3, :3] @ np.asarray(peg_axis_local, dtype=float)
+    return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom), rate_hz=RATE_HZ,
+                   speed_margin=SPEED_MARGIN)
+
+
+def load_plunge(path, scene_path=None):
+    """The physics settings (scene.yaml's, with the file's ``physics:`` overrides) and the
+    :class:`Plunge` of a plunge YAML (``config/plunge.yaml``); ValueError naming the file."""
+    import dataclasses
+    from pathlib import Path
+
+    import yaml
+
+    from ..band.physics import PhysicsSettings, load_physics
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f'{path}: cannot read the plunge: {" ".join(str(exc).split())}'
+                         ) from None
+    base = load_physics(scene_path) if scene_path is not None else PhysicsSettings()
+    try:
+        physics = dataclasses.replace(base, **(data.get('physics') or {}))
+        plunge = Plunge(**(data.get('plunge') or {}))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+    return physics, plunge
