@@ -238,10 +238,10 @@ STIR_PARAMS = (('tilt_deg', 3.0, 45.0), ('lean_deg', -30.0, 30.0), ('phase_deg',
 #: the plunge family: the object pointed down the band line at the tool (the band slides to
 #: the collar), rolled about its own axis (the strands cross between collar and tool), pushed
 #: down so its head goes through the crossing, rolled again, and brought back up and level
-PLUNGE_PARAMS = (('hand_m', 0.20, 0.34), ('roll_deg', -270.0, 270.0), ('roll_s', 0.5, 2.5),
+PLUNGE_PARAMS = (('hand_m', 0.20, 0.42), ('roll_deg', -270.0, 270.0), ('roll_s', 0.5, 2.5),
                  ('push_m', 0.0, 0.20), ('push_s', 0.5, 2.5), ('roll2_deg', -270.0, 270.0),
                  ('roll2_s', 0.5, 2.5), ('enter_s', 0.8, 2.5), ('leave_s', 0.8, 2.5),
-                 ('lean_deg', -20.0, 20.0), ('preroll_deg', -180.0, 180.0))
+                 ('lean_deg', -40.0, 40.0), ('roll_at_deg', -33.0, 327.0))
 
 
 def family_params(family: str):
@@ -309,6 +309,14 @@ def plunge_path_of(params, q0, kin, left, limits, geom, physics, passes: int = 1
     this = Plunge(**values_of('plunge', params))
     plunges = [load_plunge(config_path('plunge.yaml'))[1], this] if second else [this] * passes
     return plunge_path(kin, q0, left, geom, physics.peg_offset_m, physics.peg_axis, plunges)
+
+
+def _slerp(a, b, x):
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    omega = math.acos(float(np.clip(np.dot(a, b), -1.0, 1.0)))
+    if omega < 1e-9:
+        return b
+    return (math.sin((1 - x) * omega) * a + math.sin(x * omega) * b) / math.sin(omega)
 
 
 def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0,
@@ -387,6 +395,16 @@ def _job(args):
                    fork_m=fork_m, peg_offset_m=offset_m)
 
 
+def params_of(best: dict, family: str | None = None) -> np.ndarray:
+    """The parameters in [-1, 1] of a best.json, encoded again from its values where it has
+    them (the search ranges may have moved since it was written)."""
+    family = family or best.get('family', 'pose')
+    if best.get('values') and family != 'joints':
+        return np.array([2 * (best['values'][n] - lo) / (hi - lo) - 1
+                         for n, lo, hi in family_params(family)])
+    return np.array(best['params'])
+
+
 def search(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -394,7 +412,7 @@ def search(args) -> int:
     n_params = N_PARAMS if args.family == 'joints' else len(family_params(args.family))
     mean = np.zeros(n_params)
     if args.start:
-        mean = np.array(json.loads(Path(args.start).read_text())['params'])
+        mean = params_of(json.loads(Path(args.start).read_text()), args.family)
     std = np.full(n_params, args.std)
     best = None
     history = []
@@ -422,7 +440,7 @@ def search(args) -> int:
             mean = 0.3 * mean + 0.7 * elite.mean(axis=0)
             std = 0.3 * std + 0.7 * elite.std(axis=0) + 0.02
             for p, r, sc in zip(pop, results, scores):
-                log.write(json.dumps({'iteration': it, 'params': p.round(5).tolist(),
+                log.write(json.dumps({'iteration': it, 'params': p.tolist(),
                                       'robust_score': round(float(sc), 4),
                                       **r.__dict__}) + '\n')
                 if best is None or sc > best[2]:
@@ -467,11 +485,21 @@ def _plot(history, path: Path, shape: str) -> None:
 
 def robust(args) -> int:
     best = json.loads(Path(args.best).read_text())
-    params = np.array(best['params'])
+    params = params_of(best)
     rng = np.random.default_rng(1)
     jobs = [('exact', params, 0.0, 0)]
-    jobs += [(f'noise {args.noise:g} #{k}', params + args.noise * 2 * rng.standard_normal(
-        len(params)), 0.0, 0) for k in range(args.seeds)]
+    if args.relative:
+        # each value times (1 + noise * N(0, 1)): the issue's "2% noise on its parameters"
+        names = [n for n, _, _ in family_params(best['family'])]
+        for k in range(args.seeds):
+            values = {n: best['values'][n] * (1 + args.noise * rng.standard_normal())
+                      for n in names}
+            jobs.append((f'{args.noise:g} of each value #{k}',
+                         params_of({'values': values}, best['family']), 0.0, 0))
+    else:
+        # noise * 2 in [-1, 1] units: ``noise`` of each parameter's search range
+        jobs += [(f'noise {args.noise:g} of the range #{k}', params + args.noise * 2 *
+                  rng.standard_normal(len(params)), 0.0, 0) for k in range(args.seeds)]
     jobs += [(f'start seed {k}', params, 0.01, k) for k in range(args.seeds)]
     jobs = [(name, p, sn, sd, None) for name, p, sn, sd in jobs]
     jobs += [(f'{n} nodes, {dt * 1000:g} ms', params, 0.0, 0, (n, dt))
@@ -493,15 +521,15 @@ RESOLUTIONS = ((60, 0.001), (48, 0.0005), (80, 0.0005))
 
 #: the rows of ``compare``: what each part of the design does (object, fork width, tool
 #: offset), the nominal motion otherwise unchanged
-COMPARE_ROWS = (('collared', 0.11, 0.06), ('rod', 0.11, 0.06), ('headed', 0.11, 0.06),
-                ('collared_stick', 0.11, 0.06), ('spool', 0.11, 0.06), ('collared', 0.0, 0.06),
-                ('collared', 0.05, 0.06), ('collared', 0.08, 0.06), ('collared', 0.14, 0.06),
-                ('collared', 0.11, 0.03), ('collared', 0.08, 0.03))
+COMPARE_ROWS = (('collared', 0.11, 0.08), ('rod', 0.11, 0.08), ('headed', 0.11, 0.08),
+                ('collared_stick', 0.11, 0.08), ('spool', 0.11, 0.08), ('collared', 0.0, 0.08),
+                ('collared', 0.05, 0.08), ('collared', 0.08, 0.08), ('collared', 0.14, 0.08),
+                ('collared', 0.11, 0.06), ('collared', 0.11, 0.03))
 
 
 def compare(args) -> int:
     best = json.loads(Path(args.best).read_text())
-    params = np.array(best['params'])
+    params = params_of(best)
     print('| object | fork width (m) | pegs beyond the fingertips (m) | GLI at the end | '
           'largest GLI | events |')
     print('|---|---|---|---|---|---|')
@@ -542,7 +570,7 @@ def nominal(args) -> int:
 def show(args) -> int:
     from klwind_ros.job.snapshot import save_strip
     best = json.loads(Path(args.best).read_text())
-    r, pictures = rollout(np.array(best['params']), best['object'],
+    r, pictures = rollout(params_of(best), best['object'],
                           family=best.get('family', 'pose'), mount=best.get('mount', 'along'),
                           frames=args.frames, fork_m=best.get('fork_width_m', 0.0),
                           peg_offset_m=best.get('peg_offset_m'))
@@ -562,7 +590,8 @@ def main() -> int:
     s.add_argument('--iterations', type=int, default=20)
     s.add_argument('--population', type=int, default=32)
     s.add_argument('--seed', type=int, default=0)
-    s.add_argument('--family', choices=('pose', 'stir', 'plunge', 'second', 'joints'), default='pose')
+    s.add_argument('--family', choices=('pose', 'stir', 'plunge', 'second', 'joints'),
+                   default='pose')
     s.add_argument('--fork-width-m', type=float, default=0.0,
                    help='two pegs this far apart on the left tool (0: one peg)')
     s.add_argument('--peg-offset-m', type=float, default=None,
@@ -578,6 +607,8 @@ def main() -> int:
     r.add_argument('best')
     r.add_argument('--seeds', type=int, default=10)
     r.add_argument('--noise', type=float, default=0.02)
+    r.add_argument('--relative', action='store_true',
+                   help='noise relative to each value, not to the search range')
     r.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     c = sub.add_parser('compare')
     c.add_argument('best')

@@ -5,17 +5,17 @@
 physics:
   object_shape: collared      # a collar holds the existing wrap, a head the new one
   fork_width_m: 0.11          # two pegs spread the band into a wide loop (0.08 to 0.11 wind)
-  peg_offset_m: 0.06          # pegs beyond the left fingertips: the head clears the fingers
+  peg_offset_m: 0.08          # pegs beyond the left fingertips: the head clears the fingers
 plunge:
   hand_m: 0.30                # hand above the fork while the object points down at it
   roll_deg: 180.0             # roll about the object's own axis: the strands cross
   roll_s: 1.5
-  push_m: 0.10                # down the band line: the head goes through the crossing
+  push_m: 0.05                # down the band line (0 to 0.10 wind; 0.12 meets the fingers)
   push_s: 1.5
   roll2_deg: -90.0            # roll back part of the way (gives the wrist roll room again)
   roll2_s: 1.5
   enter_s: 1.5
   leave_s: 1.5
   lean_deg: 0.0
-  preroll_deg: 0.0
+  roll_at_deg: 147.0          # pointing down, the object's x axis from the fork's spread
   hold_s: 1.0

@@ -7,7 +7,9 @@ fork on the left tool (two pegs ``fork_width_m`` apart that spread the band into
 loop). From the holding pose (object level, at right angles to the band, band hooked):
 
 1. enter: the object turns to point down the band line at the tool, the hand straight above
-   the fork's middle (the band slides down to the collar);
+   the fork's middle, its roll about its own axis fixed against the fork (``roll_at_deg``),
+   so that where the arm starts changes only the way there (the band slides down to the
+   collar);
 2. roll: the object rolls about its own axis (the strands cross between collar and fork);
 3. push: the hand goes down the band line, so the head goes through the crossing;
 4. roll back part of the way (``roll2_deg``; this also gives the wrist roll its range back);
@@ -48,7 +50,7 @@ class Plunge:
     enter_s: float = 1.5
     leave_s: float = 1.5
     lean_deg: float = 0.0           # the pointing direction leaned toward one of the pegs
-    preroll_deg: float = 0.0        # roll on the way down
+    roll_at_deg: float = 147.0      # pointing down: the object's x from the fork's spread
     hold_s: float = 1.0
 
     def __post_init__(self) -> None:
@@ -114,10 +116,16 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
         spread /= np.linalg.norm(spread)
         lean = math.radians(p.lean_deg)
         want = math.cos(lean) * down + math.sin(lean) * spread
-        turn = _rot(want, math.radians(p.preroll_deg)) @ _turn((r_pass @ mount)[:, 2], want)
+        # pointing down: the object's z along ``want``, its x ``roll_at_deg`` about it from
+        # the fork's spread direction, whatever the pose it comes from
+        x_ref = spread - np.dot(spread, want) * want
+        x_obj = _rot(want, math.radians(p.roll_at_deg)) @ (x_ref / np.linalg.norm(x_ref))
+        point_obj = np.column_stack([x_obj, np.cross(want, x_obj), want])
+        point_r = point_obj @ mount.T
         r_from = r_pass
+        turn = point_r @ r_from.T
         phase(p.enter_s, lambda a: (start_p + a * (above - start_p), _part(turn, a) @ r_from))
-        p1, r1 = phase(p.roll_s, lambda a: (above, rolled(turn @ r_from, p.roll_deg, a)))
+        p1, r1 = phase(p.roll_s, lambda a: (above, rolled(point_r, p.roll_deg, a)))
         low = above + p.push_m * want
         phase(p.push_s, lambda a: (p1 + a * (low - p1), r1))
         p2, r2 = phase(p.roll2_s, lambda a: (low, rolled(r1, p.roll2_deg, a)))
