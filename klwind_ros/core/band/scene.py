@@ -78,7 +78,12 @@ class SceneGeometry:
         d.pop('extra')
         d['tool_vertices_m'] = [list(v) for v in self.tool_vertices_m]
         d['middle_offset_m'] = list(self.middle_offset_m)
-        d['rod_direction'] = list(self.rod_direction)
+        # the default is left out, so that the manifests and models written before the
+        # setting existed read back equal to the scene they were made with
+        if tuple(float(x) for x in self.rod_direction) == (0.0, 0.0, 1.0):
+            d.pop('rod_direction')
+        else:
+            d['rod_direction'] = list(self.rod_direction)
         return d
 
 

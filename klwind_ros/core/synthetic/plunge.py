@@ -1,7 +1,7 @@
 """The plunge: a right-arm manoeuvre that winds a physical band once (issue 16).
 
-Found by reasoning about what the physics searches measured and tuned by search in the
-physics world (``bench/physics_search.py``; figures in docs/physics_world.md). It needs the
+Found by reasoning about what the physics searches measured, then adjusted by measurement in
+the physics world (``bench/physics_search.py``; figures in docs/physics_world.md). It needs the
 ``collared`` object (a collar that holds the existing wrap, a head on the free end) and a
 fork on the left tool (two pegs ``fork_width_m`` apart that spread the band into a wide
 loop). From the holding pose (object level, at right angles to the band, band hooked):
@@ -10,10 +10,13 @@ loop). From the holding pose (object level, at right angles to the band, band ho
    the fork's middle, its roll about its own axis fixed against the fork (``roll_at_deg``),
    so that where the arm starts changes only the way there (the band slides down to the
    collar);
-2. roll: the object rolls about its own axis (the strands cross between collar and fork);
-3. push: the hand goes down the band line, so the head goes through the crossing;
+2. roll: the object rolls half a turn about its own axis; the strands cross between collar
+   and fork, and as the roll goes on the crossing slides down over the head;
+3. push: the hand goes down the band line and back (``push_m``; with the fork's pegs 8 cm
+   beyond the left fingertips 0 to 10 cm all wind, so it is a margin, not a need);
 4. roll back part of the way (``roll2_deg``; this also gives the wrist roll its range back);
-5. up again, and back to the holding pose, level;
+5. up again, and back to the holding pose, level: the strand on the head's far side becomes
+   a wrap;
 6. hold.
 
 Every pose goes through the arm's full-pose IK (:meth:`~klwind_ros.core.robot.ik.ArmIK.
