@@ -8,7 +8,8 @@ physics:
   peg_offset_m: 0.08          # pegs beyond the left fingertips: the head clears the fingers
 plunge:
   hand_m: 0.30                # hand above the fork while the object points down at it
-  roll_deg: 180.0             # roll about the object's own axis: the strands cross
+  roll_deg: 200.0             # roll about the object's own axis: the strands cross (180
+                              # winds from 5 of 10 start poses, 200 from 8, 215 from none)
   roll_s: 1.5
   push_m: 0.05                # down the band line (0 to 0.10 wind; 0.12 meets the fingers)
   push_s: 1.5

@@ -234,8 +234,8 @@ def test_the_plunge_is_a_motion_the_right_arm_can_execute(plunge_setup):
 
 
 def test_the_plunge_winds_the_physics_band_once_and_the_winding_holds(plunge_setup):
-    """From hooked (GLI about 0.87) to wound once (about 1.85, as the band started wound once
-    measures), with no event but the band sliding down the object on the way (slip), then
+    """From hooked (GLI about 0.87) to wound once (about 1.8; the band started wound once
+    measures 1.85), with no event but the band sliding down the object on the way (slip), then
     through 0.30 -> 0.20 -> 0.45 -> 0.30 m without losing it. The same motion on the
     single-peg tool does not wind: the fork is what makes it work, not the GLI measure."""
     physics, times, path, _ = plunge_setup
@@ -270,3 +270,9 @@ def test_a_bad_rod_direction_is_named():
     import dataclasses
     with pytest.raises(ValueError, match='rod_direction'):
         dataclasses.replace(GEOM, rod_direction=(0.0, 0.0, 0.0))
+
+
+def test_config_plunge_is_the_plunge_s_defaults():
+    """config/plunge.yaml and the Plunge dataclass say the same (one source to edit)."""
+    from klwind_ros.core.synthetic.plunge import Plunge, load_plunge
+    assert load_plunge(config_path('plunge.yaml'))[1] == Plunge()

@@ -10,7 +10,7 @@ loop). From the holding pose (object level, at right angles to the band, band ho
    the fork's middle, its roll about its own axis fixed against the fork (``roll_at_deg``),
    so that where the arm starts changes only the way there (the band slides down to the
    collar);
-2. roll: the object rolls half a turn about its own axis; the strands cross between collar
+2. roll: the object rolls about its own axis (200 deg); the strands cross between collar
    and fork, and as the roll goes on the crossing slides down over the head;
 3. push: the hand goes down the band line and back (``push_m``; with the fork's pegs 8 cm
    beyond the left fingertips 0 to 10 cm all wind, so it is a margin, not a need);
@@ -44,9 +44,9 @@ class Plunge:
     """The plunge's parameters (see the module docstring), angles in degrees."""
 
     hand_m: float = 0.30            # hand above the tool's peg while the object points down
-    roll_deg: float = 180.0
+    roll_deg: float = 200.0
     roll_s: float = 1.5
-    push_m: float = 0.10            # down the band line
+    push_m: float = 0.05            # down the band line
     push_s: float = 1.5
     roll2_deg: float = -90.0
     roll2_s: float = 1.5
