@@ -9,7 +9,7 @@ physics:
 plunge:
   hand_m: 0.30                # hand above the fork while the object points down at it
   roll_deg: 200.0             # roll about the object's own axis: the strands cross (180
-                              # winds from 5 of 10 start poses, 200 from 8, 215 from none)
+                              # winds from 5 of 10 start poses, 190 to 205 from 8, 210 none)
   roll_s: 1.5
   push_m: 0.05                # down the band line (0 to 0.10 wind; 0.12 meets the fingers)
   push_s: 1.5
