@@ -300,7 +300,7 @@ def stir_path_of(params, q0, kin, left, limits, geom, physics):
 
 
 def plunge_path_of(params, q0, kin, left, limits, geom, physics, passes: int = 1,
-                   second: bool = False):
+                   second: bool = False, home_q=None):
     """The plunge (klwind_ros.core.synthetic.plunge) with the parameters ``params`` in [-1, 1]
     (PLUNGE_PARAMS' ranges), ``passes`` times; with ``second``, config/plunge.yaml's plunge
     first and then this one (a search for the second winding): times, joints, IK error."""
@@ -308,7 +308,8 @@ def plunge_path_of(params, q0, kin, left, limits, geom, physics, passes: int = 1
     from klwind_ros.data.config import config_path
     this = Plunge(**values_of('plunge', params))
     plunges = [load_plunge(config_path('plunge.yaml'))[1], this] if second else [this] * passes
-    return plunge_path(kin, q0, left, geom, physics.peg_offset_m, physics.peg_axis, plunges)
+    return plunge_path(kin, q0, left, geom, physics.peg_offset_m, physics.peg_axis, plunges,
+                       home_q)
 
 
 def _slerp(a, b, x):
@@ -339,9 +340,10 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
         times, path, ik_error = pose_path_of(params, q0, kin, left, ctx['limits'],
                                              ctx['geom'])
     elif family in ('plunge', 'second'):
+        # by way of the holding pose without noise: the teacher's home
         times, path, ik_error = plunge_path_of(params, q0, kin, left, ctx['limits'],
                                                ctx['geom'], ctx['physics'], passes,
-                                               family == 'second')
+                                               family == 'second', ctx['q0'])
     elif family == 'stir':
         times, path, ik_error = stir_path_of(params, q0, kin, left, ctx['limits'],
                                              ctx['geom'], ctx['physics'])

@@ -20,3 +20,5 @@ plunge:
   lean_deg: 0.0
   roll_at_deg: 147.0          # pointing down, the object's x axis from the fork's spread
   hold_s: 1.0
+  settle_s: 1.0               # to the home pose first (when the caller gives one) ...
+  settle_hold_s: 0.5          # ... and wait there: the band starts each plunge the same

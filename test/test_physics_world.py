@@ -215,7 +215,7 @@ def plunge_setup():
     physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     q0 = holding_pose(KIN, 0.30, LEFT, SEED)
     times, path, worst = plunge_path(KIN, q0, LEFT, GEOM, physics.peg_offset_m,
-                                     physics.peg_axis, plunge)
+                                     physics.peg_axis, plunge, home_q=q0)
     return physics, times, path, worst
 
 
@@ -276,3 +276,20 @@ def test_config_plunge_is_the_plunge_s_defaults():
     """config/plunge.yaml and the Plunge dataclass say the same (one source to edit)."""
     from klwind_ros.core.synthetic.plunge import Plunge, load_plunge
     assert load_plunge(config_path('plunge.yaml'))[1] == Plunge()
+
+
+def test_the_plunge_winds_from_a_start_off_its_home_pose():
+    """A start 21 mm off the home pose (0.01 rad noise on each joint, a draw that did not wind
+    when the plunge began where the arm was): going home first, it winds."""
+    from klwind_ros.core.synthetic.moves import holding_pose
+    from klwind_ros.core.synthetic.plunge import load_plunge, plunge_path
+    physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    home = holding_pose(KIN, 0.30, LEFT, SEED)
+    start = home + np.random.default_rng(3).normal(0.0, 0.01, 7)
+    off = KIN.gripper_poses(start, LEFT)[0][:3, 3] - KIN.gripper_poses(home, LEFT)[0][:3, 3]
+    assert np.linalg.norm(off) > 0.015
+    times, path, worst = plunge_path(KIN, start, LEFT, GEOM, physics.peg_offset_m,
+                                     physics.peg_axis, plunge, home_q=home)
+    assert worst[0] < 1e-3 and worst[1] < 1e-3
+    states = run(PhysicsWorld(GEOM, physics), times, path)
+    assert states[-1].gli > 1.7 and {e for s in states for e in s.events} <= {'slip'}

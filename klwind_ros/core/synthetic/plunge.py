@@ -55,6 +55,8 @@ class Plunge:
     lean_deg: float = 0.0           # the pointing direction leaned toward one of the pegs
     roll_at_deg: float = 147.0      # pointing down: the object's x from the fork's spread
     hold_s: float = 1.0
+    settle_s: float = 1.0           # from where the arm is to the home pose, when given
+    settle_hold_s: float = 0.5      # ... and the band left to settle there
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -92,16 +94,30 @@ def _smooth(n: int) -> np.ndarray:
 
 
 def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.ndarray,
-                 geom: SceneGeometry) -> list[tuple[np.ndarray, np.ndarray]]:
+                 geom: SceneGeometry, home: np.ndarray | None = None
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Gripper (position (3,), rotation (3, 3)) every 1 / RATE_HZ s of the plunges
     ``plunges`` (one :class:`Plunge`, or one per pass) in a row, each from where the last
     left the object, from the gripper pose ``right_pose`` (4, 4), for the tool's peg (or the
-    fork's middle) at ``peg`` (3,) with its axis ``peg_axis`` (3,), base frame."""
+    fork's middle) at ``peg`` (3,) with its axis ``peg_axis`` (3,), base frame.
+
+    With ``home`` (4, 4), the gripper first goes there (``settle_s``) and waits
+    (``settle_hold_s``), and the plunges start and end there: the band then begins each
+    plunge in the same state wherever the arm started (measured: from start poses 15 to 21 mm
+    off it did not wind without this, docs/physics_world.md)."""
     plunges = [plunges] if isinstance(plunges, Plunge) else list(plunges)
     mount = object_mount(geom)
+    poses: list[tuple[np.ndarray, np.ndarray]] = []
+    if home is not None:
+        first = plunges[0]
+        r0, p0 = right_pose[:3, :3], right_pose[:3, 3]
+        to_home = home[:3, :3] @ r0.T
+        for a in _smooth(max(int(round(first.settle_s * RATE_HZ)), 1)):
+            poses.append((p0 + a * (home[:3, 3] - p0), _part(to_home, a) @ r0))
+        poses += [poses[-1]] * int(round(first.settle_hold_s * RATE_HZ))
+        right_pose = home
     start_p, start_r = right_pose[:3, 3].copy(), right_pose[:3, :3].copy()
     u0 = (start_r @ mount)[:, 2]
-    poses: list[tuple[np.ndarray, np.ndarray]] = []
 
     def phase(seconds, fn):
         for a in _smooth(max(int(round(seconds * RATE_HZ)), 1)):
@@ -142,17 +158,19 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
 
 
 def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom: SceneGeometry,
-                peg_offset_m: float, peg_axis_local, plunges=Plunge()
+                peg_offset_m: float, peg_axis_local, plunges=Plunge(), home_q=None
                 ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     """Times (N,) s, right-arm joints (N, 7) from ``q0``, and the worst IK error (m, rad) of
     the plunges (one :class:`Plunge` or one per pass), the left arm at ``left_q``; the tool's
     peg ``peg_offset_m`` beyond the left gripper along its approach axis, its axis
-    ``peg_axis_local`` in the left gripper frame."""
+    ``peg_axis_local`` in the left gripper frame; with ``home_q`` (7,), by way of that pose's
+    gripper pose (:func:`plunge_poses`' ``home``)."""
     right, left_pose = kin.gripper_poses(q0, left_q)
     peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, peg_offset_m])
     axis = left_pose[:3, :3] @ np.asarray(peg_axis_local, dtype=float)
-    return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom), rate_hz=RATE_HZ,
-                   speed_margin=SPEED_MARGIN)
+    home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
+    return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom, home),
+                   rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
 
 
 def load_plunge(path, scene_path=None):
