@@ -144,6 +144,7 @@ def _context(object_shape: str, mount: str = 'along', fork_m: float = 0.0,
 def path_of(params: np.ndarray, q0: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
     """Times (N,) s and joints (N, 7) of the motion ``params`` (N_PARAMS,) in [-1, 1]:
     via-points within the box, clipped to the limits, segments slowed to the speed limits."""
+    from klwind_ros.core.synthetic.moves import min_jerk
     p = np.clip(np.asarray(params, dtype=float), -1.0, 1.0)
     offsets = p[:VIA * 7].reshape(VIA, 7) * OFFSET_BOX
     lo, hi = DURATION_BOX
@@ -155,8 +156,7 @@ def path_of(params: np.ndarray, q0: np.ndarray, limits) -> tuple[np.ndarray, np.
         # minimum jerk peaks at 1.875 times the mean speed
         d = max(d, float(np.max(1.875 * np.abs(b - a) / limits.velocity)) * 1.05)
         n = max(int(math.ceil(d * RATE_HZ)), 1)
-        x = np.arange(1, n + 1) / n
-        s = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+        s = min_jerk(np.arange(1, n + 1) / n)
         path.extend(a + s[:, None] * (b - a))
         times.extend(times[-1] + np.arange(1, n + 1) / RATE_HZ)
     n = int(round(HOLD_S * RATE_HZ))
@@ -174,13 +174,7 @@ POSE_PARAMS = (('twist_deg', -200.0, 200.0), ('twist_s', 0.5, 2.0),
                ('back_s', 0.5, 2.0))
 
 
-def _rot(axis, angle):
-    import pinocchio as pin
-    axis = np.asarray(axis, dtype=float)
-    return pin.exp3(axis / np.linalg.norm(axis) * angle)
-
-
-def pose_path_of(params, q0, kin, left, limits, geom):
+def pose_path_of(params, q0, kin, left, geom):
     """Times (N,) s, joints (N, 7) and the worst IK error (m, rad) of the pose-family
     motion ``params`` (len(POSE_PARAMS),) in [-1, 1]: a twist about the vertical, a flip
     about the horizontal axis across the object, a spin about the vertical (each about a
@@ -188,7 +182,8 @@ def pose_path_of(params, q0, kin, left, limits, geom):
     orientation kept, and a hold. Each pose goes through the arm's full-pose IK (seeded with
     the last); each step lasts long enough for every joint to stay within its speed limit."""
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.core.synthetic.moves import ik_path
+    from klwind_ros.core.synthetic.moves import ik_path, min_jerk
+    from klwind_ros.core.synthetic.plunge import rotation_about
     v = values_of('pose', params)
     mount = object_mount(geom)
     pose, _ = kin.gripper_poses(q0, left)
@@ -202,10 +197,8 @@ def pose_path_of(params, q0, kin, left, limits, geom):
         axis = axis_fn(r_cur @ mount)
         pivot = p_cur + pivot_m * (r_cur @ mount)[:, 2]
         n = max(int(round(seconds * RATE_HZ)), 1)
-        for k in range(1, n + 1):
-            x = k / n
-            a = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
-            turn = _rot(axis, math.radians(angle_deg) * a)
+        for a in min_jerk(np.arange(1, n + 1) / n):
+            turn = rotation_about(axis, math.radians(angle_deg) * a)
             poses.append((pivot + turn @ (p_cur - pivot) + np.array([0, 0, dz_m * a]),
                           turn @ r_cur))
         p_cur, r_cur = poses[-1]
@@ -219,9 +212,7 @@ def pose_path_of(params, q0, kin, left, limits, geom):
     phase(lambda r: vertical, v['spin_deg'], v['spin_s'], v['spin_pivot_m'])
     n = max(int(round(v['back_s'] * RATE_HZ)), 1)
     p_from = p_cur
-    for k in range(1, n + 1):
-        x = k / n
-        a = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+    for a in min_jerk(np.arange(1, n + 1) / n):
         poses.append((p_from + a * (p_start - p_from), r_cur))
     poses += [poses[-1]] * int(round(HOLD_S * RATE_HZ))
     return ik_path(kin, q0, poses, rate_hz=RATE_HZ)
@@ -252,21 +243,21 @@ def family_params(family: str):
 def values_of(family: str, params) -> dict:
     p = np.clip(np.asarray(params, dtype=float), -1.0, 1.0)
     return {name: lo + (x + 1.0) * 0.5 * (hi - lo) for (name, lo, hi), x in
-            zip(family_params('plunge' if family == 'second' else family), p)}
+            zip(family_params(family), p)}
 
 
-def stir_path_of(params, q0, kin, left, limits, geom, physics):
+def stir_path_of(params, q0, kin, left, geom, physics):
     """Times (N,) s, joints (N, 7) and the worst IK error of the stir-family motion: from
     the holding pose, the object turns to point down at the tool (tilted ``tilt_deg`` off
     the band line, toward ``phase_deg`` about it, the cone's axis leaning ``lean_deg``
     toward one peg) with the hand ``hand_m`` above the left gripper, stirs ``turn_deg``
     round the cone, and turns back to the holding pose. Direction IK (the roll is free)."""
-    from klwind_ros.core.synthetic.moves import ik_path
+    from klwind_ros.core.band.physics import tool_peg
+    from klwind_ros.core.synthetic.moves import ik_path, min_jerk
     v = values_of('stir', params)
     right, left_pose = kin.gripper_poses(q0, left)
     start_p, start_u = right[:3, 3].copy(), right[:3, 2].copy()
-    peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, physics.peg_offset_m])
-    axis_peg = left_pose[:3, :3] @ np.asarray(physics.peg_axis, dtype=float)
+    peg, axis_peg = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
     down = peg - start_p
     down /= np.linalg.norm(down)
     spread = np.cross(axis_peg, -down)
@@ -292,14 +283,13 @@ def stir_path_of(params, q0, kin, left, limits, geom, physics):
                                                   _slerp(cone(psi0 + math.radians(
                                                       v['turn_deg'])), start_u, a)))):
         n = max(int(round(seconds * RATE_HZ)), 1)
-        for k in range(1, n + 1):
-            x = k / n
-            targets.append(fn(10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5))
+        for a in min_jerk(np.arange(1, n + 1) / n):
+            targets.append(fn(a))
     targets += [targets[-1]] * int(round(HOLD_S * RATE_HZ))
     return ik_path(kin, q0, targets, full_pose=False, rate_hz=RATE_HZ)
 
 
-def plunge_path_of(params, q0, kin, left, limits, geom, physics, passes: int = 1,
+def plunge_path_of(params, q0, kin, left, geom, physics, passes: int = 1,
                    second: bool = False, home_q=None):
     """The plunge (klwind_ros.core.synthetic.plunge) with the parameters ``params`` in [-1, 1]
     (PLUNGE_PARAMS' ranges), ``passes`` times; with ``second``, config/plunge.yaml's plunge
@@ -337,16 +327,15 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
         q0 = q0 + rng.normal(0.0, start_noise_rad, 7)
     ik_error = (0.0, 0.0)
     if family == 'pose':
-        times, path, ik_error = pose_path_of(params, q0, kin, left, ctx['limits'],
-                                             ctx['geom'])
+        times, path, ik_error = pose_path_of(params, q0, kin, left, ctx['geom'])
     elif family in ('plunge', 'second'):
         # by way of the holding pose without noise: the teacher's home
-        times, path, ik_error = plunge_path_of(params, q0, kin, left, ctx['limits'],
-                                               ctx['geom'], ctx['physics'], passes,
-                                               family == 'second', ctx['q0'])
+        times, path, ik_error = plunge_path_of(params, q0, kin, left, ctx['geom'],
+                                               ctx['physics'], passes, family == 'second',
+                                               ctx['q0'])
     elif family == 'stir':
-        times, path, ik_error = stir_path_of(params, q0, kin, left, ctx['limits'],
-                                             ctx['geom'], ctx['physics'])
+        times, path, ik_error = stir_path_of(params, q0, kin, left, ctx['geom'],
+                                             ctx['physics'])
     else:
         times, path = path_of(params, q0, ctx['limits'])
     world = make_world('physics', ctx['geom'], ctx['physics'])

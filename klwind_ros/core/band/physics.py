@@ -69,6 +69,18 @@ class ObjectShape(str, enum.Enum):
     SPOOL = 'spool'           # the rod with round flanges: a disc collar and a disc head
 
 
+#: each object shape's parts: the section of its shaft, and its head and collar (None, 'box'
+#: or 'disc')
+SHAPE_PARTS = {
+    ObjectShape.ROD: ('round', None, None),
+    ObjectShape.STICK: ('square', None, None),
+    ObjectShape.HEADED: ('round', 'box', None),
+    ObjectShape.COLLARED: ('round', 'box', 'box'),
+    ObjectShape.COLLARED_STICK: ('square', 'box', 'box'),
+    ObjectShape.SPOOL: ('round', 'disc', 'disc'),
+}
+
+
 class Start(str, enum.Enum):
     """How the band starts."""
 
@@ -231,6 +243,14 @@ def _resample_closed(points: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([np.interp(target, s, closed[:, k]) for k in range(3)])
 
 
+def tool_peg(left_pose: np.ndarray, peg_offset_m: float, peg_axis_local) -> tuple:
+    """The tool's peg (or the fork's middle), (3,) m, and its axis (3,), base frame, for the
+    left gripper pose (4, 4): ``peg_offset_m`` along the gripper's approach axis, the axis
+    ``peg_axis_local`` in the gripper frame."""
+    peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, peg_offset_m])
+    return peg, left_pose[:3, :3] @ np.asarray(peg_axis_local, dtype=float)
+
+
 def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndarray,
                 peg_axis: np.ndarray, wrap_r: float, peg_wrap_r: float, turns: int,
                 pitch: float, samples: int = 400, spread: np.ndarray | None = None
@@ -304,44 +324,41 @@ class PhysicsWorld:
         self.events_seen: list[tuple[float, str]] = []
 
     # model ------------------------------------------------------------------------------
-    def _xml(self, points: np.ndarray) -> str:
+    def _xml(self, points: np.ndarray, spread_local: np.ndarray) -> str:
+        """The MJCF model; ``spread_local`` (3,): the fork's spread direction, left gripper
+        frame."""
         s, g = self.settings, self.geom
         contact = (f'condim="3" friction="{s.friction} 0.005 0.0001" solref="0.002 1" '
                    'solimp="0.95 0.999 0.001" margin="0.0005"')
         arm_contact = contact + ' rgba="0.45 0.45 0.5 0.35"'
         tool_contact = contact + ' rgba="0.2 0.6 0.25 1"'
         obj_contact = contact + ' rgba="0.85 0.2 0.15 1"'   # the object (red, as in Fig. 7)
-        obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
-               f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
-               f'{obj_contact}/>']
-        if s.object_shape in (ObjectShape.STICK.value, ObjectShape.COLLARED_STICK.value):
+        section, head, collar = SHAPE_PARTS[ObjectShape(s.object_shape)]
+        if section == 'round':
+            obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
+                   f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
+                   f'{obj_contact}/>']
+        else:
             w = g.rod_radius_m
             obj = [f'<geom name="object_rod" type="box" size="{w} {w} {0.5 * g.rod_length_m}" '
                    f'pos="0 0 {g.rod_offset_m + 0.5 * g.rod_length_m}" {obj_contact}/>']
-        if s.object_shape in (ObjectShape.HEADED.value, ObjectShape.COLLARED.value,
-                              ObjectShape.COLLARED_STICK.value):
-            hx, hy, hz = (0.5 * np.asarray(s.head_size_m)).tolist()
-            obj.append(f'<geom name="object_head" type="box" size="{hx} {hy} {hz}" '
-                       f'pos="0 0 {g.rod_offset_m + g.rod_length_m + hz}" {obj_contact}/>')
-        if s.object_shape == ObjectShape.SPOOL.value:
-            # discs: the size's first entry is the diameter, the last the thickness
-            for name, size, centre in (
-                    ('object_head', s.head_size_m,
-                     g.rod_offset_m + g.rod_length_m + 0.5 * s.head_size_m[2]),
-                    ('object_collar', s.collar_size_m, g.rod_offset_m + s.collar_position_m)):
-                obj.append(f'<geom name="{name}" type="cylinder" '
-                           f'size="{0.5 * size[0]} {0.5 * size[2]}" pos="0 0 {centre}" '
-                           f'{obj_contact}/>')
-        if s.object_shape in (ObjectShape.COLLARED.value, ObjectShape.COLLARED_STICK.value):
-            cx, cy, cz = (0.5 * np.asarray(s.collar_size_m)).tolist()
-            obj.append(f'<geom name="object_collar" type="box" size="{cx} {cy} {cz}" '
-                       f'pos="0 0 {g.rod_offset_m + s.collar_position_m}" {obj_contact}/>')
+        for name, kind, size, centre in (
+                ('object_head', head, s.head_size_m,
+                 g.rod_offset_m + g.rod_length_m + 0.5 * s.head_size_m[2]),
+                ('object_collar', collar, s.collar_size_m, g.rod_offset_m + s.collar_position_m)):
+            half = 0.5 * np.asarray(size)
+            if kind == 'box':
+                obj.append(f'<geom name="{name}" type="box" size="{_xyz(half)}" '
+                           f'pos="0 0 {centre}" {obj_contact}/>')
+            elif kind == 'disc':     # the size's first entry is the diameter, the last the width
+                obj.append(f'<geom name="{name}" type="cylinder" size="{half[0]} {half[2]}" '
+                           f'pos="0 0 {centre}" {obj_contact}/>')
         axis = np.asarray(s.peg_axis, dtype=float)
         axis /= np.linalg.norm(axis)
         centre = np.array([0.0, 0.0, s.peg_offset_m])
         centres = [centre] if not s.fork_width_m else \
-            [centre + 0.5 * s.fork_width_m * self._spread_local,
-             centre - 0.5 * s.fork_width_m * self._spread_local]
+            [centre + 0.5 * s.fork_width_m * spread_local,
+             centre - 0.5 * s.fork_width_m * spread_local]
         tool = []
         for k, c in enumerate(centres):
             ends = [c - s.peg_half_length_m * axis, c + s.peg_half_length_m * axis]
@@ -406,12 +423,10 @@ class PhysicsWorld:
         import mujoco
         s, g = self.settings, self.geom
         base, u = rod_axis(right_pose, g)
-        peg = left_pose[:3, :3] @ np.array([0.0, 0.0, s.peg_offset_m]) + left_pose[:3, 3]
-        peg_axis = left_pose[:3, :3] @ np.asarray(s.peg_axis, dtype=float)
+        peg, peg_axis = tool_peg(left_pose, s.peg_offset_m, s.peg_axis)
         # a fork spreads the band across its line to the object, along the tool's pegs' normal
         across = np.cross(peg_axis, base + g.hook_position_m * u - peg)
         across /= np.linalg.norm(across)
-        self._spread_local = left_pose[:3, :3].T @ across
         points = loop_around(base, u, g.hook_position_m, peg, peg_axis,
                              g.rod_radius_m + s.band_radius_m + 0.0007,
                              s.peg_radius_m + s.band_radius_m + 0.0007, self.start.turns,
@@ -419,7 +434,8 @@ class PhysicsWorld:
                              spread=s.fork_width_m * across if s.fork_width_m else None)
         points = _resample_closed(points, s.nodes)
         try:
-            self.model = mujoco.MjModel.from_xml_string(self._xml(points))
+            self.model = mujoco.MjModel.from_xml_string(
+                self._xml(points, left_pose[:3, :3].T @ across))
         except ValueError as exc:
             raise ValueError(f'physics world: MuJoCo refused the model: {exc}') from None
         m = self.model

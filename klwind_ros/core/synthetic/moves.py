@@ -14,6 +14,14 @@ import numpy as np
 from ..robot.ik import ArmIK
 from ..robot.kinematics import BaxterKinematics
 
+
+def min_jerk(x: np.ndarray) -> np.ndarray:
+    """The minimum-jerk progress 0 -> 1 over x in [0, 1] (clipped): its peak speed is 1.875
+    times the mean."""
+    x = np.clip(x, 0.0, 1.0)
+    return x ** 3 * (10 - 15 * x + 6 * x * x)
+
+
 #: the object's direction in the holding family: horizontal, forward and to the right
 HOLD_DIRECTION = (np.sqrt(0.5), -np.sqrt(0.5), 0.0)
 
@@ -42,9 +50,7 @@ def hand_distance_path(kin: BaxterKinematics, schedule_m, left_q, seed_q,
     times, path = [0.0], [q]
     n = max(int(round(seconds_per_leg * rate_hz)), 1)
     for h0, h1 in zip(schedule[:-1], schedule[1:]):
-        for k in range(1, n + 1):
-            x = k / n
-            s = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+        for s in min_jerk(np.arange(1, n + 1) / n):
             q = holding_pose(kin, h0 + s * (h1 - h0), left_q, q)
             times.append(times[-1] + 1.0 / rate_hz)
             path.append(q)

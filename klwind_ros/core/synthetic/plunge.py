@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ..band.scene import SceneGeometry, object_mount
 from ..robot.kinematics import BaxterKinematics
-from .moves import ik_path
+from .moves import ik_path, min_jerk
 
 RATE_HZ = 100.0
 SPEED_MARGIN = 0.95          # of the URDF velocity limits
@@ -70,7 +70,8 @@ class Plunge:
                              f'{self.hand_m}, {self.push_m}')
 
 
-def _rot(axis, angle: float) -> np.ndarray:
+def rotation_about(axis, angle: float) -> np.ndarray:
+    """The rotation (3, 3) by ``angle`` rad about ``axis`` (3,)."""
     axis = np.asarray(axis, dtype=float)
     return pin.exp3(axis / np.linalg.norm(axis) * angle)
 
@@ -80,7 +81,7 @@ def _turn(a, b) -> np.ndarray:
     a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
     axis = np.cross(a, b)
     s, c = np.linalg.norm(axis), float(np.dot(a, b))
-    return np.eye(3) if s < 1e-12 else _rot(axis, math.atan2(s, c))
+    return np.eye(3) if s < 1e-12 else rotation_about(axis, math.atan2(s, c))
 
 
 def _part(r: np.ndarray, fraction: float) -> np.ndarray:
@@ -89,8 +90,8 @@ def _part(r: np.ndarray, fraction: float) -> np.ndarray:
 
 
 def _smooth(n: int) -> np.ndarray:
-    x = np.arange(1, n + 1) / n
-    return 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+    """n minimum-jerk steps to 1."""
+    return min_jerk(np.arange(1, n + 1) / n)
 
 
 def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.ndarray,
@@ -125,7 +126,7 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
         return poses[-1]
 
     def rolled(r, deg, a):
-        return _rot((r @ mount)[:, 2], math.radians(deg) * a) @ r
+        return rotation_about((r @ mount)[:, 2], math.radians(deg) * a) @ r
 
     r_pass = start_r
     for k, p in enumerate(plunges):
@@ -138,7 +139,7 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
         # pointing down: the object's z along ``want``, its x ``roll_at_deg`` about it from
         # the fork's spread direction, whatever the pose it comes from
         x_ref = spread - np.dot(spread, want) * want
-        x_obj = _rot(want, math.radians(p.roll_at_deg)) @ (x_ref / np.linalg.norm(x_ref))
+        x_obj = rotation_about(want, math.radians(p.roll_at_deg)) @ (x_ref / np.linalg.norm(x_ref))
         point_obj = np.column_stack([x_obj, np.cross(want, x_obj), want])
         point_r = point_obj @ mount.T
         r_from = r_pass
@@ -165,9 +166,9 @@ def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom:
     peg ``peg_offset_m`` beyond the left gripper along its approach axis, its axis
     ``peg_axis_local`` in the left gripper frame; with ``home_q`` (7,), by way of that pose's
     gripper pose (:func:`plunge_poses`' ``home``)."""
+    from ..band.physics import tool_peg
     right, left_pose = kin.gripper_poses(q0, left_q)
-    peg = left_pose[:3, 3] + left_pose[:3, :3] @ np.array([0.0, 0.0, peg_offset_m])
-    axis = left_pose[:3, :3] @ np.asarray(peg_axis_local, dtype=float)
+    peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
     home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
     return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom, home),
                    rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)

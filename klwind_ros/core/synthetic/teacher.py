@@ -35,6 +35,7 @@ from ..band.scene import SceneGeometry
 from ..band.winding import WindingWorld
 from ..robot.ik import ArmIK
 from ..robot.kinematics import BaxterKinematics
+from .moves import min_jerk as _min_jerk
 
 # Found by a search over right-arm configurations for a cone sweep with wide joint margins
 # (see docs/winding_world.md): the hand points down, the forearm is about 70 degrees from
@@ -79,11 +80,6 @@ class Demonstration:
     hand_distance_m: np.ndarray   # (N,)
     events: list                  # (index, event) pairs
     params: dict
-
-
-def _min_jerk(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x ** 3 * (10 - 15 * x + 6 * x * x)
 
 
 def _cruise(x: np.ndarray, ramp: float = 0.3) -> np.ndarray:
