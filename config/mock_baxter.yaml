@@ -19,9 +19,11 @@ mock_baxter:
     command_latency_s: 0.0           # s, commands take effect this much later
     push_at_s: 0.0                   # s after the first command (0: no push)
     push_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # rad, the step of the push
-    # winding world (both modes)
-    winding: true                    # publish /klwind/band, /klwind/gli, ... (winding_topics)
+    # band world (both modes): publishes /klwind/band, /klwind/gli, ... (ros/band_topics.py)
+    world: kinematic                 # kinematic | physics (a MuJoCo band) | none
     scene_file: ''                   # default: the package's config/scene.yaml
+    physics_file: ''                 # physics: overrides, e.g. config/plunge.yaml (the plunge's)
+    band_start: hooked               # hooked | wound1 | wound2
     band_rate_hz: 100.0
     # replay mode
     bag: ''                          # bag directory or .mcap file

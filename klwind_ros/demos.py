@@ -1,6 +1,7 @@
 """Make the demonstration set: the teacher's motions, recorded through the real path.
 
   python -m klwind_ros.demos [--out bags] [--count 10] [--seed 0] [--force]
+  python -m klwind_ros.demos --world physics --out bags/physics     (the physics set)
 
 For each demonstration the teacher stand-in (:mod:`klwind_ros.core.teacher`) makes a right-arm
 trajectory that winds the band twice in about 10 s. It is written as a 1 kHz source bag of the
@@ -12,6 +13,7 @@ byte for byte. ``<out>/demos.json`` lists seeds, parameters, winding levels and 
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import shutil
@@ -22,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .core.band.levels import series_levels
+from .core.band.levels import levels_text, series_levels
 from .core.band.scene import load_scene
+from .core.band.world import WorldKind
 from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from .core.synthetic.teacher import Demonstration, Style, generate_set
 from .data import bagio
@@ -31,6 +34,7 @@ from .data.bagio import BAND_TOPIC
 from .data.cli import OneLineParser
 from .data.config import config_path
 from .job.processes import node_env, record_replay
+from .ros.band_topics import VERTEX_QUANTUM_M
 
 #: Start of demonstration k: 2027-01-15 (an arbitrary fixed time) + 100 s * k.
 EPOCH_NS = 1_800_000_000 * 1_000_000_000
@@ -44,8 +48,10 @@ RATE_FACTOR = 2.0
 
 
 def write_source(demo: Demonstration, path: Path, start_ns: int) -> Path:
-    """The demonstration as the robot would publish it: 17-name joint states at 1 kHz and
-    the grippers alone at 10 Hz."""
+    """The demonstration as the robot would publish it: 17-name joint states at its rate
+    (the scripted teacher's 1 kHz, the physics teacher's 100 Hz) and the grippers alone at
+    10 Hz."""
+    every = max(int(round(0.1 / float(demo.t_s[1] - demo.t_s[0]))), 1)
     index = {n: i for i, n in enumerate(BAXTER_JOINT_STATE_NAMES)}
     right = [index[n] for n in RIGHT_ARM]
     left = [index[n] for n in LEFT_ARM]
@@ -61,11 +67,26 @@ def write_source(demo: Demonstration, path: Path, start_ns: int) -> Path:
             bag.write(bagio.JOINT_STATES_TOPIC, int(t), bagio.joint_state_message(
                 BAXTER_JOINT_STATE_NAMES, position, velocity, np.zeros_like(position),
                 stamp_ns=int(t)))
-            if i % 100 == 50:
+            if i % every == every // 2:
                 for gripper in GRIPPERS:
                     bag.write(bagio.JOINT_STATES_TOPIC, int(t), bagio.joint_state_message(
                         [gripper], [0.0], [0.0], [0.0], stamp_ns=int(t)))
     return path
+
+
+def check_band(bag: Path, demo: Demonstration, name: str) -> None:
+    """The band polygons mock_baxter published while it replayed ``demo`` are the ones the
+    teacher's screening simulated (to the polygons' 0.12 mm grid): what was screened is what
+    was recorded. RuntimeError if not."""
+    recorded = [np.array([[p.x, p.y, p.z] for p in m.msg.polygon.points])
+                for m in bagio.iter_messages(bag, [BAND_TOPIC])]
+    if len(recorded) != len(demo.band):
+        raise RuntimeError(f'{name}: {len(recorded)} band polygons recorded, the teacher '
+                           f'simulated {len(demo.band)}')
+    off = float(np.max(np.abs(np.array(recorded) - demo.band)))
+    if off > VERTEX_QUANTUM_M:
+        raise RuntimeError(f'{name}: the recorded band is {off * 1000:.2f} mm off the band the '
+                           'teacher screened')
 
 
 def levels(demo: Demonstration) -> dict:
@@ -80,7 +101,8 @@ def sha256(path: Path) -> str:
 
 def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Path | None = None,
              force: bool = False, domain_id: int | None = None, command: str = '',
-             rate_factor: float = RATE_FACTOR, style: Style = Style.SCRIPTED) -> dict:
+             rate_factor: float = RATE_FACTOR, style: Style = Style.SCRIPTED,
+             world: WorldKind = WorldKind.KINEMATIC, physics_file: Path | None = None) -> dict:
     """Teach ``count`` demonstrations from ``seed`` (only ``indices`` if given), record them
     through mock_baxter and the recorder into ``out/demo_<k>/`` and write
     ``out/demos.json``; returns the manifest. Raises FileExistsError for an existing
@@ -89,8 +111,16 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     ``rate_factor`` replays the source bags that much faster than recorded: the recorder
     logs header stamps and the band world follows the bag's own time, so the bags are the
     same bytes at any speed at which nothing is lost (and a loss is caught: every recording
-    is compared with its demonstration)."""
-    geom = load_scene(scene or config_path('scene.yaml'))
+    is compared with its demonstration).
+
+    ``world`` physics: the physics teacher (:mod:`klwind_ros.core.synthetic.plunge_teacher`)
+    teaches with the plunge in the physics world of ``physics_file`` (default
+    config/plunge.yaml), mock_baxter replays in that world, and every recorded band polygon
+    is compared with the one the teacher's screening simulated."""
+    scene = Path(scene or config_path('scene.yaml'))
+    geom = load_scene(scene)
+    world = WorldKind(world)
+    physics_file = Path(physics_file or config_path('plunge.yaml'))
     indices = list(range(count)) if indices is None else list(indices)
     if any(not 0 <= j < count for j in indices):
         raise ValueError(f'--only {indices}: not all in 0..{count - 1}')
@@ -107,24 +137,42 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
               f'{demo.gli[-1]:.2f}, hand distance {demo.hand_distance_m.min():.2f}-'
               f'{demo.hand_distance_m.max():.2f} m: {verdict}', flush=True)
 
-    print(f'[1/2] teaching {count} demonstrations from seed {seed}')
-    demos = generate_set(count, geom, seed, progress=progress, indices=indices, style=style)
+    print(f'[1/2] teaching {count} demonstrations from seed {seed} ({world.value} world)')
+    mock = {**MOCK, 'rate_factor': float(rate_factor)}
+    manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK}
+    if world is WorldKind.PHYSICS:
+        from .core.synthetic import plunge_teacher
+        from .core.synthetic.plunge import load_plunge
+        from .data.config import load_poses
+        physics, plunge = load_plunge(physics_file, scene)
+        poses = load_poses()
+        demos = plunge_teacher.generate_set(count, geom, physics, plunge, poses['left_hold'],
+                                            poses['start_right'], seed, progress=progress,
+                                            indices=indices)
+        mock.update(world='physics', scene_file=str(scene), physics_file=str(physics_file))
+        manifest.update(style='plunge', world=world.value,
+                        mock_baxter={**mock, 'scene_file': scene.name,
+                                     'physics_file': physics_file.name},
+                        physics=dataclasses.asdict(physics), plunge=dataclasses.asdict(plunge))
+    else:
+        demos = generate_set(count, geom, seed, progress=progress, indices=indices,
+                             style=style)
+        manifest['style'] = Style(style).value
+    manifest.update(command=command, demos=[])
     print(f'[2/2] recording them through mock_baxter -> recorder into {out}/')
     env = node_env(domain_id)
-    manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK,
-                'style': Style(style).value,
-                'command': command, 'demos': []}
     with tempfile.TemporaryDirectory(prefix='klwind_demos_') as tmp:
         tmp = Path(tmp)
         env.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
         for k, name, demo in zip(indices, names, demos):
             source = write_source(demo, tmp / f'{name}_source', EPOCH_NS + k * 100_000_000_000)
             staged = record_replay(source, tmp, name, env, timeout_s=120,
-                                   recorder_params=RECORDER,
-                                   mock_params={**MOCK, 'rate_factor': float(rate_factor)})
+                                   recorder_params=RECORDER, mock_params=mock)
             series = bagio.read_joint_states(staged, RIGHT_ARM)
             if not np.array_equal(series.position, demo.right):
                 raise RuntimeError(f'{name}: the recording differs from the demonstration')
+            if demo.band is not None:
+                check_band(staged, demo, name)
             if force and (out / name).exists():
                 shutil.rmtree(out / name)
             shutil.move(str(staged), str(out / name))
@@ -135,10 +183,12 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
                                          float(demo.hand_distance_m.max())],
                      'samples': int(len(demo.t_s)), 'mcap_sha256': sha256(mcap),
                      'mcap_bytes': mcap.stat().st_size}
+            if demo.band is not None:          # the physics band's, all of them
+                entry['events'] = sorted({e for _, e in demo.events})
             manifest['demos'].append(entry)
             lv = entry['gli_levels']
-            print(f'  {name}: {entry["samples"]} samples, GLI levels {lv["hooked"]:.2f} / '
-                  f'{lv["single"]:.2f} / {lv["double"]:.2f}, {entry["mcap_bytes"] / 1e6:.2f} MB',
+            print(f'  {name}: {entry["samples"]} samples, GLI levels {levels_text(lv)}, '
+                  f'{entry["mcap_bytes"] / 1e6:.2f} MB',
                   flush=True)
     out_json = out / 'demos.json'
     tmp_json = out_json.with_suffix('.json.tmp')
@@ -171,6 +221,14 @@ def main(argv=None) -> int:
                         help='the teacher: scripted (one start pose, steady stirring, the hand '
                         'distances stratified over the range) or human (varied start, speed, '
                         'pauses, drifting height, tremor; core/synthetic/human.py)')
+    parser.add_argument('--world', choices=[k.value for k in WorldKind], default='kinematic',
+                        help='kinematic: the winding world (the teacher of --style); physics: '
+                        'the physics teacher winds a MuJoCo band once with the plunge '
+                        '(core/synthetic/plunge_teacher.py), each demonstration screened on the '
+                        'physics events, mock_baxter replaying in the same world')
+    parser.add_argument('--physics-file', type=Path, default=None,
+                        help='with --world physics: the plunge and its physics: overrides '
+                        '(default: config/plunge.yaml)')
     args = parser.parse_args(argv)
     if not 0.1 <= args.rate_factor <= 10:
         print(f'error: --rate-factor: {args.rate_factor} is outside [0.1, 10]', file=sys.stderr)
@@ -179,7 +237,7 @@ def main(argv=None) -> int:
         make_set(args.out, args.count, args.seed, args.only, args.scene, args.force,
                  args.domain_id,
                  'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv),
-                 args.rate_factor, Style(args.style))
+                 args.rate_factor, Style(args.style), WorldKind(args.world), args.physics_file)
     except (ValueError, FileExistsError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -70,6 +70,9 @@ class MockBaxter(Node):
         scene_file = declare(self, 'scene_file', '',
                              'Scene geometry YAML (with its physics: section); default the '
                              'package config/scene.yaml.')
+        physics_file = declare(self, 'physics_file', '',
+                               'A YAML whose physics: section overrides the scene file\'s (the '
+                               'plunge\'s world: the package config/plunge.yaml).')
         start = declare(self, 'band_start', 'hooked', 'How the band starts: hooked, wound1 or '
                         'wound2 (wound once or twice; for tests).')
         if start not in BAND_STARTS:
@@ -82,10 +85,12 @@ class MockBaxter(Node):
         path = scene_file or config_path('scene.yaml')
         try:
             geom = load_scene(path)
-            physics = load_physics(path) if kind == WorldKind.PHYSICS.value else None
+            physics = (load_physics(path, physics_file or None)
+                       if kind == WorldKind.PHYSICS.value else None)
             world = make_world(kind, geom, physics, start)
         except ValueError as exc:
-            raise ConfigError(f'parameter scene_file: {exc}') from None
+            name = 'physics_file' if physics_file and physics_file in str(exc) else 'scene_file'
+            raise ConfigError(f'parameter {name}: {exc}') from None
         return WorldTopics(self, world, self.kin)
 
     def publish_joint_state(self, names, position, velocity=(), effort=(), stamp=None) -> None:

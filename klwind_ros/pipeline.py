@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .core.band.levels import levels_text
 from .core.band.scene import load_scene
 from .core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
 from .core.robot.joints import RIGHT_ARM
@@ -122,7 +123,7 @@ class Job:
                       log=lambda line: print(line, flush=True))
         model_file.save(model, path)
         print(f'      model: {path} ({model.n_states} states, GLI levels '
-              f'{model.levels["single"]:.2f} / {model.levels["double"]:.2f})', flush=True)
+              f'{levels_text(model.levels)})', flush=True)
         return model
 
     def record(self, demo: Path) -> tuple:

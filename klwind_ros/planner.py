@@ -31,6 +31,7 @@ from std_msgs.msg import Float64, Int32, String
 from visualization_msgs.msg import MarkerArray
 
 from . import topics
+from .core.band.levels import levels_text
 from .core.control.config import PlannerConfig, names, parameter_specs
 from .core.control.controller import Controller, describe_target
 from .core.robot.joints import LEFT_ARM, RIGHT_ARM, JointStateMerger
@@ -93,8 +94,8 @@ class Planner(Node):
         c = self.controller
         levels = c.levels
         self.get_logger().info(
-            f'model {path}: {model.n_states} states, levels {levels["single"]:.2f} / '
-            f'{levels["double"]:.2f}; w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
+            f'model {path}: {model.n_states} states, levels {levels_text(levels)}; '
+            f'w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
             f'T {c.config.horizon} ticks ({c.config.seconds(c.rate_hz):g} s) at {c.rate_hz:g} '
             f'Hz, control at {c.tick_hz:g} Hz, {interface} on '
             f'{self.commands.topic}')

@@ -18,6 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .core.band.levels import levels_text
 from .data import bagio, model_file
 from .data.cli import OneLineParser
 from .data.training import TrainerConfig, train
@@ -33,8 +34,7 @@ def inspect(path: Path, plot: Path | None) -> None:
           f'{hmm.transmat_.nnz} ({hmm.transmat_.nnz / model.n_states:.1f} a state), '
           f'{h["covariance_type"]} covariances, {h["rate_hz"]:g} Hz')
     print(f'  observations: {", ".join(h["observations"][:2])} ... (14)')
-    print(f'  GLI levels: hooked {lv["hooked"]:.3f}, one winding {lv["single"]:.3f}, two '
-          f'windings {lv["double"]:.3f}')
+    print(f'  GLI levels: {levels_text(lv)}')
     print(f'  per-state GLI {model.state_gli.min():.3f} .. {model.state_gli.max():.3f}, hand '
           f'distance {model.state_hand_distance_m.min():.3f} .. '
           f'{model.state_hand_distance_m.max():.3f} m')
@@ -123,8 +123,7 @@ def main(argv=None) -> int:
         model = train(args.bags, config, log=lambda line: print(line, flush=True))
         model_file.save(model, args.output, force=args.force)
         print(f'model: {args.output} ({model.n_states} states, GLI levels '
-              f'{model.levels["single"]:.2f} / {model.levels["double"]:.2f}, '
-              f'{model.header["training"]["seconds"]:.1f} s)')
+              f'{levels_text(model.levels)}, {model.header["training"]["seconds"]:.1f} s)')
     except (bagio.BagError, ValueError, FileExistsError, OSError, FloatingPointError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -141,11 +141,13 @@ def _check_header(path: Path, header: dict) -> None:
         raise ValueError(f'{path}: header rate_hz must be a rate in Hz, got '
                          f'{header.get("rate_hz")!r}')
     levels = header.get('gli_levels')
-    names = ('hooked', 'single', 'double')
-    if not isinstance(levels, dict) or not all(number(levels.get(n)) for n in names) \
-            or not levels['hooked'] < levels['single'] < levels['double']:
-        raise ValueError(f'{path}: header gli_levels must give hooked < single < double, got '
-                         f'{levels!r}')
+    # double is null for demonstrations that wind once (the physics teacher's)
+    if not isinstance(levels, dict) \
+            or not all(number(levels.get(n)) for n in ('hooked', 'single')) \
+            or not (levels.get('double') is None or number(levels['double'])) \
+            or not levels['hooked'] < levels['single'] < (levels.get('double') or np.inf):
+        raise ValueError(f'{path}: header gli_levels must give hooked < single < double '
+                         f'(double may be null), got {levels!r}')
     span = header.get('hand_distance_range_m')
     if not (isinstance(span, list) and len(span) == 2 and all(number(v) for v in span)
             and 0 <= span[0] <= span[1]):

@@ -8,6 +8,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 
+from ..core.band.world import BandClock
 from ..core.robot.joints import LEFT_ARM, RIGHT_ARM, JointStateMerger
 from ..data import bagio
 from .nodeutil import ConfigError, StopNode, declare
@@ -48,14 +49,15 @@ class Replay:
         if not msgs:
             raise ConfigError(f'parameter bag: {bag}: no {topic} messages')
         t0 = msgs[0].log_time_ns
-        self.offsets_s = np.array([(m.log_time_ns - t0) * 1e-9 for m in msgs]) / self.rate_factor
+        self.bag_ns = [m.log_time_ns - t0 for m in msgs]
+        self.offsets_s = np.array(self.bag_ns) * 1e-9 / self.rate_factor
         self.frames = [(list(m.msg.name), m.msg.position.tolist(), m.msg.velocity.tolist(),
                         m.msg.effort.tolist(), m.raw) for m in msgs]
         self.stamps = [Time(sec=m.msg.header.stamp.sec, nanosec=m.msg.header.stamp.nanosec)
                        for m in msgs]
         self.merger = JointStateMerger()
-        self.next_band_s = 0.0
-        self.loop_offset_s = 0.0          # bag time of earlier loops: world time never goes back
+        self.band_clock = BandClock(node.band_period_s)
+        self.loop_offset_ns = 0           # bag time of earlier loops: world time never goes back
         self.next = 0
         self.start = None
         self.published = 0
@@ -87,16 +89,16 @@ class Replay:
                 node.joint_states.publish(raw)
             if node.world_topics is not None:
                 self.merger.update(names, position)
-                t_bag = self.offsets_s[self.next] * self.rate_factor + self.loop_offset_s
-                if t_bag >= self.next_band_s and self.merger.has(RIGHT_ARM + LEFT_ARM):
+                t_bag_ns = self.bag_ns[self.next] + self.loop_offset_ns
+                if self.merger.has(RIGHT_ARM + LEFT_ARM) and self.band_clock.due(t_bag_ns):
                     node.world_topics.update(self.merger.positions(RIGHT_ARM),
-                                             self.merger.positions(LEFT_ARM), t_bag, stamp)
-                    self.next_band_s += node.band_period_s
+                                             self.merger.positions(LEFT_ARM), t_bag_ns * 1e-9,
+                                             stamp)
             self.next += 1
             self.published += 1
         if self.next == len(self.frames):
             if self.loop:
-                self.loop_offset_s += self.offsets_s[-1] * self.rate_factor + REPLAY_TICK_S
+                self.loop_offset_ns += self.bag_ns[-1] + int(REPLAY_TICK_S * 1e9)
                 self.next, self.start = 0, now
                 return
             self.timer.cancel()

@@ -162,15 +162,16 @@ class PhysicsSettings:
                              'for a stiff band (at most 0.005 s; 0.001 s is stable)')
 
 
-def load_physics(path: str | Path) -> PhysicsSettings:
-    """The ``physics:`` section of a scene YAML (defaults where it has none)."""
+def _physics_section(path: str | Path) -> dict:
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise ValueError(f'{path}: cannot read physics settings: '
                          f'{" ".join(str(exc).split())}') from None
-    section = data.get('physics') or {}
+    section = (data.get('physics') if isinstance(data, dict) else None) or {}
+    if not isinstance(section, dict):
+        raise ValueError(f'{path}: physics: is not a mapping of settings')
     known = {f.name for f in dataclasses.fields(PhysicsSettings)}
     unknown = sorted(set(section) - known)
     if unknown:
@@ -178,10 +179,20 @@ def load_physics(path: str | Path) -> PhysicsSettings:
     for key in ('head_size_m', 'collar_size_m', 'peg_axis'):
         if key in section:
             section[key] = tuple(section[key])
+    return section
+
+
+def load_physics(path: str | Path | None, overrides: str | Path | None = None
+                 ) -> PhysicsSettings:
+    """The ``physics:`` section of a scene YAML (defaults where it has none, and for no
+    ``path``), with the ``physics:`` section of ``overrides`` (for example config/plunge.yaml)
+    on top; ValueError naming the file."""
+    section = _physics_section(path) if path is not None else {}
+    extra = _physics_section(overrides) if overrides is not None else {}
     try:
-        return PhysicsSettings(**section)
+        return PhysicsSettings(**{**section, **extra})
     except (TypeError, ValueError) as exc:
-        raise ValueError(f'{path}: {exc}') from None
+        raise ValueError(f'{overrides if extra else path}: {exc}') from None
 
 
 # geometry ---------------------------------------------------------------------------------

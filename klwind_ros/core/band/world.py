@@ -83,6 +83,25 @@ def advance(world: BandWorld, kin, right_q, left_q, t_s: float) -> BandState:
     return world.update(poses[0], poses[1], t_s, links)
 
 
+class BandClock:
+    """When a world that follows a stream of joint states advances: at the first sample at
+    or after each multiple of the band period, in integer nanoseconds of the stream's own
+    time, so that mock_baxter's replay and a teacher that simulates the replay ahead pick the
+    same samples. (A float sum of periods drifts by ulps, and now and then put a band sample
+    on the joint state after the one it was due at.)"""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_ns = int(round(period_s * 1e9))
+        self.next_ns = 0
+
+    def due(self, t_ns: int) -> bool:
+        """Whether the sample at ``t_ns`` (ns from the stream's start) advances the world."""
+        if t_ns < self.next_ns:
+            return False
+        self.next_ns += self.period_ns
+        return True
+
+
 def make_world(kind: WorldKind | str, geom: SceneGeometry, physics=None,
                start: str = 'hooked') -> BandWorld:
     """A band world of the given kind on the scene ``geom``. ``physics``: the physics

@@ -77,7 +77,8 @@ class ReplayController(Controller):
         self.demo_index_ = k
         track = self.demos[k]
         self.track_ = track.position[:track.cut_index(config.windings or
-                                                      (1 if w_ref < self.levels['double'] - 0.5
+                                                      (1 if self.levels['double'] is None
+                                                       or w_ref < self.levels['double'] - 0.5
                                                        else 2)) + 1]
         self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.rate_hz)
         self.config, self.w_ref_, self.solve_seconds_ = config, w_ref, 0.0

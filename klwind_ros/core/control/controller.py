@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from ..band.gli import gli as gli_of
+from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
 from .config import PlannerConfig
@@ -33,15 +34,25 @@ LEVEL_NAMES = ('hooked', 'single', 'double')
 
 def target_gli(config: PlannerConfig, levels: dict) -> float:
     """The GLI the config asks for: the model's measured level with ``windings`` 1 or 2,
-    ``w_ref`` otherwise."""
+    ``w_ref`` otherwise. ValueError for two windings from a model whose demonstrations wind
+    once."""
     if config.windings:
-        return float(levels['single' if config.windings == 1 else 'double'])
+        level = levels['single' if config.windings == 1 else 'double']
+        if level is None:
+            raise ValueError(f'windings: {config.windings}: the model\'s demonstrations wind '
+                             'once only, so there is no two-winding level to aim at')
+        return float(level)
     return float(config.w_ref)
 
 
 def windings_at(gli: float, levels: dict) -> int:
     """Windings a GLI stands for: 0, 1 or 2, whichever of the measured levels
-    (``levels['hooked']``, ``['single']``, ``['double']``) is nearest."""
+    (``levels['hooked']``, ``['single']``, ``['double']``) is nearest; without a double
+    level, 2 is a GLI more than a winding (the single level's rise) above the single."""
+    if levels.get('double') is None:
+        step = levels['single'] - levels['hooked']
+        return int(np.argmin([abs(gli - levels['hooked']), abs(gli - levels['single']),
+                              abs(gli - levels['single'] - step)]))
     return int(np.argmin([abs(gli - levels[n]) for n in LEVEL_NAMES]))
 
 
@@ -50,12 +61,14 @@ def describe_target(w_ref: float, levels: dict) -> tuple[str, bool]:
     than 0.15 from each: the band would be left partway through a winding)."""
     k = windings_at(w_ref, levels)
     level = levels[LEVEL_NAMES[k]]
+    if level is None:
+        return (f'w_ref {w_ref:.2f} is beyond the one-winding level {levels["single"]:.2f}: '
+                'the demonstrations wind once only', True)
     between = abs(w_ref - level) > 0.15
     text = (f'w_ref {w_ref:.2f} is nearest the {("hooked", "one-winding", "two-winding")[k]} '
             f'level {level:.2f} ({w_ref - level:+.2f})')
     if between:
-        text += (f'; it lies between the measured levels (hooked {levels["hooked"]:.2f}, '
-                 f'one winding {levels["single"]:.2f}, two {levels["double"]:.2f}): the '
+        text += (f'; it lies between the measured levels ({levels_text(levels)}): the '
                  'band would be left partway through a winding')
     return text, between
 

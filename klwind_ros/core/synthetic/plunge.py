@@ -159,39 +159,39 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
 
 
 def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom: SceneGeometry,
-                peg_offset_m: float, peg_axis_local, plunges=Plunge(), home_q=None
+                peg_offset_m: float, peg_axis_local, plunges=Plunge(), home_q=None,
+                speed_margin: float = SPEED_MARGIN
                 ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     """Times (N,) s, right-arm joints (N, 7) from ``q0``, and the worst IK error (m, rad) of
     the plunges (one :class:`Plunge` or one per pass), the left arm at ``left_q``; the tool's
     peg ``peg_offset_m`` beyond the left gripper along its approach axis, its axis
     ``peg_axis_local`` in the left gripper frame; with ``home_q`` (7,), by way of that pose's
-    gripper pose (:func:`plunge_poses`' ``home``)."""
+    gripper pose (:func:`plunge_poses`' ``home``); every step stretched until each joint
+    is within ``speed_margin`` of its URDF speed limit."""
     from ..band.physics import tool_peg
     right, left_pose = kin.gripper_poses(q0, left_q)
     peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
     home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
     return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom, home),
-                   rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
+                   rate_hz=RATE_HZ, speed_margin=speed_margin)
 
 
 def load_plunge(path, scene_path=None):
     """The physics settings (scene.yaml's, with the file's ``physics:`` overrides) and the
     :class:`Plunge` of a plunge YAML (``config/plunge.yaml``); ValueError naming the file."""
-    import dataclasses
     from pathlib import Path
 
     import yaml
 
-    from ..band.physics import PhysicsSettings, load_physics
+    from ..band.physics import load_physics
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise ValueError(f'{path}: cannot read the plunge: {" ".join(str(exc).split())}'
                          ) from None
-    base = load_physics(scene_path) if scene_path is not None else PhysicsSettings()
+    physics = load_physics(scene_path, path)
     try:
-        physics = dataclasses.replace(base, **(data.get('physics') or {}))
         plunge = Plunge(**(data.get('plunge') or {}))
     except (TypeError, ValueError) as exc:
         raise ValueError(f'{path}: {exc}') from None

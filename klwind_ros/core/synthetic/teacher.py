@@ -43,6 +43,12 @@ from .moves import min_jerk as _min_jerk
 RIGHT_BASE = (0.964, -0.994, 0.119, 1.753, -0.089, 0.817, 0.0)
 CONE_AXIS = (0.0, 0.0, -1.0)
 QUANTUM_RAD = 2.0 ** -12
+
+
+def quantise(x: np.ndarray) -> np.ndarray:
+    """``x`` on the 2^-12 rad grid, with no negative zero: a joint at 0 whose IK solution is
+    -1e-12 on one machine and +1e-12 on another is the same sample, byte for byte."""
+    return np.round(np.asarray(x, dtype=float) / QUANTUM_RAD) * QUANTUM_RAD + 0.0
 #: Every demonstration starts here: wrist at the base pose, rod tilted START_CONE_DEG from the
 #: cone axis at azimuth START_AZIMUTH_RAD (the band hooked, GLI at its hooked level).
 START_CONE_DEG = 23.0
@@ -75,11 +81,13 @@ class Demonstration:
     right: np.ndarray             # (N, 7)
     right_velocity: np.ndarray    # (N, 7)
     left: np.ndarray              # (7,), held
-    phi: np.ndarray               # (N,) winding progress, turns
+    phi: np.ndarray | None        # (N,) winding progress, turns (None: a physics band)
     gli: np.ndarray               # (N,)
     hand_distance_m: np.ndarray   # (N,)
     events: list                  # (index, event) pairs
     params: dict
+    band_index: np.ndarray | None = None   # (M,) samples where a physics band was computed
+    band: np.ndarray | None = None         # (M, n, 3) and its polygons there, m
 
 
 def _cruise(x: np.ndarray, ramp: float = 0.3) -> np.ndarray:
@@ -214,10 +222,10 @@ def execute(seed: int, t: np.ndarray, wrist: np.ndarray, u: np.ndarray, geom: Sc
         q = r.q
         right[i] = q
         worst = max(worst, r.position_error_m, r.direction_error_rad)
-    right = np.round(right / QUANTUM_RAD) * QUANTUM_RAD
+    right = quantise(right)
     velocity = np.gradient(right, t, axis=0)
-    velocity = np.round(velocity / QUANTUM_RAD) * QUANTUM_RAD
-    left = np.round(left_arm_pose(kin, setup) / QUANTUM_RAD) * QUANTUM_RAD
+    velocity = quantise(velocity)
+    left = quantise(left_arm_pose(kin, setup))
     p['ik_worst_error'] = worst
 
     phi, gli, hand, events = wind(right, left, geom, kin)

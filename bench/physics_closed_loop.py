@@ -1,0 +1,85 @@
+"""The planner against the physics band, on a model of the physics demonstrations (issue 16).
+
+  python bench/physics_closed_loop.py [--bags bags/physics] [--model M] [--horizon 1700]
+                                      [--seconds 20] [--H-ref 0.22 0.30 0.38 0.45]
+                                      [--controllers kl replay replay-closed-loop]
+
+Trains a model on the physics demonstrations with the trainer's defaults (unless --model),
+then runs the core closed loop (the planner's controller, the mock's arm, the physics world
+of config/plunge.yaml) for one winding at each H_ref, from the first demonstration's start
+pose, with the KL policy and the replay baselines; prints a markdown table (windings from the
+physics band's GLI, |w_T - w_ref|, hand-distance RMSE and final hand distance, events).
+The horizon: the demonstrations last 16 to 19 s, the planner's default (1000 ticks, 10 s)
+ends before their plunge does.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
+    p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
+    p.add_argument('--model', type=Path, help='a trained model (default: train one here)')
+    p.add_argument('--horizon', type=int, default=1700, help='planner horizon, ticks')
+    p.add_argument('--seconds', type=float, default=20.0)
+    p.add_argument('--H-ref', dest='h_ref', type=float, nargs='+',
+                   default=[0.22, 0.30, 0.38, 0.45])
+    p.add_argument('--controllers', nargs='+', default=['kl', 'replay', 'replay-closed-loop'])
+    p.add_argument('--start', type=int, default=0, help='start at this demonstration\'s pose')
+    args = p.parse_args(argv)
+
+    from klwind_ros.core.band.scene import load_scene
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.core.control.controller import windings_at
+    from klwind_ros.core.robot.joints import RIGHT_ARM
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data.config import config_path
+    from klwind_ros.data.training import TrainerConfig, train
+    from klwind_ros.data.training_data import demo_tracks
+    bags = sorted(args.bags.glob('demo_*'))
+    if args.model:
+        model = model_file.load(args.model)
+    else:
+        t0 = time.monotonic()
+        model = train(bags, TrainerConfig(), log=lambda line: None)
+        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s: '
+              f'{model.n_states} states', flush=True)
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    geom = load_scene(config_path('scene.yaml'))
+    demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
+    start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]
+    levels = model.levels
+    print(f'levels {levels}; horizon {args.horizon} ticks; start {bags[args.start].name}',
+          flush=True)
+    print('\n| H_ref (m) | controller | windings | final GLI | abs(w_T - w_ref) | RMSE (cm) | '
+          'final hand distance (m) | events |')
+    print('|---|---|---|---|---|---|---|---|')
+    for h in args.h_ref:
+        for ctl in args.controllers:
+            cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h,
+                                      horizon=args.horizon)
+            run, _ = run_model(model, cfg, args.seconds, 'physics', start_right=start,
+                               physics=physics, controller=ctl, demos=demos)
+            g = float(run.gli[-1])
+            rmse = float(np.sqrt(np.mean((run.hand_m - h) ** 2)))
+            events = sorted({e for _, e in run.events})
+            print(f'| {h:.2f} | {ctl} | {windings_at(g, levels)} | {g:.2f} | '
+                  f'{abs(g - levels["single"]):.3f} | {100 * rmse:.1f} | '
+                  f'{run.hand_m[-1]:.3f} | {", ".join(events) or "none"} |', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,184 @@
+"""The physics teacher: demonstrations that wind the physics band once, by the plunge.
+
+The scripted teacher (:mod:`.teacher`) winds the kinematic world's band, which no physical
+band follows (docs/physics_world.md). This one teaches in the physics world, with the one
+motion found that winds a physical band (:mod:`.plunge`, ``config/plunge.yaml``). Each
+demonstration, about 16 s at 100 Hz (the Baxter's joint-state rate):
+
+1. starts where the teacher's hand happens to be: the plunge's home pose (object level, hand
+   0.30 m above the tool) with every joint off by N(0, ``start_noise_rad``);
+2. plunges, going home first, with every parameter of the plunge's search (timings, hand
+   height, rolls, push, lean) off its value by N(0, ``param_noise``) of it: no two are alike;
+3. moves to the demonstration's hand distance through the holding family (the object level)
+   at a speed drawn for it, and holds.
+
+A teacher's seed draws all of that; the hand distances of a set are stratified over
+``hand_range_m`` (each member anywhere in its part, not in the part's middle). The spread of
+start and parameters is the one measured as what the plunge withstands (9 of 10 wind under
+either, docs/physics_world.md), so a seed now and then fails: like a teacher, the set then
+redoes that member with the next seed.
+
+Every demonstration is run in the physics world exactly as mock_baxter will run it when its
+bag is replayed (the same samples, band updates on the same :class:`~klwind_ros.core.band.
+world.BandClock`), and screened on what the physics did: no slack, no contact loss, no
+fall-off, no collision (the band sliding down to the collar, ``slip``, is the plunge's own
+way), one winding (the GLI up by 0.7 to 1.3), joints within the URDF limits and speeds.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..band.physics import PhysicsSettings, PhysicsWorld
+from ..band.scene import SceneGeometry
+from ..band.world import BandClock, advance
+from ..robot.kinematics import BaxterKinematics
+from .moves import hand_distance_path, holding_pose
+from .plunge import Plunge, plunge_path
+from .teacher import Demonstration, quantise
+
+RATE_HZ = 100.0
+#: the plunge's parameters that a teacher varies (those its search varied)
+VARIED = ('hand_m', 'roll_deg', 'roll_s', 'push_m', 'push_s', 'roll2_deg', 'roll2_s',
+          'enter_s', 'leave_s', 'lean_deg', 'roll_at_deg')
+#: the compatibility events (the paper's constraint) that make a demonstration unusable
+FORBIDDEN_EVENTS = ('slack', 'contact_loss', 'off_rod', 'collision')
+
+
+@dataclass(frozen=True)
+class PhysicsTeacherSetup:
+    """What the physics teacher draws from, and its home."""
+
+    home_hand_m: float = 0.30              # the plunge's home: object level this far above
+    start_noise_rad: float = 0.01          # per joint, off the home pose
+    param_noise: float = 0.02              # of each varied plunge parameter's value
+    hand_range_m: tuple = (0.20, 0.46)     # final hand distances (the holding family holds)
+    hand_speed_m_s: tuple = (0.04, 0.10)   # mean speed of the move to it
+    hold_s: tuple = (1.5, 2.5)             # at the end
+    speed_margin: float = 0.45             # of the URDF speed limits: under the planner's
+                                           # velocity_scale 0.5, so that it can follow
+
+
+def home_pose(kin: BaxterKinematics, left_q, seed_q, setup=PhysicsTeacherSetup()
+              ) -> np.ndarray:
+    """The plunge's home (7,): the holding pose at ``setup.home_hand_m``."""
+    return holding_pose(kin, setup.home_hand_m, left_q, seed_q)
+
+
+def draw(seed: int, plunge: Plunge, hand_part: tuple, setup=PhysicsTeacherSetup()) -> dict:
+    """What seed ``seed`` makes of the demonstration: start-pose noise (7,), the plunge, the
+    hand distance (in ``hand_part``), the speed there and the hold."""
+    rng = np.random.default_rng([seed, 16])
+    noise = rng.normal(0.0, setup.start_noise_rad, 7)
+    changed = {name: getattr(plunge, name) * (1.0 + rng.normal(0.0, setup.param_noise))
+               for name in VARIED}
+    return {'start_noise_rad': noise.tolist(), 'plunge': dataclasses.replace(plunge, **changed),
+            'hand_m': float(rng.uniform(*hand_part)),
+            'hand_speed_m_s': float(rng.uniform(*setup.hand_speed_m_s)),
+            'hold_s': float(rng.uniform(*setup.hold_s))}
+
+
+def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.ndarray,
+                    left: np.ndarray, band_rate_hz: float = 100.0) -> tuple:
+    """The world's band along a path as mock_baxter's replay runs it (band updates where
+    :class:`BandClock` says, the bag's own times): indices (M,), GLI (M,), hand distance
+    (M,), band polygons (M, n, 3), and the events as (index, event) pairs."""
+    clock = BandClock(1.0 / band_rate_hz)
+    idx, gli, hand, bands, events = [], [], [], [], []
+    t_ns = np.round(np.asarray(t_s) * 1e9).astype(np.int64)
+    for i, (t, q) in enumerate(zip(t_ns - t_ns[0], right)):
+        if not clock.due(int(t)):
+            continue
+        s = advance(world, kin, q, left, int(t) * 1e-9)     # as the replay computes it
+        idx.append(i)
+        gli.append(s.gli)
+        hand.append(s.hand_distance_m)
+        bands.append(s.band)
+        events += [(i, e) for e in s.events]
+    return np.array(idx), np.array(gli), np.array(hand), np.array(bands), events
+
+
+def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, plunge: Plunge,
+             kin: BaxterKinematics, left: np.ndarray, home: np.ndarray, hand_part: tuple,
+             setup: PhysicsTeacherSetup = PhysicsTeacherSetup()) -> Demonstration:
+    """One demonstration from ``seed`` (see the module docstring), its physics band along it
+    (GLI and hand distance at every sample, from the band updates between)."""
+    p = draw(seed, plunge, hand_part, setup)
+    start = home + np.asarray(p['start_noise_rad'])
+    times, path, worst = plunge_path(kin, start, left, geom, physics.peg_offset_m,
+                                     physics.peg_axis, p['plunge'], home_q=home,
+                                     speed_margin=setup.speed_margin)
+    reach = abs(p['hand_m'] - setup.home_hand_m)
+    leg_s = max(1.875 * reach / p['hand_speed_m_s'], 0.5)
+    move_t, move = hand_distance_path(kin, (setup.home_hand_m, p['hand_m']), left, path[-1],
+                                      seconds_per_leg=leg_s, rate_hz=RATE_HZ,
+                                      hold_s=p['hold_s'])
+    times = np.concatenate([times, times[-1] + 1.0 / RATE_HZ + move_t])
+    path = np.vstack([path, move])
+    # one sample every 10 ms (the plunge's steps stretch where a joint would be too fast)
+    t = np.arange(int(np.floor(times[-1] * RATE_HZ)) + 1) / RATE_HZ
+    right = np.column_stack([np.interp(t, times, path[:, j]) for j in range(7)])
+    right = quantise(right)
+    velocity = quantise(np.gradient(right, t, axis=0))
+    idx, gli, hand, bands, events = physics_rollout(PhysicsWorld(geom, physics), kin, t, right,
+                                                left)
+    params = {'start_noise_rad': p['start_noise_rad'],
+              'plunge': dataclasses.asdict(p['plunge']), 'hand_m': p['hand_m'],
+              'hand_speed_m_s': p['hand_speed_m_s'], 'hold_s': p['hold_s'],
+              'ik_worst_error': max(worst)}
+    return Demonstration(seed, t, right, velocity, np.asarray(left, dtype=float), None,
+                         np.interp(t, t[idx], gli), np.interp(t, t[idx], hand), events, params,
+                         idx, bands)
+
+
+def check(demo: Demonstration, kin: BaxterKinematics) -> list[str]:
+    """What makes a physics demonstration unusable (empty if none)."""
+    problems = []
+    lim = kin.arm_limits('right')
+    if not np.all(lim.contains(demo.right)):
+        problems.append('joint outside the URDF limits')
+    if np.any(np.abs(demo.right_velocity).max(axis=0) > lim.velocity):
+        problems.append('faster than the URDF velocity limit')
+    bad = [(i, e) for i, e in demo.events if e in FORBIDDEN_EVENTS]
+    if bad:
+        i, e = bad[0]
+        problems.append(f'{len(bad)} compatibility events, first {e} at {demo.t_s[i]:.2f} s')
+    rise = float(np.median(demo.gli[-20:]) - np.median(demo.gli[:20]))
+    if not 0.7 < rise < 1.3:
+        problems.append(f'GLI {demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}: not one winding')
+    if demo.params['ik_worst_error'] > 1e-3:
+        problems.append(f'IK error {demo.params["ik_worst_error"]:.1e}')
+    return problems
+
+
+def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, plunge: Plunge,
+                 left, seed_q, base_seed: int = 0, setup=PhysicsTeacherSetup(),
+                 max_tries: int = 50, progress=None, indices=None) -> list[Demonstration]:
+    """``count`` demonstrations that pass :func:`check`, member j's hand distance in the
+    j-th of ``count`` equal parts of ``setup.hand_range_m``; seeds from ``base_seed``, a
+    failed seed redone with the next (the set is deterministic). ``indices`` (default all):
+    only those members, the first from ``base_seed``."""
+    kin = BaxterKinematics()
+    left = np.asarray(left, dtype=float)
+    home = home_pose(kin, left, np.asarray(seed_q, dtype=float), setup)
+    edges = np.linspace(*setup.hand_range_m, count + 1)
+    todo = list(range(count) if indices is None else indices)
+    if any(not 0 <= j < count for j in todo):
+        raise ValueError(f'indices {todo} are not all in [0, {count})')
+    demos, seed = [], base_seed
+    while len(demos) < len(todo):
+        if seed - base_seed >= max_tries:
+            raise RuntimeError(f'only {len(demos)} of {len(todo)} demonstrations passed in '
+                               f'{max_tries} tries')
+        j = todo[len(demos)]
+        demo = generate(seed, geom, physics, plunge, kin, left, home,
+                        (float(edges[j]), float(edges[j + 1])), setup)
+        problems = check(demo, kin)
+        if progress is not None:
+            progress(demo, problems)
+        if not problems:
+            demos.append(demo)
+        seed += 1
+    return demos

@@ -1,0 +1,145 @@
+"""The physics demonstrations in bags/physics/ (issue 16): taught by the physics teacher with
+the plunge, screened on the physics band's events, recorded through mock_baxter (world
+physics) and the recorder, regenerable from their seeds; and what a one-winding set means for
+the levels, the model file and the planner."""
+import dataclasses
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from klwind_ros.core.band.levels import series_levels, set_levels
+from klwind_ros.core.band.scene import load_scene
+from klwind_ros.core.band.world import BandClock
+from klwind_ros.core.robot.joints import RIGHT_ARM
+from klwind_ros.core.robot.kinematics import BaxterKinematics
+from klwind_ros.data import bagio
+from klwind_ros.data.band_series import read_band_series
+from klwind_ros.data.config import config_path, load_poses
+
+from conftest import REPO
+
+BAGS = REPO / 'bags' / 'physics'
+MANIFEST = json.loads((BAGS / 'demos.json').read_text())
+NAMES = [d['name'] for d in MANIFEST['demos']]
+KIN = BaxterKinematics()
+GEOM = load_scene(config_path('scene.yaml'))
+LEFT = np.asarray(load_poses()['left_hold'])
+
+
+@pytest.fixture(scope='module')
+def recorded():
+    """Per demo: the GLI series computed from the recorded band polygons."""
+    return {name: read_band_series(BAGS / name, GEOM, KIN) for name in NAMES}
+
+
+def test_the_physics_set_lists_ten_demos_with_their_checksums_and_world():
+    assert len(NAMES) == 10 and MANIFEST['world'] == 'physics'
+    assert MANIFEST['physics']['object_shape'] == 'collared'
+    for entry in MANIFEST['demos']:
+        mcap = next((BAGS / entry['name']).glob('*.mcap'))
+        assert hashlib.sha256(mcap.read_bytes()).hexdigest() == entry['mcap_sha256']
+        # screened on the physics band: nothing but the band sliding down to the collar
+        assert set(entry['events']) <= {'slip'}
+
+
+def test_each_recorded_physics_demo_winds_the_band_once(recorded):
+    """From the band polygons mock_baxter's physics world published, as recorded: hooked at
+    the start, one winding (about +1) at the end, and the winding kept through the hold."""
+    for name in NAMES:
+        g = recorded[name].gli
+        assert 0.7 < g[0] < 1.0, name
+        assert 0.7 < np.median(g[-50:]) - g[0] < 1.3, name
+        assert np.ptp(g[-50:]) < 0.1, name
+
+
+def test_the_physics_teacher_is_not_laid_out_for_a_grid(recorded):
+    """Start poses differ (the teacher's hand where it happens to be), and the final hand
+    distances spread over the range without sitting on the grid's values on purpose: every
+    part of the range has one, each anywhere in its part."""
+    from klwind_ros.core.synthetic.plunge_teacher import PhysicsTeacherSetup
+    starts = np.array([KIN.gripper_poses(bagio.read_joint_states(BAGS / n, RIGHT_ARM)
+                                         .position[0], LEFT)[0][:3, 3] for n in NAMES])
+    spread = np.linalg.norm(starts - starts.mean(axis=0), axis=1)
+    assert spread.max() > 0.005
+    final = np.sort([np.median(recorded[n].hand_distance_m[-50:]) for n in NAMES])
+    edges = np.linspace(*PhysicsTeacherSetup().hand_range_m, len(NAMES) + 1)
+    assert np.all((final > edges[:-1] - 0.005) & (final < edges[1:] + 0.005))
+
+
+def test_the_screening_refuses_a_plunge_that_did_not_wind():
+    """The teacher's seed 2 (of the shipped set's draws) leaves the band twisted, not wound
+    (GLI about 0.9): the check says so, and the set has no demonstration from that seed."""
+    from klwind_ros.core.synthetic import plunge_teacher as pt
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    home = pt.home_pose(KIN, LEFT, np.asarray(load_poses()['start_right']))
+    demo = pt.generate(2, GEOM, physics, plunge, KIN, LEFT, home, (0.20, 0.46))
+    problems = pt.check(demo, KIN)
+    assert any('not one winding' in p for p in problems)
+    assert 2 not in [d['seed'] for d in MANIFEST['demos']]
+
+
+def test_a_physics_demo_regenerates_from_its_seed_bit_for_bit(tmp_path):
+    """Teacher -> physics screening -> source bag -> mock_baxter (world physics, the plunge's
+    physics file) -> DDS -> recorder, for the first member: the same bytes as shipped, and
+    (checked inside) every recorded band polygon the one the screening simulated."""
+    from klwind_ros import demos
+    entry = MANIFEST['demos'][0]
+    code = demos.main(['--world', 'physics', '--out', str(tmp_path), '--count', '10',
+                       '--only', '0', '--seed', str(entry['seed'])])
+    assert code == 0
+    mcap = tmp_path / 'demo_00' / 'demo_00.mcap'
+    assert hashlib.sha256(mcap.read_bytes()).hexdigest() == entry['mcap_sha256']
+
+
+def test_a_band_clock_advances_at_the_first_sample_of_each_period():
+    """The rule mock_baxter's replay and the physics teacher share: at 100 Hz samples and a
+    100 Hz band every sample, at 1 kHz every tenth, and a late sample still counts."""
+    clock = BandClock(0.01)
+    assert all(clock.due(k * 10_000_000) for k in range(50))
+    clock = BandClock(0.01)
+    assert [k for k in range(100) if clock.due(k * 1_000_000)] == list(range(0, 100, 10))
+    clock = BandClock(0.01)
+    assert [clock.due(t) for t in (0, 9_999_999, 10_000_001, 15_000_000, 20_000_000)] == \
+        [True, False, True, False, True]
+
+
+def test_levels_of_a_series_that_winds_once():
+    t = np.arange(1000) * 0.01
+    once = np.where(t < 5, 0.85, 1.82)
+    assert series_levels(t, once) == {'hooked': 0.85, 'single': 1.82, 'double': None}
+    twice = np.select([t < 3, t < 6], [1.1, 2.1], 3.1)
+    both = set_levels([(t, once), (t, twice)])
+    assert both['double'] == 3.1 and both['single'] == pytest.approx((1.82 + 2.1) / 2)
+    assert set_levels([(t, once)])['double'] is None
+
+
+@pytest.fixture(scope='module')
+def physics_model(tmp_path_factory):
+    """A small model (60 states, 2 EM iterations) of three physics demonstrations."""
+    from klwind_ros.data import model_file
+    from klwind_ros.data.training import TrainerConfig, train
+    model = train([BAGS / n for n in NAMES[:3]], TrainerConfig(states=60, iterations=2),
+                  log=lambda line: None)
+    path = tmp_path_factory.mktemp('physics_model') / 'model.npz'
+    model_file.save(model, path)
+    return model_file.load(path)
+
+
+def test_a_one_winding_model_keeps_no_two_winding_level_and_the_planner_refuses_two(
+        physics_model):
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.core.control.controller import Controller, describe_target, windings_at
+    levels = physics_model.levels
+    assert levels['double'] is None and levels['hooked'] < levels['single']
+    one = dataclasses.replace(PlannerConfig(), windings=1, H_ref=0.30, horizon=200)
+    ctrl = Controller(physics_model, one)
+    assert ctrl.w_ref_ == levels['single']
+    with pytest.raises(ValueError, match='windings: 2.*wind once'):
+        ctrl.retarget(dataclasses.replace(one, windings=2))
+    assert ctrl.config.windings == 1                      # nothing changed
+    assert windings_at(levels['single'] + 1.0, levels) == 2
+    text, between = describe_target(levels['single'] + 1.0, levels)
+    assert between and 'once' in text
