@@ -3,6 +3,7 @@
   python bench/physics_closed_loop.py [--bags bags/physics] [--model M] [--horizon 1700]
                                       [--seconds 20] [--H-ref 0.22 0.30 0.38 0.45]
                                       [--controllers kl replay replay-closed-loop]
+                                      [--set weight_hand=0 lookahead=5]
 
 Trains a model on the physics demonstrations with the trainer's defaults (unless --model),
 then runs the core closed loop (the planner's controller, the mock's arm, the physics world
@@ -36,7 +37,13 @@ def main(argv=None) -> int:
                    default=[0.22, 0.30, 0.38, 0.45])
     p.add_argument('--controllers', nargs='+', default=['kl', 'replay', 'replay-closed-loop'])
     p.add_argument('--start', type=int, default=0, help='start at this demonstration\'s pose')
+    p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
+                   help='planner settings beside the defaults, e.g. weight_hand=0 lookahead=5')
     args = p.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        name, _, value = item.partition('=')
+        overrides[name] = float(value) if '.' in value or 'e' in value else int(value)
 
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.control.config import PlannerConfig
@@ -61,15 +68,15 @@ def main(argv=None) -> int:
     demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
     start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]
     levels = model.levels
-    print(f'levels {levels}; horizon {args.horizon} ticks; start {bags[args.start].name}',
-          flush=True)
+    print(f'levels {levels}; horizon {args.horizon} ticks; start {bags[args.start].name}; '
+          f'settings {overrides or "defaults"}', flush=True)
     print('\n| H_ref (m) | controller | windings | final GLI | abs(w_T - w_ref) | RMSE (cm) | '
           'final hand distance (m) | events |')
     print('|---|---|---|---|---|---|---|---|')
     for h in args.h_ref:
         for ctl in args.controllers:
             cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h,
-                                      horizon=args.horizon)
+                                      horizon=args.horizon, **overrides)
             run, _ = run_model(model, cfg, args.seconds, 'physics', start_right=start,
                                physics=physics, controller=ctl, demos=demos)
             g = float(run.gli[-1])

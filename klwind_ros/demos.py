@@ -30,11 +30,10 @@ from .core.band.world import WorldKind
 from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from .core.synthetic.teacher import Demonstration, Style, generate_set
 from .data import bagio
-from .data.bagio import BAND_TOPIC
+from .data.bagio import BAND_TOPIC, VERTEX_QUANTUM_M
 from .data.cli import OneLineParser
 from .data.config import config_path
 from .job.processes import node_env, record_replay
-from .ros.band_topics import VERTEX_QUANTUM_M
 
 #: Start of demonstration k: 2027-01-15 (an arbitrary fixed time) + 100 s * k.
 EPOCH_NS = 1_800_000_000 * 1_000_000_000

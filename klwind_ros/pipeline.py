@@ -25,6 +25,16 @@
      it meets the targets, in one table; GLI and hand distance over time for all cases as in
      the paper's Fig. 6, and the band and object at the end of each case as in Fig. 7.
 
+With ``--world physics`` (issue 16) the same stages run on the physics demonstrations
+(``bags/physics``, one winding each, with the plunge) against the MuJoCo band of
+config/plunge.yaml, with config/planner_physics.yaml's planner settings and 20 s a case: the
+two-winding cases are misses that are not run (the demonstrations have no two-winding level),
+the robustness rows ask for one winding, the seed-100 row is replaced by the cross-world row
+(the model of the kinematic demonstrations against the physics band), and there is no
+baselines stage (``bench/physics_closed_loop.py`` has the replays in physics). The band
+sliding along the object (``slip``) is reported and is not a miss: it is not one of the
+paper's compatibility events, and every physics demonstration has it.
+
 A case that falls short of the targets is reported as such, and the exit status is then 1
 (also when the replay check fails); ``results.json`` in the output folder holds every
 case's measures.
@@ -44,19 +54,23 @@ import numpy as np
 from .core.band.levels import levels_text
 from .core.band.scene import load_scene
 from .core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
+from .core.control.config import names as planner_settings
 from .core.robot.joints import RIGHT_ARM
 from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
 from .data.band_series import BandSeries, read_band_series
 from .data.cli import OneLineParser
 from .data.config import config_path
+from .data.config import load_node_params as load_planner_params
 from .data.training import TrainerConfig, train
-from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case
+from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case, refused_case
 from .job.processes import Watcher, closed_loop, node_env, record_replay
 from .job.report import invariants, plot_cases, table, write_json
 
 REPO = Path(__file__).resolve().parents[1]
 DEMOS = sorted((REPO / 'bags').glob('demo_*'))
+#: the physics demonstrations (issue 16): one winding each, with the plunge
+PHYSICS_DEMOS = sorted((REPO / 'bags' / 'physics').glob('demo_*'))
 GRID = ('1:0.20', '2:0.20', '1:0.35', '2:0.35', '1:0.45', '2:0.45')
 PUSH_RAD = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
 #: Robustness rows (condition, case, mock_baxter parameters); the row with a demonstration
@@ -69,6 +83,9 @@ ROBUSTNESS = (
      {'push_at_s': 4.0, 'push_rad': PUSH_RAD}),
 )
 OTHER_SEED = 100
+#: --world physics: the physics demonstrations wind once, so the robustness rows ask for one
+PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
+CROSS_WORLD_CASE = '2:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
                  'one-winding plateau for one winding; replay-closed-loop: the same, tracked')
 
@@ -116,6 +133,18 @@ class Job:
                       {**{name: getattr(self.config, name) for name in TICK_SETTINGS},
                        'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
         self.watcher: Watcher | None = None
+        self.physics = world == 'physics'
+        # the physics world of the physics demonstrations (collared object, fork), and the
+        # planner settings for them (config/planner_physics.yaml: why, in that file)
+        self.world_params = ({'world': 'physics', 'physics_file': str(config_path('plunge.yaml'))}
+                             if self.physics else {'world': world})
+        settings = load_planner_params(config_path('planner_physics.yaml')) \
+            if self.physics else {}
+        unknown = sorted(set(settings) - set(planner_settings()))
+        if unknown:
+            raise ValueError(f'{config_path("planner_physics.yaml")}: not planner settings: '
+                             f'{unknown}')
+        self.planner_params = settings
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
         model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz,
@@ -131,7 +160,8 @@ class Job:
         name = f'recorded_{demo.name}'
         bag = record_replay(demo, self.out, name, self.env, timeout_s=120,
                             recorder_params={'topics': [bagio.BAND_TOPIC]},
-                            mock_params={'wait_for_topics': [bagio.BAND_TOPIC]})
+                            mock_params={'wait_for_topics': [bagio.BAND_TOPIC],
+                                         **self.world_params})
         source = bagio.read_joint_states(demo, RIGHT_ARM)
         got = bagio.read_joint_states(bag, RIGHT_ARM)
         same = (len(got.position) == len(source.position)
@@ -142,13 +172,20 @@ class Job:
         return demo.name, len(got.position), len(source.position), same, series, plot
 
     def case(self, name: str, condition: str, case: str, model_path: Path,
-             model: model_file.TrainedModel, start_right, mock_params=None) -> CaseResult:
+             model: model_file.TrainedModel, start_right, mock_params=None,
+             planner_params=None) -> CaseResult:
         windings, hand_ref = parse_case(case)
+        if windings == 2 and model.levels.get('double') is None:
+            print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}): not run, '
+                  'the demonstrations wind once (the planner refuses two)', flush=True)
+            return refused_case(name, condition, windings, hand_ref,
+                                'not demonstrated: no two-winding level')
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), '
               f'{self.seconds:g} s ...', flush=True)
+        planner = self.planner_params if planner_params is None else planner_params
         bag = closed_loop(model_path, self.out, name, self.env, self.seconds, start_right,
-                          {'windings': windings, 'H_ref': hand_ref, **self.ticks},
-                          {'world': self.world, **(mock_params or {})}, self.watcher)
+                          {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
+                          {**self.world_params, **(mock_params or {})}, self.watcher)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
                                self.config.velocity_scale, self.geom, self.kin)
         print(f'    -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
@@ -200,6 +237,18 @@ class Job:
             proc.terminate()
             proc.wait(30)
 
+    def cross_world_case(self) -> CaseResult:
+        """The cross-world row: the model of the kinematic demonstrations (trained here, the
+        kinematic planner settings), from their start pose, against the physics band."""
+        path = self.out / 'model_kinematic.npz'
+        print(f'  cross-world: training on the {len(DEMOS)} kinematic demonstrations -> {path}',
+              flush=True)
+        model = self.train(DEMOS, path)
+        start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
+        return self.case(f'robust_{len(PHYSICS_ROBUSTNESS)}',
+                         'cross-world: the model of the kinematic demonstrations',
+                         CROSS_WORLD_CASE, path, model, start, planner_params={})
+
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set (taught and recorded in the
         background since :meth:`start_other_seed`): train on it and run 2:0.35."""
@@ -225,8 +274,9 @@ def main(argv=None) -> int:
     parser = OneLineParser(prog='python -m klwind_ros.pipeline',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, help='output folder (default out/main_<time>)')
-    parser.add_argument('--demo', type=Path, nargs='+', default=[REPO / 'bags' / 'demo_00'],
-                        help='demonstration bags to replay in stage 1 (default: demo_00)')
+    parser.add_argument('--demo', type=Path, nargs='+', default=None,
+                        help='demonstration bags to replay in stage 1 (default: demo_00 of the '
+                        'world\'s set)')
     parser.add_argument('--states', type=int, default=TrainerConfig.states,
                         help='latent states (paper: 2000)')
     parser.add_argument('--cases', nargs='+', default=list(GRID),
@@ -238,12 +288,17 @@ def main(argv=None) -> int:
     parser.add_argument('--baselines', action=argparse.BooleanOptionalAction, default=True,
                         help='also the KL policy beside the replay baselines, per condition, '
                         'in the core closed loop (about 1.5 min)')
-    parser.add_argument('--seconds', type=float, default=13.0,
-                        help='closed-loop run per case from the first command, s (the horizon '
-                        'is 10 s)')
+    parser.add_argument('--seconds', type=float, default=None,
+                        help='closed-loop run per case from the first command, s (default 13: '
+                        'the horizon is 10 s; with --world physics 20: the horizon is 17 s)')
     parser.add_argument('--world', choices=('kinematic', 'physics'), default='kinematic',
-                        help='the band world of the closed-loop cases (physics: a MuJoCo band; '
-                        'the model is still trained on the shipped, kinematic demonstrations)')
+                        help='kinematic: the winding world and the shipped demonstrations in '
+                        'bags/; physics: a MuJoCo band (the world of config/plunge.yaml), the '
+                        'physics demonstrations in bags/physics (one winding each: the '
+                        'two-winding cases are misses, not run), the planner settings of '
+                        'config/planner_physics.yaml, and the cross-world row (the model of '
+                        'the kinematic demonstrations against the physics band); no baselines '
+                        'stage (bench/physics_closed_loop.py has them)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
                         help='model rate, Hz (100; the paper recorded at 1000: the planner then '
                         'controls at 100 Hz, 10 model ticks a control tick, and its horizon, '
@@ -264,6 +319,13 @@ def main(argv=None) -> int:
         print(f'error: --rate-hz: {args.rate_hz} is outside [10, 1000] (the demonstrations are '
               'recorded at 1 kHz)', file=sys.stderr)
         return 2
+    physics = args.world == 'physics'
+    if args.demo is None:
+        args.demo = [(PHYSICS_DEMOS if physics else DEMOS)[0]]
+    if args.seconds is None:
+        args.seconds = 20.0 if physics else 13.0
+    if physics:
+        args.baselines = False
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)
@@ -277,7 +339,7 @@ def main(argv=None) -> int:
               args.interpolate)
     t0 = time.monotonic()
     stages = 4 + bool(args.robustness) + bool(args.baselines)
-    if args.robustness:
+    if args.robustness and not physics:
         job.start_other_seed()
     try:
         return _run(args, job, stages, cases, t0)
@@ -302,14 +364,15 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
               f'{s.gli[0]:.2f} -> {s.gli[-1]:.2f} | {turns} | {s.hand_distance_m.min():.2f}-'
               f'{s.hand_distance_m.max():.2f} | {len(s.events)} |')
     path = out / 'model.npz'
-    print(f'\n[2/{stages}] train: {len(DEMOS)} shipped demonstrations -> {path} '
+    demos = PHYSICS_DEMOS if job.physics else DEMOS
+    print(f'\n[2/{stages}] train: {len(demos)} shipped {args.world} demonstrations -> {path} '
           f'({args.states} states)', flush=True)
     try:
-        model = job.train(DEMOS, path)
+        model = job.train(demos, path)
     except (bagio.BagError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
+    start = bagio.read_joint_states(demos[0], RIGHT_ARM).position[0].tolist()
     with Watcher(job.env) as job.watcher:
         print(f'\n[3/{stages}] the paper\'s grid: planner and mock_baxter in closed loop',
               flush=True)
@@ -318,10 +381,14 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
         robust = []
         if args.robustness:
             print(f'\n[4/{stages}] robustness', flush=True)
-            for k, (condition, case, mock_params) in enumerate(ROBUSTNESS):
+            rows_r = PHYSICS_ROBUSTNESS if job.physics else ROBUSTNESS
+            for k, (condition, case, mock_params) in enumerate(rows_r):
                 robust.append(job.case(f'robust_{k}', condition, case, path, model, start,
                                        mock_params))
-            robust.append(job.other_seed_case())
+            if job.physics:
+                robust.append(job.cross_world_case())
+            else:
+                robust.append(job.other_seed_case())
     baseline_table = None
     if args.baselines:
         print(f'\n[{stages - 1}/{stages}] baselines: the KL policy beside replaying the nearest '
@@ -334,8 +401,10 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
         print('\nBaselines (core closed loop, the same arm and world; ' + BASELINE_NOTE + '):\n')
         print(baseline_table)
     results_json = write_json(results + robust, out / 'results.json')
-    fig6, fig7 = plot_cases(results, out, job.geom)
-    figs_robust = plot_cases(robust, out, job.geom, 'robustness') if robust else ()
+    ran = [r for r in results if r.series is not None]
+    fig6, fig7 = plot_cases(ran, out, job.geom) if ran else (None, None)
+    robust_ran = [r for r in robust if r.series is not None]
+    figs_robust = plot_cases(robust_ran, out, job.geom, 'robustness') if robust_ran else ()
     missed = [r.name for r in results + robust if not r.meets_targets]
     print(f'\n{time.monotonic() - t0:.1f} s in all. Targets: the intended winding count, '
           f'|w_T - w_ref| <= {TARGETS["gli_error"]}, hand distance RMSE <= '

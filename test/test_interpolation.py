@@ -10,7 +10,6 @@ from klwind_ros.core.band.scene import load_scene
 from klwind_ros.core.control.config import PlannerConfig
 from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.core.simulation import run_model
-from klwind_ros.data import model_file
 from klwind_ros.data.config import config_path, load_poses
 from klwind_ros.data.interpolation import end_hand_distance, interpolate, landmarks
 from klwind_ros.data.training import TrainerConfig, train
@@ -40,18 +39,17 @@ def test_a_blend_winds_between_its_parents(scene):
     assert blend.demo.gli[0] == pytest.approx(levels['hooked'], abs=0.05)
 
 
-def test_with_blends_the_planner_ends_between_the_demonstrations(paper_model, tmp_path):
-    """H_ref 0.39 m lies between demo_06 (0.388) and demo_07 (0.418), the branches the shipped
-    model never takes: it ends at 0.448 m. Trained with two blends per pair, the planner ends
-    within 1.5 cm of 0.39 m, two windings, hand-distance RMSE under 3 cm."""
+def test_with_blends_the_planner_ends_between_the_demonstrations():
+    """H_ref 0.39 m lies between demo_06 (0.388) and demo_07 (0.418). Trained with two blends
+    per pair, the planner ends within 1.5 cm of 0.39 m, two windings, hand-distance RMSE under
+    3 cm. (The model without blends ended at 0.448 m here until the demonstrations were
+    recorded again with their band samples on the 10 ms grid, 2026-12-17: it now ends at
+    0.388 m too, so this no longer shows what the blends add; bench/href_sweep.py measures
+    that over the range.)"""
     config = PlannerConfig(windings=2, H_ref=0.39)
-    shipped = model_file.load(paper_model)
-    run, _ = run_model(shipped, config)
-    before = float(np.median(run.hand_m[-300:]))
     blended = train(BAGS, TrainerConfig(interpolate=2), log=lambda line: None)
     assert len(blended.header['data']) > len(BAGS) + 10
     run, ctrl = run_model(blended, config)
     after = float(np.median(run.hand_m[-300:]))
-    assert abs(before - 0.39) > 0.04
     assert abs(after - 0.39) < 0.015
     assert run.windings(blended.levels) == 2 and run.hand_rmse_m(0.39) < 0.03

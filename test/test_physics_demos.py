@@ -143,3 +143,47 @@ def test_a_one_winding_model_keeps_no_two_winding_level_and_the_planner_refuses_
     assert windings_at(levels['single'] + 1.0, levels) == 2
     text, between = describe_target(levels['single'] + 1.0, levels)
     assert between and 'once' in text
+
+
+@pytest.fixture(scope='module')
+def physics_paper_model(tmp_path_factory):
+    """The model the main job's --world physics trains: the trainer's defaults (K = 2000) on
+    the ten physics demonstrations (about 1 min)."""
+    from klwind_ros.data import model_file
+    from klwind_ros.data.training import TrainerConfig, train
+    model = train([BAGS / n for n in NAMES], TrainerConfig(), log=lambda line: None)
+    path = tmp_path_factory.mktemp('physics_paper_model') / 'model.npz'
+    model_file.save(model, path)
+    return model_file.load(path)
+
+
+def physics_config(**changes):
+    from klwind_ros.core.control.config import PlannerConfig, names
+    from klwind_ros.data.config import load_node_params
+    settings = load_node_params(config_path('planner_physics.yaml'))
+    return dataclasses.replace(PlannerConfig(), **{
+        **{k: v for k, v in settings.items() if k in names()}, **changes})
+
+
+def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_model):
+    """The reduced physics closed loop (issue 16): the planner with config/planner_physics.yaml
+    on the physics demonstrations' model, the mock's arm, the physics band of
+    config/plunge.yaml, one winding at H_ref 0.30 m from the first demonstration's start.
+    Judged on the physics band: its GLI ends within 0.15 of the one-winding level, with no
+    compatibility event (slack, contact loss, off the object, collision), every command
+    within the URDF limits; and the arm really did the winding (it left its start by more
+    than 0.5 rad at the wrist roll and came back level)."""
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
+    config = physics_config(windings=1, H_ref=0.30)
+    run, ctrl = run_model(physics_paper_model, config, 20.0, 'physics', start_right=start,
+                          physics=physics)
+    level = physics_paper_model.levels['single']
+    assert abs(run.gli[-1] - level) < 0.15, run.gli[-1]
+    assert run.gli[0] < level - 0.7
+    assert not {e for _, e in run.events} - {'slip'}
+    commands = run.commands[np.all(np.isfinite(run.commands), axis=1)]
+    assert len(commands) > 1000 and np.all(KIN.arm_limits('right').contains(commands))
+    assert np.abs(run.right[:, 6] - start[6]).max() > 0.5

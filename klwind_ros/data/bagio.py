@@ -209,6 +209,11 @@ def joint_state_message(names: Sequence[str], position: Sequence[float],
         effort=np.asarray(effort, dtype=np.float64))
 
 
+#: band polygon vertices are published on this grid (m): finer than any contact measurement,
+#: and float32 coordinates on it compress well in recordings
+VERTEX_QUANTUM_M = 2.0 ** -13
+
+
 def polygon_stamped_cdr(points: np.ndarray, stamp_ns: int, frame_id: str) -> bytes:
     """A geometry_msgs/PolygonStamped, serialized (CDR) by rosbags, whose padding bytes are
     zero: the same polygon always gives the same bytes (rclpy leaves padding undefined)."""

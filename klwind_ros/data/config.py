@@ -40,3 +40,18 @@ def load_poses(path: str | Path | None = None) -> dict[str, tuple[float, ...]]:
     """Named arm poses (rad, s0..w2) from ``config/poses.yaml``: ``start_right`` (the
     demonstrations' start) and ``left_hold`` (the left arm holding the tool)."""
     return dict(_read_poses(str(path or config_path('poses.yaml'))))
+
+
+def load_node_params(path: str | Path, node: str = 'planner') -> dict:
+    """The ``ros__parameters`` of ``node`` in a ROS parameter file, as a dict (what a
+    ``--params-file`` gives the node); ValueError naming the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+        params = data[node]['ros__parameters']
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise ValueError(f'{path}: no {node}: ros__parameters: '
+                         f'{" ".join(str(exc).split())}') from None
+    if not isinstance(params, dict):
+        raise ValueError(f'{path}: {node}: ros__parameters is not a mapping')
+    return dict(params)

@@ -19,6 +19,11 @@ WORLD_TOPICS = tuple(topics.absolute(t) for t in (topics.GLI, topics.HAND_DISTAN
                                                   topics.EVENTS))
 TENSION_TOPIC = topics.absolute(topics.TENSION)
 STEP_TOPIC = topics.absolute(topics.PLANNER_STEP)
+#: Events reported but not a miss: the band sliding along the object (the physics world's
+#: ``slip``) is not one of the paper's compatibility events (slack, contact loss, falling
+#: off), and it is how the plunge brings the band down to the collar: every physics
+#: demonstration has it.
+TOLERATED_EVENTS = ('slip',)
 
 
 def parse_case(text: str) -> tuple[int, float]:
@@ -81,7 +86,17 @@ class CaseResult:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
              if f.name != 'series'}
         d.update(meets_targets=self.meets_targets, verdict=self.verdict)
-        return d
+        return {k: None if isinstance(v, float) and v != v else v for k, v in d.items()}
+
+
+def refused_case(name: str, condition: str, windings: int, hand_ref: float,
+                 reason: str) -> CaseResult:
+    """A case the planner was not run on (it would refuse it): a miss, with the reason."""
+    nan = float('nan')
+    return CaseResult(name=name, condition=condition, windings_wanted=windings,
+                      hand_ref_m=hand_ref, w_ref=nan, windings_reached=0, gli_final=nan,
+                      gli_error=nan, hand_rmse_m=nan, events=0, commands=0, clamped=0,
+                      outside_limits=0, short=[reason])
 
 
 def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref: float,
@@ -126,8 +141,10 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         short.append(f'RMSE {100 * rmse:.1f} cm')
     if outside:
         short.append('commands outside the limits')
-    if truth[events_topic]:
-        short.append(f'{len(truth[events_topic])} events')
+    breaking = [m.msg.data for m in truth[events_topic]
+                if m.msg.data not in TOLERATED_EVENTS]
+    if breaking:
+        short.append(f'{len(breaking)} events')
     tension = [m.msg.data for m in bagio.iter_messages(bag, [TENSION_TOPIC])
                if m.log_time_ns >= first]
     row = series.joint_rows[-1]

@@ -25,11 +25,10 @@ from .. import topics
 from ..core.band.physics import PhysicsDiverged
 from ..core.band.world import BandState, BandWorld, advance
 from ..core.robot.kinematics import BaxterKinematics
-from ..data.bagio import polygon_stamped_cdr
+from ..data.bagio import VERTEX_QUANTUM_M, polygon_stamped_cdr
 from .nodeutil import StopNode
 
 FRAME_ID = 'base'
-VERTEX_QUANTUM_M = 2.0 ** -13
 
 
 def polygon_points(msg: PolygonStamped) -> np.ndarray:
