@@ -1,0 +1,80 @@
+"""GLI feedback on and off against the physics band (issue 16, deliver 4).
+
+  python bench/physics_feedback.py [--bags bags/physics] [--model M] [--H-ref 0.35]
+
+The planner on a model of the physics demonstrations (trained here with the trainer's
+defaults unless --model), config/planner_physics.yaml's settings, one winding, in the core
+closed loop against the physics band of config/plunge.yaml, 20 s from the first
+demonstration's start, with the planner's GLI feedback on and off, under conditions meant to
+make the band slip or be wound already: a push mid-plunge (at 6 and at 9 s), a lower friction
+(0.5 instead of 0.8), and the band already wound once at the start. Prints a markdown table:
+the physics band's GLI at the start, its largest, at the end, and the windings it stands for.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+PUSH_RAD = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
+    p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
+    p.add_argument('--model', type=Path, help='a trained model (default: train one here)')
+    p.add_argument('--H-ref', dest='h_ref', type=float, default=0.35)
+    args = p.parse_args(argv)
+
+    from klwind_ros.core.control.config import PlannerConfig, names
+    from klwind_ros.core.robot.arm import Disturbance
+    from klwind_ros.core.robot.joints import RIGHT_ARM
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data.config import config_path, load_node_params
+    from klwind_ros.data.training import TrainerConfig, train
+    bags = sorted(args.bags.glob('demo_*'))
+    if args.model:
+        model = model_file.load(args.model)
+    else:
+        t0 = time.monotonic()
+        model = train(bags, TrainerConfig(), log=lambda line: None)
+        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s', flush=True)
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
+    settings = {k: v for k, v in load_node_params(config_path('planner_physics.yaml')).items()
+                if k in names()}
+    conditions = {
+        'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
+                                       'hooked'),
+        'pushed at 9 s': (Disturbance(push_at_s=9.0, push_rad=PUSH_RAD), physics, 'hooked'),
+        'friction 0.5': (Disturbance(), dataclasses.replace(physics, friction=0.5), 'hooked'),
+        'band already wound once': (Disturbance(), physics, 'wound1'),
+    }
+    print(f'levels hooked {model.levels["hooked"]:.2f}, one winding '
+          f'{model.levels["single"]:.2f}; one winding wanted, H_ref {args.h_ref} m\n')
+    print('| condition | GLI feedback | GLI start | GLI largest | GLI end | windings | events |')
+    print('|---|---|---|---|---|---|---|')
+    for name, (disturbance, world_physics, band_start) in conditions.items():
+        for feedback in (True, False):
+            config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=args.h_ref,
+                                         gli_feedback=feedback, **settings)
+            run, _ = run_model(model, config, 20.0, 'physics', disturbance, start_right=start,
+                               physics=world_physics, band_start=band_start)
+            events = ', '.join(sorted({e for _, e in run.events})) or 'none'
+            print(f'| {name} | {"on" if feedback else "off"} | {run.gli[0]:.2f} | '
+                  f'{np.max(run.gli):.2f} | {run.gli[-1]:.2f} | {run.windings(model.levels)} | '
+                  f'{events} |', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
