@@ -27,6 +27,25 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
+def physics_setup(bags_dir: Path, model_path: Path | None):
+    """The physics demonstrations' bags (sorted), their model (loaded from ``model_path``, or
+    trained here with the trainer's defaults) and the plunge's physics settings."""
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.data import model_file
+    from klwind_ros.data.config import config_path
+    from klwind_ros.data.training import TrainerConfig, train
+    bags = sorted(Path(bags_dir).glob('demo_*'))
+    if model_path:
+        model = model_file.load(model_path)
+    else:
+        t0 = time.monotonic()
+        model = train(bags, TrainerConfig(), log=lambda line: None)
+        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s: '
+              f'{model.n_states} states', flush=True)
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    return bags, model, physics
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
     p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
@@ -50,20 +69,10 @@ def main(argv=None) -> int:
     from klwind_ros.core.control.controller import windings_at
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
-    from klwind_ros.core.synthetic.plunge import load_plunge
-    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data import bagio
     from klwind_ros.data.config import config_path
-    from klwind_ros.data.training import TrainerConfig, train
     from klwind_ros.data.training_data import demo_tracks
-    bags = sorted(args.bags.glob('demo_*'))
-    if args.model:
-        model = model_file.load(args.model)
-    else:
-        t0 = time.monotonic()
-        model = train(bags, TrainerConfig(), log=lambda line: None)
-        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s: '
-              f'{model.n_states} states', flush=True)
-    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    bags, model, physics = physics_setup(args.bags, args.model)
     geom = load_scene(config_path('scene.yaml'))
     demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
     start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]

@@ -15,13 +15,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / 'bench'))
 
 PUSH_RAD = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
 
@@ -37,18 +37,11 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.arm import Disturbance
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
-    from klwind_ros.core.synthetic.plunge import load_plunge
-    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data import bagio
     from klwind_ros.data.config import config_path, load_node_params
-    from klwind_ros.data.training import TrainerConfig, train
-    bags = sorted(args.bags.glob('demo_*'))
-    if args.model:
-        model = model_file.load(args.model)
-    else:
-        t0 = time.monotonic()
-        model = train(bags, TrainerConfig(), log=lambda line: None)
-        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s', flush=True)
-    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+
+    from physics_closed_loop import physics_setup
+    bags, model, physics = physics_setup(args.bags, args.model)
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
     settings = {k: v for k, v in load_node_params(config_path('planner_physics.yaml')).items()
                 if k in names()}
