@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,14 @@ REPO = Path(__file__).resolve().parents[1]
 
 # Before rclpy is imported anywhere: a domain of our own so parallel runs on one machine and
 # other ROS processes do not hear each other, and logs in a temporary folder, not ~/.ros.
-os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+# Under pytest-xdist (setup.cfg runs two workers) each worker is a process of its own and gets
+# a domain of its own: the run's id picks a block of domains, the worker its place in it.
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER')
+if _WORKER:
+    _RUN = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())
+    os.environ['ROS_DOMAIN_ID'] = str(100 + (_RUN % 20) * 6 + int(_WORKER[2:]) % 6)
+else:
+    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
 # The default model's cache: fresh for each run, as on a fresh install (the first use builds it)
 os.environ.setdefault('KLWIND_CACHE_DIR', tempfile.mkdtemp(prefix='klwind_cache_'))

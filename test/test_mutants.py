@@ -29,6 +29,8 @@ MUTANTS = {
 def run_with(mutant: str, tests: list[str]) -> tuple[int, list[str], str]:
     env = dict(os.environ, KLWIND_MUTANT=mutant, PYTHONPATH=os.pathsep.join(
         [str(REPO / 'test' / 'mutants'), str(REPO), os.environ.get('PYTHONPATH', '')]))
+    # a plain pytest run, not another xdist worker (its conftest picks its own ROS domain)
+    env = {k: v for k, v in env.items() if not k.startswith('PYTEST_XDIST')}
     out = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                           '-o', 'addopts=', *tests], capture_output=True, text=True,
                          cwd=REPO, env=env, timeout=900)
