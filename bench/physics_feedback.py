@@ -24,6 +24,8 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / 'bench'))
 
 PUSH_RAD = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
+# the last wrist joint (the object's roll about its own axis) turned back: the roll winds
+WRIST_BACK_RAD = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0)
 
 
 def main(argv=None) -> int:
@@ -31,27 +33,33 @@ def main(argv=None) -> int:
     p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
     p.add_argument('--model', type=Path, help='a trained model (default: train one here)')
     p.add_argument('--H-ref', dest='h_ref', type=float, default=0.35)
+    p.add_argument('--only', metavar='TEXT', help='only the conditions whose name has TEXT')
     args = p.parse_args(argv)
 
-    from klwind_ros.core.control.config import PlannerConfig, names
+    from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.robot.arm import Disturbance
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import config_path, load_node_params
+    from klwind_ros.data.config import physics_planner_settings
 
     from physics_closed_loop import physics_setup
     bags, model, physics = physics_setup(args.bags, args.model)
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
-    settings = {k: v for k, v in load_node_params(config_path('planner_physics.yaml')).items()
-                if k in names()}
+    settings = physics_planner_settings()
     conditions = {
         'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
                                        'hooked'),
         'pushed at 9 s': (Disturbance(push_at_s=9.0, push_rad=PUSH_RAD), physics, 'hooked'),
         'friction 0.5': (Disturbance(), dataclasses.replace(physics, friction=0.5), 'hooked'),
         'band already wound once': (Disturbance(), physics, 'wound1'),
+        'friction 0.15': (Disturbance(), dataclasses.replace(physics, friction=0.15), 'hooked'),
+        'wrist rolled back 1 rad at 5 s (mid-roll)': (
+            Disturbance(push_at_s=5.0, push_rad=WRIST_BACK_RAD), physics, 'hooked'),
+        'wrist rolled back 1 rad at 12 s (wound)': (
+            Disturbance(push_at_s=12.0, push_rad=WRIST_BACK_RAD), physics, 'hooked'),
     }
+    conditions = {k: v for k, v in conditions.items() if not args.only or args.only in k}
     print(f'levels hooked {model.levels["hooked"]:.2f}, one winding '
           f'{model.levels["single"]:.2f}; one winding wanted, H_ref {args.h_ref} m\n')
     print('| condition | GLI feedback | GLI start | GLI largest | GLI end | windings | events |')

@@ -317,7 +317,6 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
             resolution: tuple | None = None):
     """One motion in the physics world; a :class:`Rollout` (and the states if asked, and
     ``frames`` pictures evenly spread over the motion, as (caption, image))."""
-    from klwind_ros.core.band.gli import gli
     from klwind_ros.core.band.physics import PhysicsDiverged
     from klwind_ros.core.band.world import advance, make_world
     ctx = _context(object_shape, mount, fork_m, peg_offset_m, resolution)
@@ -340,7 +339,7 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
         times, path = path_of(params, q0, ctx['limits'])
     world = make_world('physics', ctx['geom'], ctx['physics'])
     t0 = time.monotonic()
-    states, around_arm, events = [], [], []
+    states, arm_gli, events = [], [], []
     shots = set(np.linspace(0, len(times) - 1, frames).round().astype(int)) if frames else ()
     pictures = []
     try:
@@ -352,25 +351,14 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
                 pictures.append((f'{t:.1f} s, GLI {s.gli:.2f}',
                                  world.render(480, 360, azimuth_deg=160, elevation_deg=-15,
                                               distance_m=0.6, lookat=lookat)))
-            # the band round the arm instead of the object: its GLI with the arm's chain
-            # (gripper, wrist, forearm, elbow, shoulder, down to the floor) leaves 0
-            chain = np.array([f[:3, 3] for f in kin.frame_poses(ARM_CHAIN, right=q,
-                                                                 left=left)])
-            chain = np.vstack([chain, chain[-1] - [0.0, 0.0, 2.0]])
-            around_arm.append(gli(s.band, chain, closed_a=True))
+            arm_gli.append(around_arm(kin, q, left, s.band))
             states.append(s if keep_states else s.gli)
     except PhysicsDiverged:
         events.append('diverged')
     g = np.array([x.gli if keep_states else x for x in states])
-    illegal = bool(len(around_arm) and np.max(np.abs(around_arm)) > 0.5)
+    illegal = bool(len(arm_gli) and np.max(np.abs(arm_gli)) > 0.5)
     end = abs(float(g[-1])) if len(g) and 'diverged' not in events else 0.0
-    score = 0.0 if illegal else end
-    score -= 1.0 if 'collision' in events else 0.0
-    score -= 0.5 if {'contact_loss', 'off_rod', 'diverged'} & set(events) else 0.0
-    if ik_error[0] > 0.005 or ik_error[1] > 0.05:
-        # graded, so that the search can climb back into the arm's reach
-        events.append('ik_miss')
-        score -= min(2.0, 1.0 + ik_error[0] / 0.05 + ik_error[1] / 0.5)
+    score = score_of(end, events, illegal, ik_error)
     r = Rollout(score=round(score, 4), gli_end=round(end, 4),
                 gli_max=round(float(np.max(np.abs(g))) if len(g) else 0.0, 4),
                 events=sorted(set(events)), seconds=round(time.monotonic() - t0, 2),
@@ -378,6 +366,30 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
     if frames:
         return r, pictures
     return (r, times, path, states) if keep_states else r
+
+
+def score_of(end_gli: float, events: list, illegal: bool, ik_error) -> float:
+    """A rollout's score (the module docstring): its end GLI, 0 if the band went round the
+    arm (``illegal``), less the penalties for its events; appends 'ik_miss' to ``events``
+    when the IK error (m, rad) is beyond 5 mm or 0.05 rad."""
+    score = 0.0 if illegal else end_gli
+    score -= 1.0 if 'collision' in events else 0.0
+    score -= 0.5 if {'contact_loss', 'off_rod', 'diverged'} & set(events) else 0.0
+    if ik_error[0] > 0.005 or ik_error[1] > 0.05:
+        # graded, so that the search can climb back into the arm's reach
+        events.append('ik_miss')
+        score -= min(2.0, 1.0 + ik_error[0] / 0.05 + ik_error[1] / 0.5)
+    return score
+
+
+def around_arm(kin, q, left, band) -> float:
+    """The band's GLI with the right arm's chain (gripper, wrist, forearm, elbow, shoulder,
+    down to the floor): leaving 0 means the band went round the arm, over the held end, which
+    winds the robot, not the object."""
+    from klwind_ros.core.band.gli import gli
+    chain = np.array([f[:3, 3] for f in kin.frame_poses(ARM_CHAIN, right=q, left=left)])
+    chain = np.vstack([chain, chain[-1] - [0.0, 0.0, 2.0]])
+    return gli(band, chain, closed_a=True)
 
 
 def _job(args):

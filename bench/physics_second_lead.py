@@ -32,20 +32,19 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     from klwind_ros.core.band.world import make_world
-    from klwind_ros.core.control.config import PlannerConfig, names
+    from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.control.controller import Controller
     from klwind_ros.core.robot.arm import SimulatedArm
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import simulate
     from klwind_ros.core.synthetic.plunge import load_plunge
     from klwind_ros.data import bagio, model_file
-    from klwind_ros.data.config import config_path, load_node_params, load_poses
+    from klwind_ros.data.config import config_path, load_poses, physics_planner_settings
     model = model_file.load(args.model)
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(REPO / 'bags' / 'physics' / 'demo_00',
                                     RIGHT_ARM).position[0]
-    settings = {k: v for k, v in load_node_params(config_path('planner_physics.yaml')).items()
-                if k in names()}
+    settings = physics_planner_settings()
     config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=0.35, gli_feedback=False,
                                  **settings)
     ctrl = Controller(model, config)

@@ -30,8 +30,8 @@ With ``--world physics`` (issue 16) the same stages run on the physics demonstra
 config/plunge.yaml, with config/planner_physics.yaml's planner settings and 20 s a case: the
 two-winding cases are misses that are not run (the demonstrations have no two-winding level),
 the robustness rows ask for one winding, the seed-100 row is replaced by the cross-world row
-(the model of the kinematic demonstrations against the physics band), and there is no
-baselines stage (``bench/physics_closed_loop.py`` has the replays in physics). The band
+(the model of the kinematic demonstrations against the physics band), and the baselines run
+against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
 paper's compatibility events, and every physics demonstration has it.
 
@@ -54,14 +54,12 @@ import numpy as np
 from .core.band.levels import levels_text
 from .core.band.scene import load_scene
 from .core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
-from .core.control.config import names as planner_settings
 from .core.robot.joints import RIGHT_ARM
 from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
 from .data.band_series import BandSeries, read_band_series
 from .data.cli import OneLineParser
-from .data.config import config_path
-from .data.config import load_node_params as load_planner_params
+from .data.config import config_path, physics_planner_settings
 from .data.training import TrainerConfig, train
 from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case, refused_case
 from .job.processes import Watcher, closed_loop, node_env, record_replay
@@ -138,13 +136,7 @@ class Job:
         # planner settings for them (config/planner_physics.yaml: why, in that file)
         self.world_params = ({'world': 'physics', 'physics_file': str(config_path('plunge.yaml'))}
                              if self.physics else {'world': world})
-        settings = load_planner_params(config_path('planner_physics.yaml')) \
-            if self.physics else {}
-        unknown = sorted(set(settings) - set(planner_settings()))
-        if unknown:
-            raise ValueError(f'{config_path("planner_physics.yaml")}: not planner settings: '
-                             f'{unknown}')
-        self.planner_params = settings
+        self.planner_params = physics_planner_settings() if self.physics else {}
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
         model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz,
@@ -198,15 +190,24 @@ class Job:
         import json
 
         from .data.training_data import demo_tracks
-        from .job.baselines import compare, table
-        demos = demo_tracks(DEMOS, float(model.header['rate_hz']), self.geom, self.kin)
+        from .job.baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table
+        demos = demo_tracks(PHYSICS_DEMOS if self.physics else DEMOS,
+                            float(model.header['rate_hz']), self.geom, self.kin)
+        world = {}
+        if self.physics:
+            from .core.band.physics import load_physics
+            world = {'world': 'physics', 'settings': self.planner_params, 'seconds': 20.0,
+                     'conditions': PHYSICS_CONDITIONS,
+                     'physics': load_physics(config_path('scene.yaml'),
+                                             self.world_params['physics_file'])}
         rows = compare(model, demos, start, kin=self.kin, progress=lambda r: print(
             f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: ' + ', '.join(
                 f'{k} {v[0]} windings, {100 * v[2]:.1f} cm' for k, v in r.results.items()),
-            flush=True))
+            flush=True), **{'conditions': CONDITIONS, **world})
         (self.out / 'baselines.json').write_text(json.dumps(
             [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
-              'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2]}
+              'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],
+                              'events': r.events.get(k, [])}
                           for k, v in r.results.items()}} for r in rows], indent=1) + '\n')
         return table(rows)
 
@@ -287,7 +288,8 @@ def main(argv=None) -> int:
                         f'a push, and demonstrations from seed {OTHER_SEED} (about 6 min)')
     parser.add_argument('--baselines', action=argparse.BooleanOptionalAction, default=True,
                         help='also the KL policy beside the replay baselines, per condition, '
-                        'in the core closed loop (about 1.5 min)')
+                        'in the core closed loop (about 1.5 min; with --world physics, one '
+                        'winding wanted, about 10 min)')
     parser.add_argument('--seconds', type=float, default=None,
                         help='closed-loop run per case from the first command, s (default 13: '
                         'the horizon is 10 s; with --world physics 20: the horizon is 17 s)')
@@ -297,8 +299,7 @@ def main(argv=None) -> int:
                         'physics demonstrations in bags/physics (one winding each: the '
                         'two-winding cases are misses, not run), the planner settings of '
                         'config/planner_physics.yaml, and the cross-world row (the model of '
-                        'the kinematic demonstrations against the physics band); no baselines '
-                        'stage (bench/physics_closed_loop.py has them)')
+                        'the kinematic demonstrations against the physics band)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
                         help='model rate, Hz (100; the paper recorded at 1000: the planner then '
                         'controls at 100 Hz, 10 model ticks a control tick, and its horizon, '
@@ -324,8 +325,6 @@ def main(argv=None) -> int:
         args.demo = [(PHYSICS_DEMOS if physics else DEMOS)[0]]
     if args.seconds is None:
         args.seconds = 20.0 if physics else 13.0
-    if physics:
-        args.baselines = False
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)

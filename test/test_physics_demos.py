@@ -158,11 +158,9 @@ def physics_paper_model(tmp_path_factory):
 
 
 def physics_config(**changes):
-    from klwind_ros.core.control.config import PlannerConfig, names
-    from klwind_ros.data.config import load_node_params
-    settings = load_node_params(config_path('planner_physics.yaml'))
-    return dataclasses.replace(PlannerConfig(), **{
-        **{k: v for k, v in settings.items() if k in names()}, **changes})
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.data.config import physics_planner_settings
+    return dataclasses.replace(PlannerConfig(), **{**physics_planner_settings(), **changes})
 
 
 def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_model):

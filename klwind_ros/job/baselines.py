@@ -5,6 +5,7 @@ The main job prints the table (stage "baselines"); docs/results.md keeps one.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,17 @@ CONDITIONS = (
     Condition('pushed at 4 s', 2, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
     Condition('band already wound once', 2, 0.35, band_start='wound1'),
 )
+#: the physics world (issue 16): its demonstrations wind once, so every condition asks for one
+PHYSICS_CONDITIONS = (
+    *(Condition('grid', 1, h) for h in (0.20, 0.35, 0.45)),
+    Condition('held-out H_ref', 1, 0.30),
+    Condition('start off the demonstrations (s0 +0.08, e1 -0.08 rad)', 1, 0.35,
+              start_offset=START_OFFSET),
+    Condition('joint-state noise 5 mrad', 1, 0.35, Disturbance(noise_rad=0.005)),
+    Condition('command latency 30 ms', 1, 0.35, Disturbance(latency_s=0.03)),
+    Condition('pushed at 4 s', 1, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
+    Condition('band already wound once', 1, 0.35, band_start='wound1'),
+)
 KINDS = tuple(k.value for k in ControllerKind)
 
 
@@ -50,37 +62,49 @@ class BaselineRow:
     windings_wanted: int
     hand_ref_m: float
     results: dict          # controller -> (windings reached, abs(w_T - w_ref), RMSE m)
+    events: dict = dataclasses.field(default_factory=dict)   # controller -> the world's events
 
 
 def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 13.0,
-            kin=None, progress=None) -> list[BaselineRow]:
-    """Every condition with every controller, from ``start_right`` (7,) rad."""
+            kin=None, progress=None, world: str = 'kinematic', physics=None,
+            settings: dict | None = None) -> list[BaselineRow]:
+    """Every condition with every controller, from ``start_right`` (7,) rad, in the
+    ``world`` (with ``physics``, :func:`~klwind_ros.core.band.world.make_world`), the planner
+    with ``settings`` (PlannerConfig names) changed from its defaults."""
     rows = []
     left = load_poses()['left_hold']
     for c in conditions:
-        results = {}
+        results, events = {}, {}
         for kind in KINDS:
-            config = PlannerConfig(windings=c.windings, H_ref=c.hand_ref_m).scaled_to(
+            config = dataclasses.replace(PlannerConfig(), **(settings or {}),
+                                         windings=c.windings, H_ref=c.hand_ref_m).scaled_to(
                 float(model.header['rate_hz']))
-            run, ctrl = run_model(model, config, seconds, disturbance=c.disturbance,
+            run, ctrl = run_model(model, config, seconds, world=world,
+                                  disturbance=c.disturbance,
                                   start_right=np.asarray(start_right) + np.array(c.start_offset),
-                                  left=left, kin=kin, band_start=c.band_start, controller=kind,
-                                  demos=demos)
+                                  left=left, kin=kin, band_start=c.band_start, physics=physics,
+                                  controller=kind, demos=demos)
+            events[kind] = sorted({e for _, e in run.events})
             results[kind] = (run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
                              run.hand_rmse_m(c.hand_ref_m))
-        rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m, results))
+        rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m, results, events))
         if progress is not None:
             progress(rows[-1])
     return rows
 
 
 def table(rows: list[BaselineRow]) -> str:
+    """The markdown table; with an events column (per controller) where any run had one."""
+    with_events = any(any(r.events.values()) for r in rows)
     head = ('| condition | case | ' + ' | '.join(
-        f'{k}: windings, abs(w_T - w_ref), RMSE (cm)' for k in KINDS) + ' |')
-    lines = [head, '|' + '---|' * (2 + len(KINDS))]
+        f'{k}: windings, abs(w_T - w_ref), RMSE (cm)' for k in KINDS) + ' |'
+        + (f' events ({" / ".join(KINDS)}) |' if with_events else ''))
+    lines = [head, '|' + '---|' * (2 + len(KINDS) + with_events)]
     for r in rows:
         cells = [f'{n} / {r.windings_wanted}, {e:.3f}, {100 * rmse:.1f}'
                  for n, e, rmse in (r.results[k] for k in KINDS)]
+        if with_events:
+            cells.append(' / '.join(', '.join(r.events.get(k, [])) or 'none' for k in KINDS))
         lines.append(f'| {r.condition} | {r.windings_wanted}:{r.hand_ref_m:.2f} | '
                      + ' | '.join(cells) + ' |')
     return '\n'.join(lines)

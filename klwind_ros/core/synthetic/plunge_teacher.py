@@ -37,7 +37,7 @@ from ..band.world import BandClock, advance
 from ..robot.kinematics import BaxterKinematics
 from .moves import hand_distance_path, holding_pose
 from .plunge import Plunge, plunge_path
-from .teacher import Demonstration, quantise
+from .teacher import Demonstration, quantise, redo_failed
 
 RATE_HZ = 100.0
 #: the plunge's parameters that a teacher varies (those its search varied)
@@ -167,18 +167,9 @@ def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, plun
     todo = list(range(count) if indices is None else indices)
     if any(not 0 <= j < count for j in todo):
         raise ValueError(f'indices {todo} are not all in [0, {count})')
-    demos, seed = [], base_seed
-    while len(demos) < len(todo):
-        if seed - base_seed >= max_tries:
-            raise RuntimeError(f'only {len(demos)} of {len(todo)} demonstrations passed in '
-                               f'{max_tries} tries')
-        j = todo[len(demos)]
+
+    def attempt(seed, j):
         demo = generate(seed, geom, physics, plunge, kin, left, home,
                         (float(edges[j]), float(edges[j + 1])), setup)
-        problems = check(demo, kin)
-        if progress is not None:
-            progress(demo, problems)
-        if not problems:
-            demos.append(demo)
-        seed += 1
-    return demos
+        return demo, check(demo, kin)
+    return redo_failed(todo, attempt, base_seed, max_tries, progress)

@@ -335,18 +335,29 @@ def generate_set(count: int, geom: SceneGeometry, base_seed: int = 0,
                                         for seed, j in guesses])
             taught = dict(zip(guesses, results))
     kin = None
+
+    def attempt(seed, j):
+        nonlocal kin
+        if (seed, j) in taught:
+            return taught.pop((seed, j))
+        kin = kin or BaxterKinematics()
+        demo = make(seed, geom, setup, kin, part(j))
+        return demo, check(demo, kin)
+    return redo_failed(todo, attempt, base_seed, max_tries, progress)
+
+
+def redo_failed(todo, attempt, base_seed: int, max_tries: int, progress=None) -> list:
+    """The members ``todo`` of a set in order, each from ``attempt(seed, j)`` -> (demo,
+    problems) with seeds base_seed, base_seed + 1, ...: a member whose demonstration has
+    problems is redone with the next seed, as a teacher redoes a failed one, so the set is
+    deterministic. ``progress(demo, problems)`` hears every attempt; RuntimeError after
+    ``max_tries`` seeds."""
     demos, seed = [], base_seed
     while len(demos) < len(todo):
         if seed - base_seed >= max_tries:
             raise RuntimeError(f'only {len(demos)} of {len(todo)} demonstrations passed in '
                                f'{max_tries} tries')
-        j = todo[len(demos)]
-        if (seed, j) in taught:
-            demo, problems = taught.pop((seed, j))
-        else:
-            kin = kin or BaxterKinematics()
-            demo = make(seed, geom, setup, kin, part(j))
-            problems = check(demo, kin)
+        demo, problems = attempt(seed, todo[len(demos)])
         if progress is not None:
             progress(demo, problems)
         if not problems:

@@ -1,0 +1,49 @@
+"""The baseline comparison of the main job (job/baselines.py): every controller, in the world
+asked for, and its table."""
+import numpy as np
+
+from conftest import DEMOS
+from klwind_ros.job.baselines import KINDS, BaselineRow, Condition, compare, table
+
+
+def test_compare_runs_every_controller_in_the_world_asked_for(small_model):
+    """The same condition in the kinematic world and against the physics band (the plunge's
+    world): the band starts hooked in both, at the kinematic world's hooked level (1.11) and
+    at the physics band's (0.85), so a comparison that ignored the world would give the same
+    GLI error in both."""
+    from klwind_ros.core.band.physics import load_physics
+    from klwind_ros.core.band.scene import scene_from_dict
+    from klwind_ros.core.robot.joints import RIGHT_ARM
+    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data.config import config_path
+    from klwind_ros.data.training_data import demo_tracks
+    model = model_file.load(small_model)
+    demos = demo_tracks(DEMOS[:3], float(model.header['rate_hz']),
+                        scene_from_dict(model.header['scene']))
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    condition = (Condition('grid', 1, 0.35),)
+    kinematic = compare(model, demos, start, condition, seconds=1.0)
+    physics = compare(model, demos, start, condition, seconds=1.0, world='physics',
+                      physics=load_physics(config_path('scene.yaml'),
+                                           config_path('plunge.yaml')))
+    for rows in (kinematic, physics):
+        assert len(rows) == 1 and set(rows[0].results) == set(KINDS)
+        for reached, gli_error, rmse in rows[0].results.values():
+            assert reached in (0, 1, 2) and np.isfinite(gli_error) and np.isfinite(rmse)
+    for kind in KINDS:
+        # w_ref is the model's one-winding level in both; the band's GLI is not
+        assert abs(kinematic[0].results[kind][1] - physics[0].results[kind][1]) > 0.1
+
+
+def test_the_table_has_an_events_column_only_where_a_run_had_events():
+    quiet = BaselineRow('grid', 1, 0.35, {k: (1, 0.02, 0.011) for k in KINDS},
+                        {k: [] for k in KINDS})
+    lines = table([quiet]).splitlines()
+    assert 'events' not in lines[0] and lines[2].count('|') == 3 + len(KINDS)
+    assert '1 / 1, 0.020, 1.1' in lines[2]
+    pushed = BaselineRow('pushed at 4 s', 1, 0.35, {k: (0, 0.9, 0.05) for k in KINDS},
+                         {'kl': ['collision', 'slip'], 'replay': ['slip']})
+    lines = table([quiet, pushed]).splitlines()
+    assert lines[0].endswith('events (kl / replay / replay-closed-loop) |')
+    assert lines[3].endswith('| collision, slip / slip / none |')
+    assert lines[2].endswith('| none / none / none |')
