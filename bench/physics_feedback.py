@@ -1,13 +1,15 @@
 """GLI feedback on and off against the physics band (issue 16, deliver 4).
 
   python bench/physics_feedback.py [--bags bags/physics] [--model M] [--H-ref 0.35]
+      [--only TEXT] [--noise-seeds N]
 
 The planner on a model of the physics demonstrations (trained here with the trainer's
 defaults unless --model), config/planner_physics.yaml's settings, one winding, in the core
 closed loop against the physics band of config/plunge.yaml, 20 s from the first
 demonstration's start, with the planner's GLI feedback on and off, under conditions meant to
 make the band slip or be wound already: a push mid-plunge (at 6 and at 9 s), a lower friction
-(0.5 instead of 0.8), and the band already wound once at the start. Prints a markdown table:
+(0.5 and 0.15 instead of 0.8), the wrist roll turned back or on by 1 rad mid-roll or once
+wound, and the band already wound once at the start. Prints a markdown table:
 the physics band's GLI at the start, its largest, at the end, and the windings it stands for.
 """
 from __future__ import annotations
@@ -34,6 +36,9 @@ def main(argv=None) -> int:
     p.add_argument('--model', type=Path, help='a trained model (default: train one here)')
     p.add_argument('--H-ref', dest='h_ref', type=float, default=0.35)
     p.add_argument('--only', metavar='TEXT', help='only the conditions whose name has TEXT')
+    p.add_argument('--noise-seeds', type=int, default=0, metavar='N',
+                   help='run each condition N more times with 1 mrad joint-state noise (seeds '
+                   '0 to N - 1): is an on/off difference the feedback, or chaos?')
     args = p.parse_args(argv)
 
     from klwind_ros.core.control.config import PlannerConfig
@@ -58,13 +63,21 @@ def main(argv=None) -> int:
             Disturbance(push_at_s=5.0, push_rad=WRIST_BACK_RAD), physics, 'hooked'),
         'wrist rolled back 1 rad at 12 s (wound)': (
             Disturbance(push_at_s=12.0, push_rad=WRIST_BACK_RAD), physics, 'hooked'),
+        'wrist rolled on 1 rad at 4 s (mid-roll)': (
+            Disturbance(push_at_s=4.0, push_rad=tuple(-x for x in WRIST_BACK_RAD)), physics,
+            'hooked'),
     }
     conditions = {k: v for k, v in conditions.items() if not args.only or args.only in k}
     print(f'levels hooked {model.levels["hooked"]:.2f}, one winding '
           f'{model.levels["single"]:.2f}; one winding wanted, H_ref {args.h_ref} m\n')
     print('| condition | GLI feedback | GLI start | GLI largest | GLI end | windings | events |')
     print('|---|---|---|---|---|---|---|')
-    for name, (disturbance, world_physics, band_start) in conditions.items():
+    runs = [(name, seed) for name in conditions for seed in [None, *range(args.noise_seeds)]]
+    for name, seed in runs:
+        disturbance, world_physics, band_start = conditions[name]
+        if seed is not None:
+            disturbance = dataclasses.replace(disturbance, noise_rad=0.001, noise_seed=seed)
+            name = f'{name}, 1 mrad noise seed {seed}'
         for feedback in (True, False):
             config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=args.h_ref,
                                          gli_feedback=feedback, **settings)

@@ -9,7 +9,8 @@ winding (issue 16).
 
 ``where``: config/plunge.yaml's plunge (by way of its home pose, every step within 45% of the
 URDF speeds, as the physics teacher runs it) from the band hooked, twice from hooked, and
-from the band wound once (``band_start: wound1``); for each, the GLI before and after and
+from the band wound once (``band_start: wound1``); for each, the GLI before and after, the
+largest GLI of the band with the arm's chain (above 0.5: round the arm, not the object), and
 where the band lies along the object: the band nodes within 3 cm of the object's axis per
 centimetre from its held end (the collar is at 6.4 to 7.6 cm, the head at the free end).
 
@@ -121,14 +122,15 @@ def simulate(scene, world, times, path, t0=0.0, check_arm=True):
 def where(args) -> int:
     from klwind_ros.core.band.world import make_world
     scene = Scene()
-    print('| band start | plunges | GLI before | GLI after | events | band nodes near the axis '
-          'per cm from the held end (cm: nodes), before | after |\n|---|---|---|---|---|---|---|')
+    print('| band start | plunges | GLI before | GLI after | largest GLI with the arm | events | '
+          'band nodes near the axis per cm from the held end (cm: nodes), before | after |\n'
+          '|---|---|---|---|---|---|---|---|')
     for start, n in (('hooked', 1), ('hooked', 2), ('wound1', 1)):
         times, path, _ = scene.path(scene.plunges([scene.plunge] * n))
         world = make_world('physics', scene.geom, scene.physics, start)
-        gli, events, _, states = simulate(scene, world, times, path, check_arm=False)
+        gli, events, arm, states = simulate(scene, world, times, path)
         spots = [', '.join(f'{cm}: {k}' for cm, k in where_along(s).items()) for s in states]
-        print(f'| {start} | {n} | {gli[0]:.2f} | {gli[-1]:.2f} | '
+        print(f'| {start} | {n} | {gli[0]:.2f} | {gli[-1]:.2f} | {arm:.2f} | '
               f'{", ".join(sorted(set(events))) or "none"} | {spots[0]} | {spots[1]} |',
               flush=True)
     return 0

@@ -2,8 +2,9 @@
 asked for, and its table."""
 import numpy as np
 
-from conftest import DEMOS
 from klwind_ros.job.baselines import KINDS, BaselineRow, Condition, compare, table
+
+from conftest import DEMOS
 
 
 def test_compare_runs_every_controller_in_the_world_asked_for(small_model):
