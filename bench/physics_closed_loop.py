@@ -9,7 +9,8 @@ Trains a model on the physics demonstrations with the trainer's defaults (unless
 then runs the core closed loop (the planner's controller, the mock's arm, the physics world
 of config/plunge.yaml) for one winding at each H_ref, from the first demonstration's start
 pose, with the KL policy and the replay baselines; prints a markdown table (windings from the
-physics band's GLI, |w_T - w_ref|, hand-distance RMSE and final hand distance, events).
+physics band's GLI, |w_T - w_ref|, hand-distance RMSE and final hand distance, when the arm
+first moves 0.05 rad and when the GLI first reaches the one-winding level, events).
 The horizon: the demonstrations last 16 to 19 s, the planner's default (1000 ticks, 10 s)
 ends before their plunge does.
 """
@@ -80,8 +81,8 @@ def main(argv=None) -> int:
     print(f'levels {levels}; horizon {args.horizon} ticks; start {bags[args.start].name}; '
           f'settings {overrides or "defaults"}', flush=True)
     print('\n| H_ref (m) | controller | windings | final GLI | abs(w_T - w_ref) | RMSE (cm) | '
-          'final hand distance (m) | events |')
-    print('|---|---|---|---|---|---|---|---|')
+          'final hand distance (m) | arm moves at (s) | wound at (s) | events |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for h in args.h_ref:
         for ctl in args.controllers:
             cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h,
@@ -91,9 +92,15 @@ def main(argv=None) -> int:
             g = float(run.gli[-1])
             rmse = float(np.sqrt(np.mean((run.hand_m - h) ** 2)))
             events = sorted({e for _, e in run.events})
+            # when the arm is first 0.05 rad off its start, and when the GLI first comes within
+            # 0.15 of the one-winding level (the finite-horizon policy may put the plunge late)
+            moved = np.flatnonzero(np.abs(run.right - run.right[0]).max(axis=1) > 0.05)
+            wound = np.flatnonzero(np.abs(run.gli - levels['single']) < 0.15)
+            when = [f'{run.t_s[k[0]]:.1f}' if len(k) else '-' for k in (moved, wound)]
             print(f'| {h:.2f} | {ctl} | {windings_at(g, levels)} | {g:.2f} | '
                   f'{abs(g - levels["single"]):.3f} | {100 * rmse:.1f} | '
-                  f'{run.hand_m[-1]:.3f} | {", ".join(events) or "none"} |', flush=True)
+                  f'{run.hand_m[-1]:.3f} | {when[0]} | {when[1]} | '
+                  f'{", ".join(events) or "none"} |', flush=True)
     return 0
 
 
