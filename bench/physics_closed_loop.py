@@ -28,6 +28,15 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
+def parse_set(items) -> dict:
+    """``--set NAME=VALUE ...`` as planner settings (an int unless the value has '.' or 'e')."""
+    settings = {}
+    for item in items:
+        name, _, value = item.partition('=')
+        settings[name] = float(value) if '.' in value or 'e' in value else int(value)
+    return settings
+
+
 def physics_setup(bags_dir: Path, model_path: Path | None):
     """The physics demonstrations' bags (sorted), their model (loaded from ``model_path``, or
     trained here with the trainer's defaults) and the plunge's physics settings."""
@@ -60,10 +69,7 @@ def main(argv=None) -> int:
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
                    help='planner settings beside the defaults, e.g. weight_hand=0 lookahead=5')
     args = p.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        name, _, value = item.partition('=')
-        overrides[name] = float(value) if '.' in value or 'e' in value else int(value)
+    overrides = parse_set(args.set)
 
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.control.config import PlannerConfig

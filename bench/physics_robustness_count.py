@@ -61,10 +61,8 @@ def main(argv=None) -> int:
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
                    help='planner settings changed from config/planner_physics.yaml\'s')
     args = p.parse_args(argv)
-    changes = {}
-    for item in args.set:
-        name, _, value = item.partition('=')
-        changes[name] = float(value) if '.' in value else int(value)
+    from physics_closed_loop import parse_set
+    changes = parse_set(args.set)
     from klwind_ros.job.baselines import KINDS, PHYSICS_CONDITIONS
     conditions = [c for c in PHYSICS_CONDITIONS if not args.only or args.only in c.name]
     jobs = [(str(args.model), c, seed, changes) for c in conditions
