@@ -19,6 +19,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / 'bench'))
 FRAME_TICKS = (0, 300, 500, 700, 900, 1100, 1400, 1990)
 
 
@@ -37,13 +38,12 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.arm import SimulatedArm
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import simulate
-    from klwind_ros.core.synthetic.plunge import load_plunge
-    from klwind_ros.data import bagio, model_file
-    from klwind_ros.data.config import config_path, load_poses, physics_planner_settings
-    model = model_file.load(args.model)
-    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
-    start = bagio.read_joint_states(REPO / 'bags' / 'physics' / 'demo_00',
-                                    RIGHT_ARM).position[0]
+    from klwind_ros.data import bagio
+    from klwind_ros.data.config import load_poses, physics_planner_settings
+
+    from physics_closed_loop import physics_setup
+    bags, model, physics = physics_setup(REPO / 'bags' / 'physics', args.model)
+    start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
     settings = physics_planner_settings()
     config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=0.35, gli_feedback=False,
                                  **settings)

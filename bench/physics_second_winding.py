@@ -139,8 +139,6 @@ def where(args) -> int:
 def _between_rollout(scene, after_first, q_first, t_first, x):
     from klwind_ros.core.band.scene import object_mount
     from klwind_ros.core.synthetic.plunge import RATE_HZ, _part, _smooth, rotation_about
-
-    from physics_search import score_of
     v = {n: lo + (c + 1) * 0.5 * (hi - lo) for (n, lo, hi), c in zip(BETWEEN_PARAMS, x)}
     p0, r0 = scene.home[:3, 3], scene.home[:3, :3]
     mount = object_mount(scene.geom)
@@ -160,30 +158,31 @@ def _between_rollout(scene, after_first, q_first, t_first, x):
     times, path, ik_error = scene.path(poses, q_first)
     gli, events, arm, _ = simulate(scene, copy.deepcopy(after_first), times, path,
                                    t_first + 1.0 / RATE_HZ)
+    return _result(gli, events, arm, ik_error, v)
+
+
+def _result(gli, events, arm, ik_error, values, **extra) -> dict:
+    """A rollout's log line: bench/physics_search.py's score and what it is made of."""
+    from physics_search import score_of
     end = abs(float(gli[-1])) if len(gli) and 'diverged' not in events else 0.0
     score = score_of(end, events, arm > 0.5, ik_error)
-    return {'score': round(score, 4), 'gli_end': round(end, 4),
+    return {'score': round(score, 4), 'gli_end': round(end, 4), **extra,
             'gli_max': round(float(np.max(np.abs(gli))), 4), 'arm_gli': round(arm, 3),
-            'events': sorted(set(events)), 'values': {k: round(float(x), 5)
-                                                      for k, x in v.items()}}
+            'events': sorted(set(events)),
+            'values': {k: round(float(x), 5) for k, x in values.items()}}
 
 
 def _first_rollout(scene, x):
     from klwind_ros.core.band.world import make_world
 
-    from physics_search import score_of, values_of
+    from physics_search import values_of
     first = dataclasses.replace(scene.plunge, **values_of('plunge', x))
     n_first = len(scene.plunges([first])) + 1
     times, path, ik_error = scene.path(scene.plunges([first, scene.plunge]))
     world = make_world('physics', scene.geom, scene.physics, 'hooked')
     gli, events, arm, _ = simulate(scene, world, times, path)
-    end = abs(float(gli[-1])) if len(gli) and 'diverged' not in events else 0.0
-    score = score_of(end, events, arm > 0.5, ik_error)
-    return {'score': round(score, 4), 'gli_end': round(end, 4),
-            'gli_first': round(float(gli[min(n_first, len(gli) - 1)]), 4),
-            'gli_max': round(float(np.max(np.abs(gli))), 4), 'arm_gli': round(arm, 3),
-            'events': sorted(set(events)),
-            'values': {k: round(float(x), 5) for k, x in values_of('plunge', x).items()}}
+    return _result(gli, events, arm, ik_error, values_of('plunge', x),
+                   gli_first=round(float(gli[min(n_first, len(gli) - 1)]), 4))
 
 
 def cem(args, rollout, mean, std0) -> int:

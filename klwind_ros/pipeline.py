@@ -193,17 +193,18 @@ class Job:
         from .job.baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table
         demos = demo_tracks(PHYSICS_DEMOS if self.physics else DEMOS,
                             float(model.header['rate_hz']), self.geom, self.kin)
-        world = {}
+        physics = None
         if self.physics:
             from .core.band.physics import load_physics
-            world = {'world': 'physics', 'settings': self.planner_params, 'seconds': 20.0,
-                     'conditions': PHYSICS_CONDITIONS,
-                     'physics': load_physics(config_path('scene.yaml'),
-                                             self.world_params['physics_file'])}
-        rows = compare(model, demos, start, kin=self.kin, progress=lambda r: print(
-            f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: ' + ', '.join(
-                f'{k} {v[0]} windings, {100 * v[2]:.1f} cm' for k, v in r.results.items()),
-            flush=True), **{'conditions': CONDITIONS, **world})
+            physics = load_physics(config_path('scene.yaml'), self.world_params['physics_file'])
+        rows = compare(model, demos, start, PHYSICS_CONDITIONS if self.physics else CONDITIONS,
+                       20.0 if self.physics else 13.0, kin=self.kin,
+                       progress=lambda r: print(
+                           f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: '
+                           + ', '.join(f'{k} {v[0]} windings, {100 * v[2]:.1f} cm'
+                                       for k, v in r.results.items()), flush=True),
+                       world=self.world_params['world'], physics=physics,
+                       settings=self.planner_params)
         (self.out / 'baselines.json').write_text(json.dumps(
             [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
               'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],

@@ -30,28 +30,28 @@ class Condition:
     band_start: str = 'hooked'
 
 
+def _disturbed(windings: int) -> tuple[Condition, ...]:
+    """The conditions off the grid at 0.35 m that both worlds run, for ``windings``."""
+    return (
+        Condition('start off the demonstrations (s0 +0.08, e1 -0.08 rad)', windings, 0.35,
+                  start_offset=START_OFFSET),
+        Condition('joint-state noise 5 mrad', windings, 0.35, Disturbance(noise_rad=0.005)),
+        Condition('command latency 30 ms', windings, 0.35, Disturbance(latency_s=0.03)),
+        Condition('pushed at 4 s', windings, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
+        Condition('band already wound once', windings, 0.35, band_start='wound1'),
+    )
+
+
 CONDITIONS = (
     *(Condition('grid', w, h) for h in (0.20, 0.35, 0.45) for w in (1, 2)),
-    Condition('held-out H_ref', 2, 0.30),
-    Condition('held-out H_ref', 2, 0.39),
-    Condition('held-out H_ref', 2, 0.41),
-    Condition('start off the demonstrations (s0 +0.08, e1 -0.08 rad)', 2, 0.35,
-              start_offset=START_OFFSET),
-    Condition('joint-state noise 5 mrad', 2, 0.35, Disturbance(noise_rad=0.005)),
-    Condition('command latency 30 ms', 2, 0.35, Disturbance(latency_s=0.03)),
-    Condition('pushed at 4 s', 2, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
-    Condition('band already wound once', 2, 0.35, band_start='wound1'),
+    *(Condition('held-out H_ref', 2, h) for h in (0.30, 0.39, 0.41)),
+    *_disturbed(2),
 )
 #: the physics world (issue 16): its demonstrations wind once, so every condition asks for one
 PHYSICS_CONDITIONS = (
     *(Condition('grid', 1, h) for h in (0.20, 0.35, 0.45)),
     Condition('held-out H_ref', 1, 0.30),
-    Condition('start off the demonstrations (s0 +0.08, e1 -0.08 rad)', 1, 0.35,
-              start_offset=START_OFFSET),
-    Condition('joint-state noise 5 mrad', 1, 0.35, Disturbance(noise_rad=0.005)),
-    Condition('command latency 30 ms', 1, 0.35, Disturbance(latency_s=0.03)),
-    Condition('pushed at 4 s', 1, 0.35, Disturbance(push_at_s=4.0, push_rad=PUSH)),
-    Condition('band already wound once', 1, 0.35, band_start='wound1'),
+    *_disturbed(1),
 )
 KINDS = tuple(k.value for k in ControllerKind)
 
