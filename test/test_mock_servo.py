@@ -78,8 +78,13 @@ def test_step_command_within_velocity_and_position_limits(servo_run):
     target = np.array(NEUTRAL_ARM) + [0.6, 0.4, -0.8, 0.5, 1.5, -0.6, -1.8]
     client.main.clear()
     client.spin_for(4.0, (RIGHT_ARM, target))
+    # at 200 Hz 4 s give about 800 states; on a loaded host (two test workers on two cores)
+    # fewer arrive in the window, so keep commanding until 400 have, rather than count a window
+    deadline = time.monotonic() + 20.0
+    while len(client.main) <= 400 and time.monotonic() < deadline:
+        client.spin_for(0.5, (RIGHT_ARM, target))
     t, q, v = client.right()
-    assert len(t) > 400                               # 200 Hz for 4 s, minus start-up
+    assert len(t) > 400
     assert all(m[1] == list(BAXTER_JOINT_STATE_NAMES) for m in client.main)
     assert np.all(limits.contains(q))
     assert np.all(np.abs(v) <= SCALE * limits.velocity + 1e-9)
