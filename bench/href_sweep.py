@@ -2,7 +2,7 @@
 can reach, for the KL policy and the replay baselines (issue 11).
 
   .venv/bin/python bench/href_sweep.py [MODEL.npz] [--step 0.01] [--workers 2]
-      [--png href_sweep.png] [--json out.json]
+      [--png href_sweep.png] [--json out.json] [--set filter_sd_rad=0.02 ...]
 
 Core closed loop (the planner's controller, the mock's arm, the kinematic winding world, 13 s
 from the demonstrations' start) for one and two windings at each H_ref. Per controller and
@@ -44,9 +44,9 @@ def _setup(path: str | None):
 def run_one(args) -> dict:
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.simulation import run_model
-    path, kind, windings, hand_ref = args
+    path, kind, windings, hand_ref, settings = args
     model, demos = _setup(path)
-    config = PlannerConfig(windings=windings, H_ref=hand_ref).scaled_to(
+    config = PlannerConfig(windings=windings, H_ref=hand_ref, **settings).scaled_to(
         float(model.header['rate_hz']))
     run, _ = run_model(model, config, controller=kind, demos=demos)
     hand = np.asarray(run.hand_m)
@@ -86,16 +86,21 @@ def main() -> int:
     parser.add_argument('--png', type=Path, default=Path('href_sweep.png'))
     parser.add_argument('--json', type=Path)
     parser.add_argument('--controllers', nargs='+', default=list(KINDS), choices=KINDS)
+    parser.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
+                        help='planner settings beside the defaults, e.g. filter_sd_rad=0.02')
     args = parser.parse_args()
+    from physics_closed_loop import parse_set
+    settings = parse_set(args.set)
     model, _ = _setup(args.model)
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.control.controller import Controller
     lo, hi = Controller(model, PlannerConfig(windings=2)).hand_range_m
     refs = np.round(np.arange(np.ceil(lo / args.step) * args.step, hi + 1e-9, args.step), 3)
     kinds = [k for k in KINDS if k in args.controllers]
-    jobs = [(args.model, kind, w, float(h)) for kind in kinds for w in (1, 2) for h in refs]
+    jobs = [(args.model, kind, w, float(h), settings) for kind in kinds for w in (1, 2)
+            for h in refs]
     print(f'H_ref {refs[0]:.2f} to {refs[-1]:.2f} m (the model reaches [{lo:.3f}, {hi:.3f}] m), '
-          f'{len(jobs)} runs', flush=True)
+          f'{len(jobs)} runs; settings {settings or "defaults"}', flush=True)
     t0 = time.monotonic()
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_one, jobs))

@@ -1,9 +1,9 @@
 """The planner against the physics band, on a model of the physics demonstrations (issue 16).
 
-  python bench/physics_closed_loop.py [--bags bags/physics] [--model M] [--horizon 1700]
+  python bench/physics_closed_loop.py [--bags bags/physics] [--model M]
                                       [--seconds 20] [--H-ref 0.22 0.30 0.38 0.45]
                                       [--controllers kl replay replay-closed-loop]
-                                      [--set weight_hand=0 lookahead=5]
+                                      [--set weight_gli_running=0 filter_sd_rad=0]
 
 Trains a model on the physics demonstrations with the trainer's defaults (unless --model),
 then runs the core closed loop (the planner's controller, the mock's arm, the physics world
@@ -11,8 +11,9 @@ of config/plunge.yaml) for one winding at each H_ref, from the first demonstrati
 pose, with the KL policy and the replay baselines; prints a markdown table (windings from the
 physics band's GLI, |w_T - w_ref|, hand-distance RMSE and final hand distance, when the arm
 first moves 0.05 rad and when the GLI first reaches the one-winding level, events).
-The horizon: the demonstrations last 16 to 19 s, the planner's default (1000 ticks, 10 s)
-ends before their plunge does.
+The planner's settings are the main job's for a physics model (config/planner_physics.yaml:
+a 17 s horizon, since the demonstrations last 16 to 19 s and the default 10 s ends in the
+middle of their plunge), with --set on top.
 """
 from __future__ import annotations
 
@@ -60,14 +61,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
     p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
     p.add_argument('--model', type=Path, help='a trained model (default: train one here)')
-    p.add_argument('--horizon', type=int, default=1700, help='planner horizon, ticks')
     p.add_argument('--seconds', type=float, default=20.0)
     p.add_argument('--H-ref', dest='h_ref', type=float, nargs='+',
                    default=[0.22, 0.30, 0.38, 0.45])
     p.add_argument('--controllers', nargs='+', default=['kl', 'replay', 'replay-closed-loop'])
     p.add_argument('--start', type=int, default=0, help='start at this demonstration\'s pose')
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
-                   help='planner settings beside the defaults, e.g. weight_hand=0 lookahead=5')
+                   help='planner settings beside config/planner_physics.yaml\'s, e.g. '
+                   'weight_gli_running=0 lookahead=15')
     args = p.parse_args(argv)
     overrides = parse_set(args.set)
 
@@ -77,22 +78,21 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import config_path
+    from klwind_ros.data.config import config_path, physics_planner_settings
     from klwind_ros.data.training_data import demo_tracks
     bags, model, physics = physics_setup(args.bags, args.model)
     geom = load_scene(config_path('scene.yaml'))
     demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
     start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]
     levels = model.levels
-    print(f'levels {levels}; horizon {args.horizon} ticks; start {bags[args.start].name}; '
-          f'settings {overrides or "defaults"}', flush=True)
+    settings = {**physics_planner_settings(), **overrides}
+    print(f'levels {levels}; start {bags[args.start].name}; settings {settings}', flush=True)
     print('\n| H_ref (m) | controller | windings | final GLI | abs(w_T - w_ref) | RMSE (cm) | '
           'final hand distance (m) | arm moves at (s) | wound at (s) | events |')
     print('|---|---|---|---|---|---|---|---|---|---|')
     for h in args.h_ref:
         for ctl in args.controllers:
-            cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h,
-                                      horizon=args.horizon, **overrides)
+            cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h, **settings)
             run, _ = run_model(model, cfg, args.seconds, 'physics', start_right=start,
                                physics=physics, controller=ctl, demos=demos)
             g = float(run.gli[-1])

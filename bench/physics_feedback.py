@@ -1,7 +1,7 @@
 """GLI feedback on and off against the physics band (issue 16, deliver 4).
 
   python bench/physics_feedback.py [--bags bags/physics] [--model M] [--H-ref 0.35]
-      [--only TEXT] [--noise-seeds N]
+      [--only TEXT] [--noise-seeds N] [--set NAME=VALUE ...]
 
 The planner on a model of the physics demonstrations (trained here with the trainer's
 defaults unless --model), config/planner_physics.yaml's settings, one winding, in the core
@@ -39,6 +39,8 @@ def main(argv=None) -> int:
     p.add_argument('--noise-seeds', type=int, default=0, metavar='N',
                    help='run each condition N more times with 1 mrad joint-state noise (seeds '
                    '0 to N - 1): is an on/off difference the feedback, or chaos?')
+    p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
+                   help='planner settings beside config/planner_physics.yaml\'s')
     args = p.parse_args(argv)
 
     from klwind_ros.core.control.config import PlannerConfig
@@ -48,10 +50,10 @@ def main(argv=None) -> int:
     from klwind_ros.data import bagio
     from klwind_ros.data.config import physics_planner_settings
 
-    from physics_closed_loop import physics_setup
+    from physics_closed_loop import parse_set, physics_setup
     bags, model, physics = physics_setup(args.bags, args.model)
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
-    settings = physics_planner_settings()
+    settings = {**physics_planner_settings(), **parse_set(args.set)}
     conditions = {
         'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
                                        'hooked'),

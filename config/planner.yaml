@@ -13,10 +13,12 @@ planner:
     horizon: 1000                    # ticks at the model rate (paper: T = 1000; 100 Hz: 10 s)
     weight_hand: 50.0                # running cost weight on (H_ref - H)^2, per m^2
     weight_gli: 2000.0               # terminal cost weight on (w_ref - w)^2
+    weight_gli_running: 0.0          # running cost weight on (w_ref - w)^2 per tick (0: paper)
     settle_ticks: 150                # reach w_ref this many ticks before the end and hold it
     lookahead: 15                    # ticks: command the expected pose this far ahead
     gli_feedback: true               # filter the belief with the measured GLI
     gli_sigma: 0.1                   # trust in the measured GLI (std of its likelihood)
+    filter_sd_rad: 0.05              # rad, measurement spread added in the belief filter
     observe_velocities: false        # filter with joint positions only (see core.control.executor)
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
     control_rate_hz: 0.0             # Hz, control ticks (0: the model rate; 100 for a 1 kHz model)

@@ -13,3 +13,15 @@ planner:
     # default, 15, the arm runs ahead of the plunge's settle and roll, stops in the middle of
     # it and jumps to its end near the horizon: 2 of 4 H_ref wound, against 4 of 4 with 5
     lookahead: 5
+    # with the GLI cost only at the end (and over the settle) the policy put the plunge as late
+    # as the horizon allowed: it waited where the hand distance matched H_ref (at the start,
+    # or halfway through the plunge at 0.20 m) and wound at 14 to 16 s of 17, so a lagging
+    # arm missed it (held-out 1:0.30 over DDS). At 1, a tick one winding short costs about a
+    # nat, the scale of the log transition probabilities: every H_ref from 0.21 to 0.45 m
+    # winds by 7.1 s; 0.1 still left 0.21 and 0.24 to 15 s, 3 never wound (docs/results.md)
+    weight_gli_running: 1.0
+    # rad: the default 0.05 widens the belief filter (it lets the belief reach every branch in
+    # the kinematic world); here it cost the one case the GLI feedback decides: with 0.02 the
+    # band started wound once was wound a second time with the feedback on. The running GLI
+    # cost above winds every H_ref early without it (docs/results.md, "The late plunge")
+    filter_sd_rad: 0.0

@@ -96,6 +96,27 @@ def test_quadratic_costs():
     q, g = quadratic_costs([0.2, 0.35], [2.0, 3.0], 0.35, 2.9, 10.0, 2.0)
     np.testing.assert_allclose(q, [10 * 0.15 ** 2, 0.0])
     np.testing.assert_allclose(g, [2 * 0.81, 2 * 0.01])
+    q, g = quadratic_costs([0.2, 0.35], [2.0, 3.0], 0.35, 2.9, 10.0, 2.0, 0.5)
+    np.testing.assert_allclose(q, [10 * 0.15 ** 2 + 0.5 * 0.81, 0.5 * 0.01])
+    np.testing.assert_allclose(g, [2 * 0.81, 2 * 0.01])
+
+
+def test_a_running_gli_cost_moves_the_winding_early():
+    """Two states, 'hooked' (free to stay, no hand cost) and 'wound' (absorbing): with the GLI
+    cost only at the end (and over the settle) the policy at t = 0 leaves as the free dynamics
+    do, since there is time enough; with a running GLI cost it leaves at once, and the chance
+    of being wound after 20 of 200 ticks goes from about the free dynamics' 0.2 to 0.9."""
+    p = sp.csr_matrix(np.array([[0.99, 0.01], [0.0, 1.0]]))
+    hand, gli = [0.30, 0.30], [0.84, 1.83]
+    wound_after = []
+    for running in (0.0, 0.1):
+        q, g = quadratic_costs(hand, gli, 0.30, 1.83, 50.0, 2000.0, running)
+        policy = solve(p, q, g, horizon=200, settle=50)
+        b = np.array([1.0, 0.0])
+        for t in range(20):
+            b = b @ policy.transition(t).toarray()
+        wound_after.append(b[1])
+    assert wound_after[0] < 0.3 and wound_after[1] > 0.8, wound_after
 
 
 def test_limiter_keeps_random_commands_safe():
@@ -159,6 +180,33 @@ def test_executor_filters_on_positions_unless_told_otherwise():
     np.testing.assert_array_equal(LatentExecutor(hmm, policy)._log_likelihood(y2), positions)
     both = LatentExecutor(hmm, policy, observe_velocities=True)._log_likelihood(y)
     np.testing.assert_allclose(both, hmm.log_emission(y[None, :])[0], rtol=1e-12)
+
+
+def test_filter_sd_widens_the_position_likelihood():
+    """filter_sd_rad adds sd^2 to each state's position variance (an independent Gaussian
+    log-density here), with or without the velocities observed (theirs stay); a model with
+    full covariances refuses it."""
+    from scipy.stats import norm
+    rng = np.random.default_rng(5)
+    k, sd = 9, 0.02
+    p = sp.csr_matrix(rng.dirichlet(np.ones(k), size=k))
+    means, covars = rng.normal(size=(k, 14)), rng.uniform(1e-5, 1e-3, size=(k, 14))
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, covars)
+    policy = solve(p, np.zeros(k), np.zeros(k), horizon=5)
+    y = means[3] + 0.01
+    positions = norm.logpdf(y[:7], means[:, :7], np.sqrt(covars[:, :7] + sd ** 2)).sum(axis=1)
+    got = LatentExecutor(hmm, policy, filter_sd_rad=sd)._log_likelihood(y)
+    np.testing.assert_allclose(got, positions, rtol=1e-12)
+    assert not np.allclose(LatentExecutor(hmm, policy)._log_likelihood(y), positions)
+    velocities = norm.logpdf(y[7:], means[:, 7:], np.sqrt(covars[:, 7:])).sum(axis=1)
+    both = LatentExecutor(hmm, policy, observe_velocities=True,
+                          filter_sd_rad=sd)._log_likelihood(y)
+    np.testing.assert_allclose(both, positions + velocities, rtol=1e-12)
+    full = SparseGaussianHMM(k, covariance_type='full').set_params(
+        np.full(k, 1 / k), p, means, np.stack([np.diag(c) for c in covars]))
+    LatentExecutor(full, policy)            # 0: fine
+    with pytest.raises(ValueError, match='filter_sd_rad'):
+        LatentExecutor(full, policy, filter_sd_rad=sd)
 
 
 def test_settle_reaches_the_terminal_target_earlier():

@@ -170,7 +170,10 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     Judged on the physics band: its GLI ends within 0.15 of the one-winding level, with no
     compatibility event (slack, contact loss, off the object, collision), every command
     within the URDF limits; and the arm really did the winding (it left its start by more
-    than 0.5 rad at the wrist roll and came back level)."""
+    than 0.5 rad at the wrist roll and came back level). And it winds early, with a third of
+    the 17 s horizon to spare, and stays wound: H_ref is the start's own hand distance here,
+    and with the GLI cost only at the end the policy held the arm still for 7 s and wound at
+    14.8 s, where any lag costs the winding (it did over DDS; docs/results.md)."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.core.synthetic.plunge import load_plunge
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
@@ -185,3 +188,6 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     commands = run.commands[np.all(np.isfinite(run.commands), axis=1)]
     assert len(commands) > 1000 and np.all(KIN.arm_limits('right').contains(commands))
     assert np.abs(run.right[:, 6] - start[6]).max() > 0.5
+    wound = np.flatnonzero(np.abs(run.gli - level) < 0.15)
+    assert run.t_s[wound[0]] < config.seconds(ctrl.rate_hz) * 2 / 3, run.t_s[wound[0]]
+    assert np.all(run.gli[wound[0]:] > level - 0.5)

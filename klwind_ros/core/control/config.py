@@ -37,6 +37,9 @@ class PlannerConfig:
     weight_hand: float = _setting(50.0, 'Running cost weight on (H_ref - H)^2, per m^2.',
                                   0.0, 1e6)
     weight_gli: float = _setting(2000.0, 'Terminal cost weight on (w_ref - w)^2.', 0.0, 1e6)
+    weight_gli_running: float = _setting(0.0, 'Running cost weight on (w_ref - w)^2 per tick '
+                                         "(0: the paper's problem, the GLI only at the end).",
+                                         0.0, 1e6)
     settle_ticks: int = _setting(150, 'Reach w_ref this many ticks before the end of the '
                                  "horizon and hold it (0: the paper's problem).", 0, 100000)
     lookahead: int = _setting(15, 'Command the expected pose this many ticks ahead.', 1, 1000)
@@ -44,6 +47,8 @@ class PlannerConfig:
                                   'polygon (false: joints only).')
     gli_sigma: float = _setting(0.1, 'Trust in the measured GLI (std of its likelihood).',
                                 1e-3, 100.0)
+    filter_sd_rad: float = _setting(0.05, 'Measurement spread added to the states\' joint '
+                                    'position spread in the belief filter, rad.', 0.0, 1.0)
     observe_velocities: bool = _setting(False, 'Filter the belief with the joint velocities '
                                         'too (default: positions only).')
     velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '

@@ -26,7 +26,7 @@ from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
 from .config import PlannerConfig
-from .executor import CommandLimiter, LatentExecutor
+from .executor import CommandLimiter, LatentExecutor, check_filter_sd
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
 LEVEL_NAMES = ('hooked', 'single', 'double')
@@ -117,6 +117,7 @@ class Controller:
         the targets do not fit the model."""
         w_ref = target_gli(config, self.levels)
         self.step_ticks_for(config)
+        check_filter_sd(self.model.hmm, config.filter_sd_rad)
         lo, hi = self.hand_range_m
         if not lo <= config.H_ref <= hi:
             raise ValueError(f'parameter H_ref: {config.H_ref} m is outside the range the '
@@ -146,14 +147,15 @@ class Controller:
         w_ref = self.check(config)
         t0 = time.perf_counter()
         q, g = quadratic_costs(self.model.state_hand_distance_m, self.model.state_gli,
-                               config.H_ref, w_ref, config.weight_hand, config.weight_gli)
+                               config.H_ref, w_ref, config.weight_hand, config.weight_gli,
+                               config.weight_gli_running)
         self.policy_: KLPolicy = solve(self.model.hmm.transmat_, q, g, config.horizon,
                                        min(config.settle_ticks, config.horizon))
         self.solve_seconds_ = time.perf_counter() - t0
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,
             self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
-            config.observe_velocities, self.step_ticks_for(config))
+            config.observe_velocities, self.step_ticks_for(config), config.filter_sd_rad)
         self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
 

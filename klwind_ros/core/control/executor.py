@@ -72,6 +72,14 @@ class CommandLimiter:
 POSITIONS = 7   # the observation's first 7 features: right-arm joint positions, rad
 
 
+def check_filter_sd(hmm: SparseGaussianHMM, filter_sd_rad: float) -> None:
+    """ValueError naming the parameter if ``filter_sd_rad`` cannot apply: it widens the
+    joint positions' diagonal spread, so a model with full covariances must have it 0."""
+    if filter_sd_rad and hmm.covariance_type != 'diag':
+        raise ValueError('parameter filter_sd_rad: needs a model with diagonal covariances '
+                         '(this one has full ones); set it to 0')
+
+
 class LatentExecutor:
     """Belief filter and command rule for a solved :class:`KLPolicy`.
 
@@ -84,11 +92,18 @@ class LatentExecutor:
     gli_sigma : standard deviation of the measured GLI around a state's GLI.
     observe_velocities : filter with the joint velocities too (default: positions only).
     step_ticks : model ticks per control tick (1: the controller ticks at the model rate).
+    filter_sd_rad : measurement spread added to each state's joint-position spread in the
+        filter, rad (diagonal covariances; observed velocities keep theirs). The states'
+        spread is the demonstrations' (down to the trainer's floor, 5 mrad); a commanded arm
+        also lags its command. Before a branch the arm then sits where only the earlier states explain it,
+        the belief stays there, the command (an average over the branches ahead) stays too:
+        in physics a plunge stood still for 8 s (docs/results.md, "The late plunge").
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
                  state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
-                 observe_velocities: bool = False, step_ticks: int = 1) -> None:
+                 observe_velocities: bool = False, step_ticks: int = 1,
+                 filter_sd_rad: float = 0.0) -> None:
         self.hmm = hmm
         self.policy = policy
         self.lookahead = max(int(lookahead), 1)
@@ -96,13 +111,16 @@ class LatentExecutor:
         self.gli_sigma = gli_sigma
         self.observe_velocities = bool(observe_velocities)
         self.step_ticks = max(int(step_ticks), 1)
-        self._position_model = None
-        if not self.observe_velocities and hmm.covariance_type == 'diag':
-            # the positions' marginal, precomputed: the filter runs every tick
-            var = hmm.covars_[:, :POSITIONS]
-            self._position_model = (hmm.means_[:, :POSITIONS].copy(), 1.0 / var,
-                                    -0.5 * (POSITIONS * np.log(2 * np.pi)
-                                            + np.log(var).sum(axis=1)))
+        self._diag_model = None
+        check_filter_sd(hmm, filter_sd_rad)
+        if hmm.covariance_type == 'diag':
+            # the observed features' density, precomputed (the filter runs every tick), with
+            # the measurement spread added to the positions'
+            dims = 2 * POSITIONS if self.observe_velocities else POSITIONS
+            var = hmm.covars_[:, :dims].copy()
+            var[:, :POSITIONS] += float(filter_sd_rad) ** 2
+            self._diag_model = (hmm.means_[:, :dims].copy(), 1.0 / var,
+                                -0.5 * (dims * np.log(2 * np.pi) + np.log(var).sum(axis=1)))
         self.belief: np.ndarray | None = None
         self._v_next = None             # v_t+1 of the last command's policy step
         self._prior = None              # and its prediction u_t^T b_t for the next update
@@ -111,11 +129,11 @@ class LatentExecutor:
 
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
+        if self._diag_model is not None:
+            mu, prec, const = self._diag_model
+            return const - 0.5 * (((y[:mu.shape[1]] - mu) ** 2) * prec).sum(axis=1)
         if self.observe_velocities:
             return self.hmm.log_emission(y[None, :])[0]
-        if self._position_model is not None:
-            mu, prec, const = self._position_model
-            return const - 0.5 * (((y[:POSITIONS] - mu) ** 2) * prec).sum(axis=1)
         return self.hmm.log_emission(y[None, :POSITIONS], dims=range(POSITIONS))[0]
 
     def update(self, y: np.ndarray, gli: float | None = None) -> np.ndarray:

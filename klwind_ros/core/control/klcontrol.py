@@ -23,13 +23,17 @@ from . import kernels
 
 
 def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, hand_ref_m: float,
-                    gli_ref: float, weight_hand: float, weight_gli: float
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    gli_ref: float, weight_hand: float, weight_gli: float,
+                    weight_gli_running: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The paper's Eq. (6)-(7) per latent state: q = w_H (H_ref - H)^2, g = w_w (w_ref - w)^2,
-    from the states' expected hand distance (m) and GLI."""
+    from the states' expected hand distance (m) and GLI; ``weight_gli_running`` > 0 adds
+    w_r (w_ref - w)^2 to q, so every tick spent short of the target costs and the policy
+    no longer leaves the winding to the end of the horizon (docs/results.md, "late plunge")."""
+    gli_error2 = (gli_ref - np.asarray(state_gli, dtype=float)) ** 2
     q = weight_hand * (hand_ref_m - np.asarray(state_hand_distance_m)) ** 2
-    g = weight_gli * (gli_ref - np.asarray(state_gli)) ** 2
-    return q, g
+    if weight_gli_running:
+        q = q + weight_gli_running * gli_error2
+    return q, weight_gli * gli_error2
 
 
 @dataclass
