@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.data import bagio, model_file
     from klwind_ros.job.processes import Watcher
-    from klwind_ros.pipeline import PHYSICS_DEMOS, PHYSICS_ROBUSTNESS, Job
+    from klwind_ros.pipeline import CASE_SECONDS, PHYSICS_DEMOS, PHYSICS_ROBUSTNESS, Job
     rows = [r for r in PHYSICS_ROBUSTNESS if args.row in r[0]]
     if not rows:
         print(f'error: --row {args.row!r}: no robustness row has it '
@@ -46,7 +46,7 @@ def main(argv=None) -> int:
         return 2
     out.mkdir(parents=True, exist_ok=True)
     model = model_file.load(args.model)
-    job = Job(out, args.domain_id, 20.0, model.n_states, 'physics')
+    job = Job(out, args.domain_id, CASE_SECONDS['physics'], model.n_states, 'physics')
     start = bagio.read_joint_states(PHYSICS_DEMOS[0], RIGHT_ARM).position[0].tolist()
     counts = {}
     with Watcher(job.env) as job.watcher:

@@ -81,6 +81,8 @@ ROBUSTNESS = (
      {'push_at_s': 4.0, 'push_rad': PUSH_RAD}),
 )
 OTHER_SEED = 100
+#: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
+CASE_SECONDS = {'kinematic': 13.0, 'physics': 20.0}
 #: --world physics: the physics demonstrations wind once, so the robustness rows ask for one
 PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
@@ -198,7 +200,7 @@ class Job:
             from .core.band.physics import load_physics
             physics = load_physics(config_path('scene.yaml'), self.world_params['physics_file'])
         rows = compare(model, demos, start, PHYSICS_CONDITIONS if self.physics else CONDITIONS,
-                       20.0 if self.physics else 13.0, kin=self.kin,
+                       CASE_SECONDS[self.world], kin=self.kin,
                        progress=lambda r: print(
                            f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: '
                            + ', '.join(f'{k} {v[0]} windings, {100 * v[2]:.1f} cm'
@@ -325,7 +327,7 @@ def main(argv=None) -> int:
     if args.demo is None:
         args.demo = [(PHYSICS_DEMOS if physics else DEMOS)[0]]
     if args.seconds is None:
-        args.seconds = 20.0 if physics else 13.0
+        args.seconds = CASE_SECONDS[args.world]
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)

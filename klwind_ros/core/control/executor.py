@@ -95,9 +95,10 @@ class LatentExecutor:
     filter_sd_rad : measurement spread added to each state's joint-position spread in the
         filter, rad (diagonal covariances; observed velocities keep theirs). The states'
         spread is the demonstrations' (down to the trainer's floor, 5 mrad); a commanded arm
-        also lags its command. Before a branch the arm then sits where only the earlier states explain it,
-        the belief stays there, the command (an average over the branches ahead) stays too:
-        in physics a plunge stood still for 8 s (docs/results.md, "The late plunge").
+        also lags its command. Before a branch the arm then sits where only the earlier
+        states explain it, the belief stays there and the command (an average over the
+        branches ahead) stays too: a physics plunge stood still for 8 s, and in the kinematic
+        world some demonstrations' branches were never taken (docs/results.md).
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
