@@ -48,3 +48,26 @@ def test_the_table_has_an_events_column_only_where_a_run_had_events():
     assert lines[0].endswith('events (kl / replay / replay-closed-loop) |')
     assert lines[3].endswith('| collision, slip / slip / none |')
     assert lines[2].endswith('| none / none / none |')
+
+
+def test_the_rows_are_the_same_from_worker_processes_as_from_one(small_model):
+    """compare() shares its runs among processes: the rows must be those one process makes,
+    in the conditions' order (a worker that lost its seed, or a pool that returned runs as
+    they finished, would differ); the noisy condition checks that the noise is seeded per run."""
+    from klwind_ros.core.band.scene import scene_from_dict
+    from klwind_ros.core.robot.arm import Disturbance
+    from klwind_ros.core.robot.joints import RIGHT_ARM
+    from klwind_ros.data import bagio, model_file
+    from klwind_ros.data.training_data import demo_tracks
+    model = model_file.load(small_model)
+    demos = demo_tracks(DEMOS[:3], float(model.header['rate_hz']),
+                        scene_from_dict(model.header['scene']))
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    conditions = (Condition('grid', 2, 0.45),
+                  Condition('noise', 1, 0.20, Disturbance(noise_rad=0.005)))
+    serial = compare(model, demos, start, conditions, seconds=1.5, workers=1)
+    shared = compare(model, demos, start, conditions, seconds=1.5, workers=2)
+    assert [r.condition for r in shared] == ['grid', 'noise']
+    assert shared == serial
+    # and the two conditions differ, so a mix-up between them would show
+    assert serial[0].results != serial[1].results

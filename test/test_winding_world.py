@@ -194,3 +194,22 @@ def test_ik_reaches_position_and_direction_within_limits():
             r = ik.solve([0, -0.55, 0, 0.75, 0, 1.26, 0], p, u, iterations=200)
             assert r.position_error_m < 1e-4 and r.direction_error_rad < 1e-4
             assert limits.contains(r.q)
+
+
+def test_the_contact_loss_prefilter_keeps_every_segment_the_sampling_finds():
+    """strand_cuts_rod samples only the segments _may_come_within keeps: it must keep every
+    segment whose dense sampling comes within the limit (else a cut strand would go
+    unreported), and drop most of the rest (else it would not be a filter). Random segments
+    around a rod: crossing it, grazing it, parallel to it at the limit, beyond its ends."""
+    from klwind_ros.core.band.scene import _may_come_within, _segment_axis_distance
+    rng = np.random.default_rng(3)
+    base, u, length, limit = np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.16, 0.0075
+    a = rng.uniform([-0.02, -0.02, -0.05], [0.02, 0.02, 0.21], size=(20000, 3))
+    b = a + rng.normal(size=(20000, 3)) * rng.choice([0.003, 0.03, 0.1], size=(20000, 1))
+    b[::5, :2] = a[::5, :2]                            # parallel to the axis
+    a[1::7, 2], b[1::7, 2] = length + 1e-4, length + 0.02    # both beyond the free end
+    found = _segment_axis_distance(a, b, base, u, length) < limit
+    kept = _may_come_within(a, b, base, u, length, limit)
+    assert found.sum() > 2000
+    assert not np.any(found & ~kept)
+    assert kept.sum() < 1.5 * found.sum()

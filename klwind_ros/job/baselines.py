@@ -67,30 +67,69 @@ class BaselineRow:
 
 def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 13.0,
             kin=None, progress=None, world: str = 'kinematic', physics=None,
-            settings: dict | None = None) -> list[BaselineRow]:
+            settings: dict | None = None, workers: int | None = None) -> list[BaselineRow]:
     """Every condition with every controller, from ``start_right`` (7,) rad, in the
     ``world`` (with ``physics``, :func:`~klwind_ros.core.band.world.make_world`), the planner
-    with ``settings`` (PlannerConfig names) changed from its defaults."""
-    rows = []
-    left = load_poses()['left_hold']
-    for c in conditions:
-        results, events = {}, {}
-        for kind in KINDS:
-            config = dataclasses.replace(PlannerConfig(), **(settings or {}),
-                                         windings=c.windings, H_ref=c.hand_ref_m).scaled_to(
-                float(model.header['rate_hz']))
-            run, ctrl = run_model(model, config, seconds, world=world,
-                                  disturbance=c.disturbance,
-                                  start_right=np.asarray(start_right) + np.array(c.start_offset),
-                                  left=left, kin=kin, band_start=c.band_start, physics=physics,
-                                  controller=kind, demos=demos)
-            events[kind] = sorted({e for _, e in run.events})
-            results[kind] = (run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
-                             run.hand_rmse_m(c.hand_ref_m))
-        rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m, results, events))
-        if progress is not None:
-            progress(rows[-1])
+    with ``settings`` (PlannerConfig names) changed from its defaults.
+
+    The runs are independent and deterministic (the noise has its own seed), so ``workers``
+    processes (default: one per core, at most 4) share them; the rows are the same, in the
+    same order, as one process makes (test_baselines)."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+    jobs = [(c, kind) for c in conditions for kind in KINDS]
+    context = (model, demos, np.asarray(start_right, dtype=float), float(seconds), world,
+               physics, dict(settings or {}))
+    workers = min(os.cpu_count() or 1, 4) if workers is None else max(int(workers), 1)
+    if workers > 1 and len(jobs) > 1:
+        pool = ProcessPoolExecutor(min(workers, len(jobs)), initializer=_set_context,
+                                   initargs=(context,))
+        results = pool.map(_run, jobs)
+    else:
+        pool = None
+        _set_context(context, kin)
+        results = map(_run, jobs)
+    rows, by_condition = [], {}
+    try:
+        for (c, kind), result in zip(jobs, results):
+            by_condition.setdefault(c, {})[kind] = result
+            if len(by_condition[c]) < len(KINDS):
+                continue
+            done = by_condition.pop(c)
+            rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m,
+                                    {k: done[k][0] for k in KINDS},
+                                    {k: done[k][1] for k in KINDS}))
+            if progress is not None:
+                progress(rows[-1])
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     return rows
+
+
+_CONTEXT: dict = {}
+
+
+def _set_context(context: tuple, kin=None) -> None:
+    """What every run shares (a worker's initializer; kinematics built once per process)."""
+    from ..core.robot.kinematics import BaxterKinematics
+    _CONTEXT['args'] = context
+    _CONTEXT['kin'] = kin or _CONTEXT.get('kin') or BaxterKinematics()
+    _CONTEXT['left'] = load_poses()['left_hold']
+
+
+def _run(job: tuple) -> tuple:
+    """One condition with one controller: ((windings, abs(w_T - w_ref), RMSE m), events)."""
+    c, kind = job
+    model, demos, start_right, seconds, world, physics, settings = _CONTEXT['args']
+    config = dataclasses.replace(PlannerConfig(), **settings, windings=c.windings,
+                                 H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
+    run, ctrl = run_model(model, config, seconds, world=world, disturbance=c.disturbance,
+                          start_right=start_right + np.array(c.start_offset),
+                          left=_CONTEXT['left'], kin=_CONTEXT['kin'], band_start=c.band_start,
+                          physics=physics, controller=kind, demos=demos)
+    return ((run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
+             run.hand_rmse_m(c.hand_ref_m)), sorted({e for _, e in run.events}))
 
 
 def table(rows: list[BaselineRow]) -> str:

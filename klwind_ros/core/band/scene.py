@@ -21,11 +21,14 @@ rod radius to the rod axis would cut through the rod (contact lost).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from ..vec3 import cross
 
 SCENE_EVENTS = ('slack', 'contact_loss')
 
@@ -118,17 +121,26 @@ def scene_from_dict(data: dict) -> SceneGeometry:
 def object_mount(geom: SceneGeometry) -> np.ndarray:
     """Rotation (3, 3) from the object frame (z along the rod) to the right gripper frame:
     the identity for a rod along the approach axis, else the shortest turn of z onto
-    ``rod_direction`` (a rod held crosswise in the fingers)."""
-    d = np.asarray(geom.rod_direction, dtype=float)
+    ``rod_direction`` (a rod held crosswise in the fingers). Read-only: it is computed once
+    per direction, since the winding world asks for it five times a sample."""
+    return _mount(tuple(float(x) for x in geom.rod_direction))
+
+
+@functools.lru_cache(maxsize=16)
+def _mount(direction: tuple) -> np.ndarray:
+    d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, d)
     s, c = np.linalg.norm(axis), float(np.dot(z, d))
     if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = axis / s
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+        mount = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    else:
+        k = axis / s
+        kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        mount = np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+    mount.setflags(write=False)
+    return mount
 
 
 def object_frame(right_pose: np.ndarray, geom: SceneGeometry) -> np.ndarray:
@@ -177,10 +189,10 @@ def band_polygon(right_pose: np.ndarray, left_pose: np.ndarray, phi: float,
     e_t = to_tool - np.dot(to_tool, u) * u
     norm = np.linalg.norm(e_t)
     if norm < 1e-9:       # tool on the rod axis: any side will do, pick a stable one
-        e_t = np.cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.cross(u, [1.0, 0, 0])
+        e_t = cross(u, [0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else cross(u, [1.0, 0, 0])
         norm = np.linalg.norm(e_t)
     e_t /= norm
-    e_b = np.cross(u, e_t)
+    e_b = cross(u, e_t)
     turns = geom.hook_turns + max(float(phi), 0.0)
     theta_end = 2 * np.pi * turns
     step = np.radians(geom.helix_step_deg)
@@ -202,8 +214,36 @@ def strand_cuts_rod(band: np.ndarray, right_pose: np.ndarray, geom: SceneGeometr
     base, u = rod_axis(right_pose, geom)
     a = band
     b = np.roll(band, -1, axis=0)
-    return bool(np.any(_segment_axis_distance(a, b, base, u, geom.rod_length_m)
-                       < tolerance * geom.rod_radius_m))
+    limit = tolerance * geom.rod_radius_m
+    near = _may_come_within(a, b, base, u, geom.rod_length_m, limit)
+    if not near.any():
+        return False
+    return bool(np.any(_segment_axis_distance(a[near], b[near], base, u, geom.rod_length_m)
+                       < limit))
+
+
+def _may_come_within(a: np.ndarray, b: np.ndarray, base: np.ndarray, u: np.ndarray,
+                     length: float, limit: float, margin: float = 1e-9) -> np.ndarray:
+    """Which segments a[k]-b[k] (n, 3) have a point within ``length`` along the axis and
+    nearer than ``limit`` to it, (n,) bool, exactly (the closest point of the segment's
+    part within the axis length; ``margin`` m of slack for rounding). A pre-filter for the
+    dense sampling of :func:`_segment_axis_distance`, which runs at every sample of a
+    demonstration (1 kHz): every segment it would find is kept."""
+    d, w = b - a, a - base
+    du, wu = d @ u, w @ u
+    p1, p0 = d - du[:, None] * u, w - wu[:, None] * u      # parts normal to the axis
+    with np.errstate(divide='ignore', invalid='ignore'):
+        # the segment's part within [0, length] along the axis, as an interval of lambda
+        l0, l1 = (-margin - wu) / du, (length + margin - wu) / du
+        lo = np.where(du != 0, np.minimum(l0, l1), np.where(
+            (wu >= -margin) & (wu <= length + margin), 0.0, np.inf))
+        hi = np.where(du != 0, np.maximum(l0, l1), 1.0)
+        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+        pp = np.einsum('ij,ij->i', p1, p1)
+        best = np.where(pp > 0, -np.einsum('ij,ij->i', p0, p1) / pp, 0.0)
+    lam = np.clip(best, lo, np.maximum(lo, hi))
+    distance = np.linalg.norm(p0 + np.where(np.isfinite(lam), lam, 0.0)[:, None] * p1, axis=1)
+    return (lo <= hi) & (distance < limit + margin)
 
 
 def _segment_axis_distance(a: np.ndarray, b: np.ndarray, base: np.ndarray, u: np.ndarray,

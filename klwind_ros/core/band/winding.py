@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vec3 import cross
 from . import scene
 from .gli import gli
 from .world import BandState
@@ -50,7 +51,7 @@ class WindingWorld:
         perp = line - np.dot(line, u) * u
         if np.linalg.norm(perp) < 1e-9:      # band line along the rod: azimuth undefined
             return
-        azimuth = float(np.arctan2(np.dot(np.cross(ref, perp), u), np.dot(ref, perp)))
+        azimuth = float(np.arctan2(np.dot(cross(ref, perp), u), np.dot(ref, perp)))
         if self._azimuth is not None:
             step = (azimuth - self._azimuth + np.pi) % (2 * np.pi) - np.pi
             self.phi = max(self.phi + step / (2 * np.pi), 0.0)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..vec3 import cross
 from .joints import arm_names
 from .kinematics import BaxterKinematics
 
@@ -29,9 +30,9 @@ class IKResult:
 def _normal_basis(u: np.ndarray) -> np.ndarray:
     """Two unit vectors (2, 3) orthogonal to the unit vector u and to each other."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    a = np.cross(u, helper)
+    a = cross(u, helper)
     a /= np.linalg.norm(a)
-    return np.vstack([a, np.cross(u, a)])
+    return np.array([a, cross(u, a)])
 
 
 class ArmIK:
@@ -89,7 +90,7 @@ class ArmIK:
             u = self.data.oMf[self.frame_id].rotation[:, 2]
             # direction error in the plane normal to the axis: 2 rows, the roll stays free
             basis = _normal_basis(u)
-            e = np.concatenate([position - p, basis @ np.cross(u, direction)])
+            e = np.concatenate([position - p, basis @ cross(u, direction)])
             if np.linalg.norm(e) < tolerance:
                 break
             frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
