@@ -29,6 +29,9 @@ def main(argv=None) -> int:
     p.add_argument('--runs', type=int, default=5)
     p.add_argument('--out', type=Path, help='output folder (default out/dds_count_<time>)')
     p.add_argument('--domain-id', type=int)
+    p.add_argument('--push-duration-s', type=float,
+                   help='the push over this long (mock_baxter push_duration_s; default: the '
+                   'row\'s own, a jump)')
     args = p.parse_args(argv)
 
     from klwind_ros.core.robot.joints import RIGHT_ARM
@@ -51,6 +54,9 @@ def main(argv=None) -> int:
     counts = {}
     with Watcher(job.env) as job.watcher:
         for r, (condition, case, mock_params) in enumerate(rows):
+            if args.push_duration_s is not None and 'push_at_s' in mock_params:
+                mock_params = {**mock_params, 'push_duration_s': args.push_duration_s}
+                condition = f'{condition}, over {args.push_duration_s:g} s'
             for k in range(args.runs):
                 result = job.case(f'row{r}_run{k}', condition, case, args.model, model,
                                   start, mock_params)

@@ -46,7 +46,8 @@ def _run(job):
     noisy = dataclasses.replace(condition, disturbance=dataclasses.replace(
         d, noise_rad=d.noise_rad or NOISE_RAD, noise_seed=seed))
     row = compare(model, demos, start, (noisy,), seconds=20.0, world='physics',
-                  physics=physics, settings={**physics_planner_settings(), **changes})[0]
+                  physics=physics, settings={**physics_planner_settings(), **changes},
+                  workers=1)[0]     # this bench's own pool shares the runs
     return condition.name, seed, row.results, row.events
 
 

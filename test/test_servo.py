@@ -79,3 +79,31 @@ def test_malformed_commands_are_refused(names, positions, words):
     with pytest.raises(ValueError, match=words):
         servo.set_target(names, positions)
     assert np.array_equal(servo.target, before)
+
+
+@pytest.mark.parametrize('duration', [0.0, 0.15])
+def test_a_push_with_a_duration_is_a_smooth_ramp_of_the_whole_push(limits, duration):
+    """SimulatedArm's push: with push_duration_s the arm moves by push_rad along a raised
+    cosine over that long (no step larger than the ramp's steepest, the whole push by its
+    end, nothing before it); without one it jumps in one step, as before."""
+    from klwind_ros.core.robot.arm import Disturbance, SimulatedArm
+    push = np.array([0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0])
+    arm = SimulatedArm(limits, NEUTRAL_ARM, command_timeout_s=10.0, disturbance=Disturbance(
+        push_at_s=0.5, push_rad=tuple(push), push_duration_s=duration))
+    arm.command(0.0, RIGHT_ARM, NEUTRAL_ARM)
+    dt, q = 0.001, []
+    for k in range(1000):
+        arm.advance(k * dt)
+        q.append(arm.q.copy())
+    q = np.array(q) - NEUTRAL_ARM
+    steps = np.abs(np.diff(q[:, 0]))
+    assert np.allclose(q[:499], 0.0)                               # nothing before 0.5 s
+    if duration == 0:
+        assert steps.max() > 0.14                                  # one jump
+    else:
+        ramp_max = 0.15 * np.pi / 2 / duration * dt                # the cosine's steepest step
+        assert steps.max() <= ramp_max * 1.05 and steps.max() > 0.8 * ramp_max
+        # all of the push is there by its end; nothing pulls it back before the next command
+        np.testing.assert_allclose(q[int((0.5 + duration) / dt) + 1], push, atol=1e-9)
+    # without a new command the arm stays pushed (the servo's target moved with it)
+    np.testing.assert_allclose(q[-1], push, atol=1e-9)

@@ -67,17 +67,19 @@ class BaselineRow:
 
 def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 13.0,
             kin=None, progress=None, world: str = 'kinematic', physics=None,
-            settings: dict | None = None, workers: int | None = None) -> list[BaselineRow]:
+            settings: dict | None = None, workers: int | None = None,
+            kinds: tuple = KINDS) -> list[BaselineRow]:
     """Every condition with every controller, from ``start_right`` (7,) rad, in the
     ``world`` (with ``physics``, :func:`~klwind_ros.core.band.world.make_world`), the planner
-    with ``settings`` (PlannerConfig names) changed from its defaults.
+    with ``settings`` (PlannerConfig names) changed from its defaults; the controllers
+    ``kinds`` (default: all, the KL policy and the replays).
 
     The runs are independent and deterministic (the noise has its own seed), so ``workers``
     processes (default: one per core, at most 4) share them; the rows are the same, in the
     same order, as one process makes (test_baselines)."""
     import os
     from concurrent.futures import ProcessPoolExecutor
-    jobs = [(c, kind) for c in conditions for kind in KINDS]
+    jobs = [(c, kind) for c in conditions for kind in kinds]
     context = (model, demos, np.asarray(start_right, dtype=float), float(seconds), world,
                physics, dict(settings or {}))
     workers = min(os.cpu_count() or 1, 4) if workers is None else max(int(workers), 1)
@@ -93,12 +95,12 @@ def compare(model, demos, start_right, conditions=CONDITIONS, seconds: float = 1
     try:
         for (c, kind), result in zip(jobs, results):
             by_condition.setdefault(c, {})[kind] = result
-            if len(by_condition[c]) < len(KINDS):
+            if len(by_condition[c]) < len(kinds):
                 continue
             done = by_condition.pop(c)
             rows.append(BaselineRow(c.name, c.windings, c.hand_ref_m,
-                                    {k: done[k][0] for k in KINDS},
-                                    {k: done[k][1] for k in KINDS}))
+                                    {k: done[k][0] for k in kinds},
+                                    {k: done[k][1] for k in kinds}))
             if progress is not None:
                 progress(rows[-1])
     finally:

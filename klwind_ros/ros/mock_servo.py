@@ -88,8 +88,11 @@ class Servo:
                        'joints (s0..w2), rad; the servo pulls the arm back toward the commands.')
         if len(push) != 7 or not np.all(np.isfinite(push)):
             raise ConfigError(f'parameter push_rad: expected 7 finite angles (rad), got {push}')
+        duration = declare(node, 'push_duration_s', 0.0, 'Servo: the push moves the arm over '
+                           'this long, s, on a smooth ramp (0: a jump).', float_range=(0.0, 2.0))
         # the ranges are the declared ones: Disturbance's own checks cannot fail here
-        return Disturbance(noise, seed, latency, push_at if push_at > 0 else None, tuple(push))
+        return Disturbance(noise, seed, latency, push_at if push_at > 0 else None, tuple(push),
+                           duration)
 
     def now_s(self) -> float:
         return time.monotonic() - self.t0

@@ -141,9 +141,12 @@ class Disturbance:
         velocities are reported clean).
     noise_seed : seed of that noise.
     latency_s : commands take effect this much later, s.
-    push_at_s : this long after the first command, s, the arm jumps by ``push_rad`` (an
+    push_at_s : this long after the first command, s, the arm is moved by ``push_rad`` (an
         external push); None: no push.
     push_rad : (7,) the push, rad; the servo then pulls the arm back toward the commands.
+    push_duration_s : the push moves the arm along a smooth (raised-cosine) ramp over this
+        long, s, as a shove does; 0: a jump between two samples (in the physics world the
+        object then crosses the band at metres per second, which no hand does).
     """
 
     noise_rad: float = 0.0
@@ -151,6 +154,7 @@ class Disturbance:
     latency_s: float = 0.0
     push_at_s: float | None = None
     push_rad: tuple = (0.0,) * 7
+    push_duration_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.noise_rad <= 0.1:
@@ -162,6 +166,14 @@ class Disturbance:
         push = np.asarray(self.push_rad, dtype=float)
         if push.shape != (7,) or not np.all(np.isfinite(push)):
             raise ValueError(f'push_rad must be 7 finite angles (rad), got {self.push_rad}')
+        if not 0.0 <= self.push_duration_s <= 2.0:
+            raise ValueError(f'push_duration_s must be in [0, 2] s, got {self.push_duration_s}')
+
+    def push_fraction(self, since_s: float) -> float:
+        """How much of the push has happened ``since_s`` after it began, 0 to 1."""
+        if self.push_duration_s <= 0 or since_s >= self.push_duration_s:
+            return 1.0 if since_s >= 0 else 0.0
+        return 0.5 - 0.5 * float(np.cos(np.pi * max(since_s, 0.0) / self.push_duration_s))
 
 
 @dataclass
@@ -206,6 +218,8 @@ class SimulatedArm:
         self.last_command_s: float | None = None
         self.holding = True
         self.pushed = False
+        self._push_start_s: float | None = None
+        self._push_done = 0.0                     # fraction of the push applied so far
         self.clamped = 0
         self.rejected = 0
 
@@ -251,9 +265,14 @@ class SimulatedArm:
         d = self.disturbance
         if (d.push_at_s is not None and not self.pushed and self.first_command_s is not None
                 and t_s - self.first_command_s >= d.push_at_s):
-            self.servo.displace(d.push_rad)
+            self._push_start_s = t_s
             self.pushed = True
             notes.append(ArmNote('pushed'))
+        if self._push_start_s is not None and self._push_done < 1.0:
+            # the push's increment since the last step (all of it at once without a duration)
+            done = d.push_fraction(t_s - self._push_start_s)
+            self.servo.displace((done - self._push_done) * np.asarray(d.push_rad))
+            self._push_done = done
         if (not self.holding and self.last_command_s is not None
                 and t_s - self.last_command_s > self.command_timeout_s):
             self.servo.hold()
