@@ -232,3 +232,44 @@ def test_settle_reaches_the_terminal_target_earlier():
     assert expected_cost(settled, horizon - 40) < 0.5 * expected_cost(plain, horizon - 40)
     with pytest.raises(ValueError, match='settle'):
         solve(p, q, g, horizon, settle=horizon + 1)
+
+
+def test_the_backward_pass_over_a_range_no_float_holds():
+    """kernels.backward carries exp(-v) as mantissa and binary exponent: against a plain
+    log-sum-exp reference (scipy) where v spans 1e5 nats (exp(-v) underflows a float by
+    far), with subnormal transitions, an unreachable state (every successor infinitely
+    costly) and infinite costs. A kernel that lost the exponent, or the log guard, fails."""
+    from scipy.special import logsumexp
+    rng = np.random.default_rng(5)
+    k = 40
+    p = random_sparse_chain(rng, k=k).tolil()
+    p[3, 4] = 1e-310                       # subnormal transitions, as EM leaves some
+    p[7, 9] = 5e-320
+    p = sp.csr_matrix(p)
+    p = sp.csr_matrix(sp.diags(1.0 / np.asarray(p.sum(axis=1)).ravel()) @ p)
+    p.sort_indices()
+    q = rng.uniform(0, 3, k) * 10.0 ** rng.integers(0, 5, k)      # up to about 3e4 a step
+    g = rng.uniform(0, 1e5, k)
+    q[11] = np.inf                                                 # a forbidden state
+    # a state whose only successor is forbidden is unreachable too
+    p = p.tolil()
+    p[12, :] = 0.0
+    p[12, 11] = 1.0
+    p = sp.csr_matrix(p)
+    p.sort_indices()
+    horizon, settle = 30, 5
+    policy = solve(p, q, g, horizon, settle)
+    dense = p.toarray()
+    with np.errstate(divide='ignore'):
+        log_p = np.log(dense)
+    ref = np.empty((horizon + 1, k))
+    ref[horizon] = g
+    for t in range(horizon - 1, -1, -1):
+        cost = q + g if t >= horizon - settle else q
+        ref[t] = cost - logsumexp(log_p - ref[t + 1][None, :], axis=1)
+    assert not np.isnan(policy.value).any()
+    finite = np.isfinite(ref)
+    assert np.array_equal(finite, np.isfinite(policy.value))
+    assert not finite[:-1, 11].any() and not finite[:-2, 12].any()
+    assert np.ptp(ref[finite]) > 5e4
+    np.testing.assert_allclose(policy.value[finite], ref[finite], rtol=1e-12, atol=1e-9)

@@ -1,9 +1,10 @@
 """Compiled loops of latent KL control over the CSR arrays of the free dynamics (numba).
 
-The backward pass (:func:`backward`) and the control tick's lookahead (:func:`lookahead`)
-written out over the non-zeros, with the log-domain guarantees of
-:mod:`klwind_ros.core.control.klcontrol`: no NaN, +inf cost-to-go for a state none of whose
-successors has a finite one, and the free dynamics for such a state's row of the policy.
+The backward pass (:func:`backward`, over desirabilities with an extended exponent) and the
+control tick's lookahead (:func:`lookahead`) written out over the non-zeros, with the
+guarantees of :mod:`klwind_ros.core.control.klcontrol`: no NaN, +inf cost-to-go for a state
+none of whose successors has a finite one, and the free dynamics for such a state's row of
+the policy.
 """
 from __future__ import annotations
 
@@ -12,52 +13,102 @@ import math
 import numpy as np
 from numba import njit
 
-from ..learning.passes import EXP_ZERO, row_lse
+LN2 = math.log(2.0)
+_NO_EXPONENT = -(1 << 62)
+#: 2^-d for the alignment of two binary exponents d apart (beyond 1074: zero)
+_POW2 = np.ldexp(1.0, -np.arange(1076))
 
-#: A row sum of the shifted desirabilities below this is recomputed by a log-sum-exp.
-TINY = 1e-280
 
-
-@njit(cache=True, nogil=True)
 def backward(indptr, indices, data, log_p, running_cost, terminal_cost, horizon, settle, value):
     """Cost-to-go into ``value`` (T + 1, K): v_T = g, v_t = c_t - log sum P exp(-v_t+1),
     with c_t = q, plus g in the last ``settle`` steps.
 
-    Each step shifts the desirabilities exp(-v) by the smallest finite v, so one exp per
-    state and one product over the non-zeros do the work; a row whose shifted sum falls
-    below ``TINY`` (all its successors far costlier than the cheapest state) is recomputed
-    exactly by a log-sum-exp over its non-zeros."""
+    The recursion is linear in the desirabilities z = exp(-v): z_t = exp(-c_t) P z_t+1. They
+    span far more than a float's range (v spans 300,000 nats on the main job's model, and
+    half of all rows have every successor more than 745 nats above the cheapest state), so
+    each z is carried as a mantissa in [0.5, 1) and a binary exponent (:func:`_backward_z`):
+    the loop is multiplications and additions of aligned terms, with no exp or log, and
+    v = -(log m + e log 2) is taken at the end over the whole table by numpy. ``log_p`` (the
+    log of ``data``) is not needed here; it is the policy's. An unreachable state (all
+    successors' z zero, or an infinite cost) gets z = 0, v = +inf; no NaN for finite or
+    infinite costs. The log-domain kernel it replaced (one exp and one log per state and
+    step, a log-sum-exp for the rows that underflowed) agrees to 1e-13 relative and took
+    1.3 to 1.7 times as long (bench/kl_backward_study.py, docs/performance.md)."""
     k = len(running_cost)
-    z = np.empty(k)
-    neg_v = np.empty(k)
-    for i in range(k):
-        value[horizon, i] = terminal_cost[i]
-    for t in range(horizon - 1, -1, -1):
-        low = math.inf
-        for j in range(k):
-            x = value[t + 1, j]
-            if x < low:
-                low = x
-        if low == math.inf:              # nothing reachable at all
-            for i in range(k):
-                value[t, i] = math.inf
+    q = np.asarray(running_cost, dtype=float)
+    g = np.asarray(terminal_cost, dtype=float)
+    p_mant, p_exp = np.frexp(np.asarray(data, dtype=float))
+    parts = []
+    for c in (q, g, q + g):
+        mant, exponent = np.empty(k), np.empty(k, np.int64)
+        _exp_neg(c, mant, exponent)
+        parts += [mant, exponent]
+    exponents = np.empty(value.shape, np.int64)
+    _backward_z(indptr, indices, p_mant, p_exp.astype(np.int64), *parts, int(horizon),
+                int(settle), value, exponents, _POW2)
+    # v = -(log m + e log 2), in blocks of rows to bound the temporaries
+    with np.errstate(divide='ignore'):
+        for t0 in range(0, horizon + 1, 256):
+            block = value[t0:t0 + 256]
+            np.log(block, out=block)
+            block += exponents[t0:t0 + 256] * LN2
+            np.negative(block, out=block)
+
+
+@njit(cache=True, nogil=True)
+def _exp_neg(c, mant, exponent):
+    """exp(-c) as mant 2^exponent, mant in [0.5, 1), for any c (0 for c = +inf, and for
+    c > 1e18, whose exponent would not fit)."""
+    for i in range(len(c)):
+        x = c[i]
+        if x > 1e18:             # exp(-x) is 2^-(1.4e18): nothing is that far, call it 0
+            mant[i] = 0.0
+            exponent[i] = 0
             continue
-        for j in range(k):
-            x = value[t + 1, j]
-            neg_v[j] = -x
-            z[j] = math.exp(low - x) if x - low < -EXP_ZERO else 0.0
+        k = math.floor(x / LN2)
+        m, e = math.frexp(math.exp(-(x - k * LN2)))      # the argument in [0, ln 2]
+        mant[i] = m
+        exponent[i] = e - np.int64(k)
+
+
+@njit(cache=True, nogil=True)
+def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_mant, s_exp,
+                horizon, settle, mant, exponent, pow2):
+    """z_t = exp(-c_t) P z_t+1 with every z as mant 2^exponent ((T + 1, K) each; mant 0: z
+    = 0). Each row's terms are aligned to its largest exponent as they come (one pass)."""
+    k = len(q_mant)
+    for i in range(k):
+        mant[horizon, i] = g_mant[i]
+        exponent[horizon, i] = g_exp[i]
+    for t in range(horizon - 1, -1, -1):
+        m_next, e_next, m_now, e_now = mant[t + 1], exponent[t + 1], mant[t], exponent[t]
+        if t >= horizon - settle:
+            c_mant, c_exp = s_mant, s_exp
+        else:
+            c_mant, c_exp = q_mant, q_exp
         for i in range(k):
+            top = _NO_EXPONENT
             s = 0.0
             for p in range(indptr[i], indptr[i + 1]):
-                s += data[p] * z[indices[p]]
-            if s > TINY:
-                lse = math.log(s) - low
-            else:
-                lse = row_lse(indptr, indices, log_p, neg_v, i)
-            cost = running_cost[i]
-            if t >= horizon - settle:
-                cost += terminal_cost[i]
-            value[t, i] = cost - lse if lse > -math.inf else math.inf
+                mj = m_next[indices[p]]
+                if mj > 0.0:
+                    e = e_next[indices[p]] + p_exp[p]
+                    if e > top:                  # a larger term: rescale the sum so far
+                        d = e - top
+                        s = s * pow2[d] if d < 1075 else 0.0
+                        top = e
+                        s += p_mant[p] * mj
+                    else:
+                        d = top - e
+                        if d < 1075:
+                            s += p_mant[p] * mj * pow2[d]
+            if top == _NO_EXPONENT or c_mant[i] == 0.0:
+                m_now[i] = 0.0
+                e_now[i] = 0
+                continue
+            m, e = math.frexp(s * c_mant[i])
+            m_now[i] = m
+            e_now[i] = top + c_exp[i] + e
 
 
 @njit(cache=True, nogil=True)

@@ -62,7 +62,8 @@ class KLPolicy:
 
 def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
           horizon: int, settle: int = 0) -> KLPolicy:
-    """Backward pass in the log domain (compiled: :func:`.kernels.backward`); O(T nnz).
+    """Backward pass (compiled: :func:`.kernels.backward`, the desirabilities with an extended
+    exponent, the values in the log domain); O(T nnz).
 
     ``settle`` > 0 adds the terminal cost to the running cost of the last ``settle`` steps,
     so the policy must reach the terminal target that many steps before the end and stay
