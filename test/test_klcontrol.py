@@ -273,3 +273,26 @@ def test_the_backward_pass_over_a_range_no_float_holds():
     assert not finite[:-1, 11].any() and not finite[:-2, 12].any()
     assert np.ptp(ref[finite]) > 5e4
     np.testing.assert_allclose(policy.value[finite], ref[finite], rtol=1e-12, atol=1e-9)
+
+
+def test_the_extended_log_is_numpys_log_to_a_few_ulp():
+    """kernels.neg_log_extended, the backward pass's last step (-(log m + e log 2) by a
+    series, vectorised): against numpy's log over mantissas in [0.5, 1), exponents over the
+    range the pass meets, and m = 0 (an unreachable state: +inf)."""
+    from klwind_ros.core.control.kernels import neg_log_extended
+    rng = np.random.default_rng(11)
+    m = rng.uniform(0.5, 1.0, 200_000)
+    m[:4] = [0.5, np.nextafter(1.0, 0.0), np.sqrt(0.5), 0.0]
+    e = rng.integers(-500_000, 1100, m.size)
+    e[:4] = [0, 0, 0, 7]
+    with np.errstate(divide='ignore'):
+        want = -(np.log(m) + e * np.log(2.0))
+    got = m.copy()
+    neg_log_extended(got, e)
+    assert got[3] == np.inf and np.isfinite(got[4:]).all()
+    np.testing.assert_allclose(got[4:], want[4:], rtol=1e-15, atol=1e-15)
+    # the log of the mantissa alone (no exponent to hide it): within a few ulp
+    alone = m[4:].copy()
+    neg_log_extended(alone, np.zeros(alone.size, dtype=np.int64))
+    assert np.abs(-alone - np.log(m[4:])).max() <= 4 * np.finfo(float).eps
+    np.testing.assert_allclose(got[:3], want[:3], rtol=0, atol=1e-15)

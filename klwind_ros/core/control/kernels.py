@@ -28,7 +28,8 @@ def backward(indptr, indices, data, log_p, running_cost, terminal_cost, horizon,
     half of all rows have every successor more than 745 nats above the cheapest state), so
     each z is carried as a mantissa in [0.5, 1) and a binary exponent (:func:`_backward_z`):
     the loop is multiplications and additions of aligned terms, with no exp or log, and
-    v = -(log m + e log 2) is taken at the end over the whole table by numpy. ``log_p`` (the
+    v = -(log m + e log 2) is taken at the end over the whole table (:func:`neg_log_extended`).
+    ``log_p`` (the
     log of ``data``) is not needed here; it is the policy's. An unreachable state (all
     successors' z zero, or an infinite cost) gets z = 0, v = +inf; no NaN for finite or
     infinite costs. The log-domain kernel it replaced (one exp and one log per state and
@@ -43,16 +44,43 @@ def backward(indptr, indices, data, log_p, running_cost, terminal_cost, horizon,
         mant, exponent = np.empty(k), np.empty(k, np.int64)
         _exp_neg(c, mant, exponent)
         parts += [mant, exponent]
-    exponents = np.empty(value.shape, np.int64)
     _backward_z(indptr, indices, p_mant, p_exp.astype(np.int64), *parts, int(horizon),
-                int(settle), value, exponents, _POW2)
-    # v = -(log m + e log 2), in blocks of rows to bound the temporaries
-    with np.errstate(divide='ignore'):
-        for t0 in range(0, horizon + 1, 256):
-            block = value[t0:t0 + 256]
-            np.log(block, out=block)
-            block += exponents[t0:t0 + 256] * LN2
-            np.negative(block, out=block)
+                int(settle), value, np.empty((2, k), np.int64), _POW2)
+
+
+SQRT_HALF = math.sqrt(0.5)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def neg_log_extended(mant, exponent):
+    """-(log m + e log 2) in place of the mantissas ``mant`` (n,) in [0.5, 1) with binary
+    exponents ``exponent`` (n,); +inf where m = 0.
+
+    log m = 2 atanh(s), s = (m - 1) / (m + 1), with m first brought into [1/sqrt 2, sqrt 2)
+    so that |s| < 0.172 and the series to s^21 is exact to rounding (a few ulp of numpy's
+    log: test_klcontrol). Branch-free arithmetic that LLVM vectorises (``error_model``
+    numpy drops the division's zero check), 2 to 3 times numpy's log here, which is scalar
+    for float64 on this machine: 14 of the pass's 50 ms before."""
+    for i in range(mant.size):
+        m = mant[i]
+        small = m < SQRT_HALF
+        m2 = m * 2.0 if small else m
+        e = exponent[i] - 1 if small else exponent[i]
+        s = (m2 - 1.0) / (m2 + 1.0)
+        s2 = s * s
+        p = 1.0 / 21.0
+        p = p * s2 + 1.0 / 19.0
+        p = p * s2 + 1.0 / 17.0
+        p = p * s2 + 1.0 / 15.0
+        p = p * s2 + 1.0 / 13.0
+        p = p * s2 + 1.0 / 11.0
+        p = p * s2 + 1.0 / 9.0
+        p = p * s2 + 1.0 / 7.0
+        p = p * s2 + 1.0 / 5.0
+        p = p * s2 + 1.0 / 3.0
+        p = p * s2 + 1.0
+        v = -(2.0 * s * p + e * LN2)
+        mant[i] = v if m > 0.0 else math.inf
 
 
 @njit(cache=True, nogil=True)
@@ -73,15 +101,18 @@ def _exp_neg(c, mant, exponent):
 
 @njit(cache=True, nogil=True)
 def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_mant, s_exp,
-                horizon, settle, mant, exponent, pow2):
-    """z_t = exp(-c_t) P z_t+1 with every z as mant 2^exponent ((T + 1, K) each; mant 0: z
-    = 0). Each row's terms are aligned to its largest exponent as they come (one pass)."""
+                horizon, settle, value, exponent, pow2):
+    """z_t = exp(-c_t) P z_t+1 with every z as mant 2^exponent, the mantissas in ``value``
+    (T + 1, K; 0: z = 0), the exponents of two steps in ``exponent`` (2, K); each row's
+    terms aligned to its largest exponent as they come (one pass). A step's row of
+    ``value`` becomes v = -log z (:func:`neg_log_extended`) once the step before it is done."""
     k = len(q_mant)
     for i in range(k):
-        mant[horizon, i] = g_mant[i]
-        exponent[horizon, i] = g_exp[i]
+        value[horizon, i] = g_mant[i]
+        exponent[horizon % 2, i] = g_exp[i]
     for t in range(horizon - 1, -1, -1):
-        m_next, e_next, m_now, e_now = mant[t + 1], exponent[t + 1], mant[t], exponent[t]
+        m_next, e_next, m_now, e_now = value[t + 1], exponent[(t + 1) % 2], value[t], \
+            exponent[t % 2]
         if t >= horizon - settle:
             c_mant, c_exp = s_mant, s_exp
         else:
@@ -109,6 +140,8 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
             m, e = math.frexp(s * c_mant[i])
             m_now[i] = m
             e_now[i] = top + c_exp[i] + e
+        neg_log_extended(m_next, e_next)          # row t + 1 is not needed any more
+    neg_log_extended(value[0], exponent[0])
 
 
 @njit(cache=True, nogil=True)
