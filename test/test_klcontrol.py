@@ -296,3 +296,65 @@ def test_the_extended_log_is_numpys_log_to_a_few_ulp():
     neg_log_extended(alone, np.zeros(alone.size, dtype=np.int64))
     assert np.abs(-alone - np.log(m[4:])).max() <= 4 * np.finfo(float).eps
     np.testing.assert_allclose(got[:3], want[:3], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize('observe_velocities, with_gli', [(False, False), (False, True),
+                                                          (True, True)])
+def test_the_compiled_filter_step_is_the_numpy_one(observe_velocities, with_gli):
+    """LatentExecutor.update runs kernels.filter_step for diagonal models: over a run of
+    observations and commands (and two updates without a command between, and one far
+    from every state), its beliefs equal the numpy step's (_update_numpy) to rounding; with
+    a prior that rules out every state, both restart from the likelihood alone."""
+    rng = np.random.default_rng(8)
+    k = 30
+    p = random_sparse_chain(rng, k=k)
+    means, covars = rng.normal(size=(k, 14)), rng.uniform(0.05, 0.5, size=(k, 14))
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, covars)
+    policy = solve(p, rng.uniform(0, 1, k), rng.uniform(0, 3, k), horizon=20)
+    gli = rng.uniform(0, 3, k) if with_gli else None
+    kwargs = dict(state_gli=gli, observe_velocities=observe_velocities, filter_sd_rad=0.05)
+    fast, slow = LatentExecutor(hmm, policy, **kwargs), LatentExecutor(hmm, policy, **kwargs)
+    observations = [means[i] + rng.normal(0, 0.2, 14) for i in range(12)]
+    observations.insert(6, means[0] + 40.0)      # far from every state the chain allows
+    for n, y in enumerate(observations):
+        g = float(rng.uniform(0, 3)) if with_gli and n % 3 else None
+        b_fast = fast.update(y, g)
+        b_slow = slow._update_numpy(y, g)
+        slow.belief = b_slow
+        np.testing.assert_allclose(b_fast, b_slow, rtol=1e-9, atol=1e-300)
+        assert abs(b_fast.sum() - 1.0) < 1e-12
+        if n != 3:                               # n = 3: two updates without a command
+            np.testing.assert_allclose(fast.command(), slow.command(), rtol=1e-12)
+    fresh = LatentExecutor(hmm, policy, **kwargs)
+    alone = fresh._update_numpy(observations[0], None)
+    for executor in (fast, slow):
+        executor._prior = np.zeros(k)
+        executor._prior_of = executor.belief
+    np.testing.assert_allclose(fast.update(observations[0]), alone, rtol=1e-9)
+    np.testing.assert_allclose(slow._update_numpy(observations[0], None), alone, rtol=1e-9)
+
+
+def test_the_lookahead_keeps_the_prediction_whole_and_the_command_exact():
+    """kernels.lookahead drops, after the filter's prediction is taken, the mass below 1e-18
+    of the largest from the pushes that only make the command: the prediction must be the
+    full b u^1 (a state with a 1e-30 share may still win the next update), and the
+    expected pose must equal the dense b u^n to rounding."""
+    from klwind_ros.core.control import kernels
+    rng = np.random.default_rng(12)
+    k = 30
+    p = random_sparse_chain(rng, k=k)
+    p.sort_indices()
+    policy = solve(p, rng.uniform(0, 1, k), rng.uniform(0, 3, k), horizon=20)
+    belief = 10.0 ** -rng.uniform(20, 40, k)         # a wide filter's tail everywhere
+    belief[[4, 5]] = [0.7, 0.3]
+    belief /= belief.sum()
+    steps, t = 15, 3
+    prior, ahead = np.empty(k), np.empty(k)
+    kernels.lookahead(p.indptr, p.indices, p.data, policy.log_p, policy.value[t + 1], belief,
+                      steps, 1, prior, ahead)
+    u = policy.transition(t).toarray()
+    np.testing.assert_allclose(prior, belief @ u, rtol=1e-12, atol=0)
+    assert (prior > 0).sum() == ((belief @ u) > 0).sum()      # the tail is kept there
+    dense = belief @ np.linalg.matrix_power(u, steps)
+    means = rng.normal(size=(k, 7))
+    np.testing.assert_allclose(ahead @ means, dense @ means, rtol=1e-12, atol=1e-15)

@@ -140,6 +140,26 @@ class LatentExecutor:
     def update(self, y: np.ndarray, gli: float | None = None) -> np.ndarray:
         """Filter the belief with observation y (14,) and, if given and the executor has the
         states' GLI, the measured GLI; returns the belief (K,)."""
+        use_gli = gli is not None and self.state_gli is not None and np.isfinite(gli)
+        if self._diag_model is not None:
+            # the same filter step compiled (kernels.filter_step): a tenth of the numpy
+            # version's time, which was most of the tick (test_klcontrol checks they agree)
+            if self.belief is not None and self._prior_of is not self.belief:
+                self._push(self.belief, 1)
+            mu, prec, const = self._diag_model
+            y = np.asarray(y, dtype=float)[:mu.shape[1]]
+            belief = np.empty(len(const))
+            kernels.filter_step(mu, prec, const, y, self._prior if self.belief is not None
+                                else belief, self.belief is not None,
+                                self.state_gli if use_gli else const,
+                                float(gli) if use_gli else 0.0, float(self.gli_sigma),
+                                use_gli, belief)
+            self.belief = belief
+            return belief
+        return self._update_numpy(y, gli if use_gli else None)
+
+    def _update_numpy(self, y: np.ndarray, gli: float | None) -> np.ndarray:
+        """The filter step in numpy (full covariances; and the reference of filter_step)."""
         ll = self._log_likelihood(y)
         if gli is not None and self.state_gli is not None and np.isfinite(gli):
             ll = ll - 0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2

@@ -214,6 +214,22 @@ def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior_steps, 
         if step == prior_steps - 1:
             for j in range(k):
                 prior[j] = cur[j]
+            # the prediction is whole; further pushes only make the command, where mass
+            # below 1e-18 of the largest moves the expected pose by less than 1e-17 rad
+            # (a wide filter leaves a tail over every state: each push was over all rows)
+            top = 0.0
+            for q in range(n_s):
+                if cur[support[q]] > top:
+                    top = cur[support[q]]
+            kept = 0
+            for q in range(n_s):
+                j = support[q]
+                if cur[j] > top * 1e-18:
+                    support[kept] = j
+                    kept += 1
+                else:
+                    cur[j] = 0.0
+            n_s = kept
         if step == steps - 1:
             for j in range(k):
                 ahead[j] = cur[j]
@@ -228,3 +244,55 @@ def warm_up() -> None:
     backward(indptr, indices, data, log_p, cost, cost, 1, 0, value)
     lookahead(indptr, indices, data, log_p, value[1], np.ones(1), 1, 1, np.empty(1),
               np.empty(1))
+    one = np.ones((1, 1))
+    filter_step(one, one, cost, np.zeros(1), np.ones(1), True, cost, 0.0, 1.0, False,
+                np.empty(1))
+
+
+@njit(cache=True, nogil=True)
+def filter_step(mu, prec, const, y, prior, has_prior, state_gli, gli, gli_sigma, use_gli,
+                belief):
+    """One step of the belief filter with diagonal Gaussians, into ``belief`` (K,): the log
+    likelihood const - (y - mu)^2 prec / 2 of each state (mu, prec (K, D), y (D,)), less
+    ((gli - state_gli) / gli_sigma)^2 / 2 with ``use_gli``, plus log ``prior`` (K,) when
+    ``has_prior``, normalised. If the prior leaves no state that explains y (every log
+    posterior -inf), the likelihood alone (a restart), as the numpy step does."""
+    k, dims = mu.shape
+    top = -math.inf
+    top_ll = -math.inf
+    for i in range(k):
+        ll = 0.0
+        for d in range(dims):
+            r = y[d] - mu[i, d]
+            ll += r * r * prec[i, d]
+        ll = const[i] - 0.5 * ll
+        if use_gli:
+            r = (gli - state_gli[i]) / gli_sigma
+            ll -= 0.5 * r * r
+        if ll > top_ll:
+            top_ll = ll
+        la = ll
+        if has_prior:
+            la = ll + math.log(prior[i]) if prior[i] > 0.0 else -math.inf
+        belief[i] = la
+        if la > top:
+            top = la
+    if not top > -math.inf:                  # the controlled chain cannot explain y
+        for i in range(k):
+            ll = 0.0
+            for d in range(dims):
+                r = y[d] - mu[i, d]
+                ll += r * r * prec[i, d]
+            ll = const[i] - 0.5 * ll
+            if use_gli:
+                r = (gli - state_gli[i]) / gli_sigma
+                ll -= 0.5 * r * r
+            belief[i] = ll
+        top = top_ll
+    total = 0.0
+    for i in range(k):
+        b = math.exp(belief[i] - top)
+        belief[i] = b
+        total += b
+    for i in range(k):
+        belief[i] /= total
