@@ -9,7 +9,7 @@ reference here is the log-domain kernel it replaced (until 2026-12-17): one exp 
 per state and step, after shifting by the cheapest state, and a log-sum-exp over the row for
 the rows whose successors all lie more than 745 nats above it (about half of them on the
 main job's model). Both are checked to agree (relative 1e-12, the same unreachable states)
-before the timings: best of ``--repeat`` interleaved runs, one core, the planner's defaults
+before the timings: best and median of ``--repeat`` interleaved runs into one table, one core, the planner's defaults
 (T = 1000, settle 150) at one and two windings, H_ref 0.35 m.
 """
 from __future__ import annotations
@@ -89,24 +89,27 @@ def main(argv=None) -> int:
     T, S = cfg.horizon, cfg.settle_ticks
     print(f'K = {mat.shape[0]}, {mat.nnz} transitions, T = {T}, settle {S}; best of '
           f'{args.repeat}, interleaved, one core\n')
-    print('| case | log-domain kernel (reference, ms) | kernel (ms) | speed-up | max rel. '
-          'difference |')
+    print('| case | log-domain kernel (reference), best / median (ms) | kernel, best / median '
+          '(ms) | speed-up (best) | max rel. difference |')
     print('|---|---|---|---|---|')
     for windings, level in ((1, 'single'), (2, 'double')):
         q, g = quadratic_costs(model.state_hand_distance_m, model.state_gli, 0.35,
                                model.levels[level], cfg.weight_hand, cfg.weight_gli,
                                cfg.weight_gli_running)
-        ref, new = np.empty((T + 1, mat.shape[0])), np.empty((T + 1, mat.shape[0]))
-        args_ = (mat.indptr, mat.indices, mat.data, log_p, q, g, T, S)
-        backward_log_domain(*args_, ref)                 # compile both
-        kernels.backward(*args_, new)
+        # one output table for both (two would not share the cache as one solve's does)
+        out = np.empty((T + 1, mat.shape[0]))
+        args_ = (mat.indptr, mat.indices, mat.data, log_p, q, g, T, S, out)
+        backward_log_domain(*args_)                      # compile both, keep the results
+        ref = out.copy()
+        kernels.backward(*args_)
+        new = out.copy()
         times_ref, times_new = [], []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            backward_log_domain(*args_, ref)
+            backward_log_domain(*args_)
             times_ref.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            kernels.backward(*args_, new)
+            kernels.backward(*args_)
             times_new.append(time.perf_counter() - t0)
         fin = np.isfinite(ref)
         rel = np.abs(new[fin] - ref[fin]) / np.maximum(np.abs(ref[fin]), 1.0)
@@ -114,7 +117,8 @@ def main(argv=None) -> int:
             print(f'error: the two passes disagree ({rel.max():.1e})', file=sys.stderr)
             return 1
         r, n = min(times_ref), min(times_new)
-        print(f'| {windings}:0.35 | {1e3 * r:.1f} | {1e3 * n:.1f} | {r / n:.2f}x | '
+        print(f'| {windings}:0.35 | {1e3 * r:.1f} / {1e3 * np.median(times_ref):.1f} | '
+              f'{1e3 * n:.1f} / {1e3 * np.median(times_new):.1f} | {r / n:.2f}x | '
               f'{rel.max():.1e} |')
     return 0
 
