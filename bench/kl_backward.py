@@ -9,8 +9,8 @@ reference here is the log-domain kernel it replaced (until 2026-12-17): one exp 
 per state and step, after shifting by the cheapest state, and a log-sum-exp over the row for
 the rows whose successors all lie more than 745 nats above it (about half of them on the
 main job's model). Both are checked to agree (relative 1e-12, the same unreachable states)
-before the timings: best and median of ``--repeat`` interleaved runs into one table, one core, the planner's defaults
-(T = 1000, settle 150) at one and two windings, H_ref 0.35 m.
+before the timings: best and median of ``--repeat`` interleaved runs into one output table,
+one core, the planner's defaults (T = 1000, settle 150) at one and two windings, H_ref 0.35 m.
 """
 from __future__ import annotations
 

@@ -257,18 +257,11 @@ def filter_step(mu, prec, const, y, prior, has_prior, state_gli, gli, gli_sigma,
     ((gli - state_gli) / gli_sigma)^2 / 2 with ``use_gli``, plus log ``prior`` (K,) when
     ``has_prior``, normalised. If the prior leaves no state that explains y (every log
     posterior -inf), the likelihood alone (a restart), as the numpy step does."""
-    k, dims = mu.shape
+    k = mu.shape[0]
     top = -math.inf
     top_ll = -math.inf
     for i in range(k):
-        ll = 0.0
-        for d in range(dims):
-            r = y[d] - mu[i, d]
-            ll += r * r * prec[i, d]
-        ll = const[i] - 0.5 * ll
-        if use_gli:
-            r = (gli - state_gli[i]) / gli_sigma
-            ll -= 0.5 * r * r
+        ll = _state_log_likelihood(mu, prec, const, y, i, state_gli, gli, gli_sigma, use_gli)
         if ll > top_ll:
             top_ll = ll
         la = ll
@@ -279,15 +272,8 @@ def filter_step(mu, prec, const, y, prior, has_prior, state_gli, gli, gli_sigma,
             top = la
     if not top > -math.inf:                  # the controlled chain cannot explain y
         for i in range(k):
-            ll = 0.0
-            for d in range(dims):
-                r = y[d] - mu[i, d]
-                ll += r * r * prec[i, d]
-            ll = const[i] - 0.5 * ll
-            if use_gli:
-                r = (gli - state_gli[i]) / gli_sigma
-                ll -= 0.5 * r * r
-            belief[i] = ll
+            belief[i] = _state_log_likelihood(mu, prec, const, y, i, state_gli, gli,
+                                              gli_sigma, use_gli)
         top = top_ll
     total = 0.0
     for i in range(k):
@@ -296,3 +282,17 @@ def filter_step(mu, prec, const, y, prior, has_prior, state_gli, gli, gli_sigma,
         total += b
     for i in range(k):
         belief[i] /= total
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _state_log_likelihood(mu, prec, const, y, i, state_gli, gli, gli_sigma, use_gli):
+    """State i's log likelihood of y (and of the measured GLI, with ``use_gli``)."""
+    ll = 0.0
+    for d in range(mu.shape[1]):
+        r = y[d] - mu[i, d]
+        ll += r * r * prec[i, d]
+    ll = const[i] - 0.5 * ll
+    if use_gli:
+        r = (gli - state_gli[i]) / gli_sigma
+        ll -= 0.5 * r * r
+    return ll
