@@ -144,13 +144,12 @@ class LatentExecutor:
         if self._diag_model is not None:
             # the same filter step compiled (kernels.filter_step): a tenth of the numpy
             # version's time, which was most of the tick (test_klcontrol checks they agree)
-            if self.belief is not None and self._prior_of is not self.belief:
-                self._push(self.belief, 1)
+            prior = self._prediction()
             mu, prec, const = self._diag_model
             y = np.asarray(y, dtype=float)[:mu.shape[1]]
             belief = np.empty(len(const))
-            kernels.filter_step(mu, prec, const, y, self._prior if self.belief is not None
-                                else belief, self.belief is not None,
+            kernels.filter_step(mu, prec, const, y, belief if prior is None else prior,
+                                prior is not None,
                                 self.state_gli if use_gli else const,
                                 float(gli) if use_gli else 0.0, float(self.gli_sigma),
                                 use_gli, belief)
@@ -163,13 +162,12 @@ class LatentExecutor:
         ll = self._log_likelihood(y)
         if gli is not None and self.state_gli is not None and np.isfinite(gli):
             ll = ll - 0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2
-        if self.belief is None:
+        predicted = self._prediction()
+        if predicted is None:
             prior = np.zeros_like(ll)
         else:
-            if self._prior_of is not self.belief:       # updated twice without a command
-                self._push(self.belief, 1)
             with np.errstate(divide='ignore'):
-                prior = np.log(self._prior)
+                prior = np.log(predicted)
         la = prior + ll
         top = la.max()
         if not np.isfinite(top):          # the controlled chain cannot explain y: restart
@@ -177,6 +175,15 @@ class LatentExecutor:
         b = np.exp(la - top)
         self.belief = b / b.sum()
         return self.belief
+
+    def _prediction(self) -> np.ndarray | None:
+        """The filter's prior for this update, b u_t (None before the first update); made
+        here when the belief was updated twice without a command between."""
+        if self.belief is None:
+            return None
+        if self._prior_of is not self.belief:
+            self._push(self.belief, 1)
+        return self._prior
 
     def _push(self, belief: np.ndarray, steps: int) -> np.ndarray:
         """b u_t^steps under the last command's policy step; keeps b u_t^step_ticks, the

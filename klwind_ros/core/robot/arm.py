@@ -217,11 +217,15 @@ class SimulatedArm:
         self.first_command_s: float | None = None
         self.last_command_s: float | None = None
         self.holding = True
-        self.pushed = False
         self._push_start_s: float | None = None
         self._push_done = 0.0                     # fraction of the push applied so far
         self.clamped = 0
         self.rejected = 0
+
+    @property
+    def pushed(self) -> bool:
+        """Whether the push has begun."""
+        return self._push_start_s is not None
 
     @property
     def q(self) -> np.ndarray:
@@ -266,7 +270,6 @@ class SimulatedArm:
         if (d.push_at_s is not None and not self.pushed and self.first_command_s is not None
                 and t_s - self.first_command_s >= d.push_at_s):
             self._push_start_s = t_s
-            self.pushed = True
             notes.append(ArmNote('pushed'))
         if self._push_start_s is not None and self._push_done < 1.0:
             # the push's increment since the last step (all of it at once without a duration)
