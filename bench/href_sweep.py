@@ -24,7 +24,9 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-KINDS = ('kl', 'replay', 'replay-closed-loop')
+#: 'kl-no-shift' is the planner with hand_shift_max_m 0: the paper's command rule, which
+#: ends where a demonstration did (the staircase this bench was made to show)
+KINDS = ('kl', 'kl-no-shift', 'replay', 'replay-closed-loop')
 _STATE = {}
 
 
@@ -46,14 +48,21 @@ def run_one(args) -> dict:
     from klwind_ros.core.simulation import run_model
     path, kind, windings, hand_ref, settings = args
     model, demos = _setup(path)
+    if kind == 'kl-no-shift':
+        settings = dict(settings, hand_shift_max_m=0.0)
     config = PlannerConfig(windings=windings, H_ref=hand_ref, **settings).scaled_to(
         float(model.header['rate_hz']))
-    run, _ = run_model(model, config, controller=kind, demos=demos)
+    run, _ = run_model(model, config, controller=kind.replace('-no-shift', ''), demos=demos)
     hand = np.asarray(run.hand_m)
     tail = hand[-int(3.0 * float(model.header['rate_hz'])):]
+    # the approach: until the hand first comes within 1 cm of H_ref (it starts at 0.29 m)
+    near = np.flatnonzero(np.abs(hand - hand_ref) <= 0.01)
+    after = hand[near[0]:] if len(near) else hand[-1:]
     return {'controller': kind, 'windings': windings, 'H_ref_m': hand_ref,
             'reached': int(run.windings(model.levels)), 'hand_rmse_m': float(run.hand_rmse_m(
-                hand_ref)), 'final_hand_m': float(np.median(tail))}
+                hand_ref)), 'final_hand_m': float(np.median(tail)),
+            'approach_s': float(run.t_s[near[0]]) if len(near) else float('nan'),
+            'rmse_after_approach_m': float(np.sqrt(np.mean((after - hand_ref) ** 2)))}
 
 
 def plot(results: list[dict], path: Path) -> None:
@@ -62,7 +71,7 @@ def plot(results: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
     for ax, windings in zip(axes, (1, 2)):
-        for kind, marker in zip(KINDS, 'os^'):
+        for kind, marker in zip(KINDS, 'oxs^'):
             rows = [r for r in results if r['controller'] == kind and r['windings'] == windings]
             ax.plot([r['H_ref_m'] for r in rows], [r['final_hand_m'] for r in rows],
                     marker=marker, ms=4, lw=1, label=kind)
@@ -106,17 +115,26 @@ def main() -> int:
         results = list(pool.map(run_one, jobs))
     print(f'{time.monotonic() - t0:.0f} s\n')
     print('| controller | windings | H_ref with the intended count | RMSE <= 1.5 cm | RMSE '
-          'median / worst (cm) | worst H_ref |')
-    print('|---|---|---|---|---|---|')
+          'median / worst (cm) | worst H_ref | final error median / worst (cm) | final '
+          'within 1 cm | approach median / worst (s) | RMSE after the approach median / '
+          'worst (cm) |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for kind in kinds:
         for w in (1, 2):
             rows = [r for r in results if r['controller'] == kind and r['windings'] == w]
             rmse = np.array([r['hand_rmse_m'] for r in rows]) * 100
+            final = np.array([abs(r['final_hand_m'] - r['H_ref_m']) for r in rows]) * 100
+            approach = np.array([r['approach_s'] for r in rows])
+            after = np.array([r['rmse_after_approach_m'] for r in rows]) * 100
             worst = rows[int(np.argmax(rmse))]
             print(f'| {kind} | {w} | {sum(r["reached"] == w for r in rows)} of {len(rows)} | '
                   f'{int(np.sum(rmse <= 1.5))} of {len(rows)} | {np.median(rmse):.1f} / '
                   f'{rmse.max():.1f} | {worst["H_ref_m"]:.2f} m (ends at '
-                  f'{worst["final_hand_m"]:.3f}) |')
+                  f'{worst["final_hand_m"]:.3f}) | {np.median(final):.1f} / {final.max():.1f} | '
+                  f'{int(np.sum(final <= 1.0))} of {len(rows)} | '
+                  f'{np.nanmedian(approach):.1f} / {np.nanmax(approach):.1f}'
+                  f'{"" if np.all(np.isfinite(approach)) else " (some never)"} | '
+                  f'{np.median(after):.1f} / {after.max():.1f} |')
     plot(results, args.png)
     print(f'\nfigure: {args.png}')
     if args.json:

@@ -47,11 +47,12 @@ def run_case(args) -> dict:
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.simulation import run_model
     from klwind_ros.job.cases import TARGETS
-    label, path, condition, windings, hand_ref, start, start_name = args
+    label, path, condition, windings, hand_ref, start, start_name, settings = args
     model = _model(path)
     row = {'model': label, 'condition': condition, 'windings': windings, 'H_ref_m': hand_ref}
     try:
-        run, ctrl = run_model(model, PlannerConfig(windings=windings, H_ref=hand_ref),
+        run, ctrl = run_model(model, PlannerConfig(windings=windings, H_ref=hand_ref,
+                                                   **settings),
                               start_right=np.asarray(start))
     except ValueError as exc:
         return {**row, 'refused': str(exc)}
@@ -86,6 +87,8 @@ def main() -> int:
     parser.add_argument('--model-b', type=Path, help='model trained on the human set')
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--json', type=Path)
+    parser.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
+                        help='planner settings beside the defaults, e.g. hand_shift_max_m=0')
     args = parser.parse_args()
     from klwind_ros.data import model_file
     from klwind_ros.data.config import load_poses
@@ -103,6 +106,8 @@ def main() -> int:
     _model(None)
     start_a = load_poses()['start_right']
     starts_b = starts(human)
+    from physics_closed_loop import parse_set
+    settings = parse_set(args.set)
     jobs = []
     ends_b = winding_distances(human)
     names_b = [f'human {k} (winds at {h:.2f})' for k, h in enumerate(ends_b)]
@@ -118,7 +123,7 @@ def main() -> int:
     jobs.append(('B (human)', str(path_b), 'crossed', 2, 0.35, start_a, 'scripted'))
     t0 = time.monotonic()
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(run_case, jobs))
+        rows = list(pool.map(run_case, [job + (settings,) for job in jobs]))
     print(f'{len(rows)} runs in {time.monotonic() - t0:.0f} s\n')
     print('| model | condition | case | start of | windings reached | abs(w_T - w_ref) | RMSE '
           '(cm) | final hand distance (m) | verdict |')

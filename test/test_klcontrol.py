@@ -358,3 +358,28 @@ def test_the_lookahead_keeps_the_prediction_whole_and_the_command_exact():
     dense = belief @ np.linalg.matrix_power(u, steps)
     means = rng.normal(size=(k, 7))
     np.testing.assert_allclose(ahead @ means, dense @ means, rtol=1e-12, atol=1e-15)
+
+
+def test_the_expected_end_is_the_policy_pushed_forward():
+    """E[f(x_T) | x_t] from the kernel equals f pushed back through the policy's matrices,
+    with a settle window and states that cannot reach a finite cost (free dynamics there)."""
+    rng = np.random.default_rng(3)
+    p = sp.lil_matrix(random_sparse_chain(rng, k=30))
+    p[29, :] = 0
+    p[29, 29] = 1.0                          # a trap whose cost is infinite
+    p = sp.csr_matrix(p)
+    q = rng.uniform(0, 0.5, 30)
+    g = rng.uniform(0, 3, 30)
+    g[29] = np.inf
+    policy = solve(p, q, g, horizon=25, settle=5)
+    feature = rng.uniform(-1, 1, 30)
+    got = policy.expected_terminal(feature)
+    assert np.all(np.isfinite(got))
+    ref = feature.copy()
+    np.testing.assert_array_equal(got[25], feature)
+    for t in range(24, -1, -1):
+        ref = policy.transition(t) @ ref
+        np.testing.assert_allclose(got[t], ref, rtol=1e-12, atol=1e-14)
+    assert got[0, 29] == feature[29]         # the trap keeps its own feature
+    with pytest.raises(ValueError, match='finite'):
+        policy.expected_terminal(np.full(30, np.nan))

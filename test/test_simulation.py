@@ -8,6 +8,7 @@ over DDS.
 import numpy as np
 import pytest
 
+from klwind_ros.core.band.scene import scene_from_dict
 from klwind_ros.core.control.config import PlannerConfig
 from klwind_ros.core.robot.arm import Disturbance
 from klwind_ros.core.robot.joints import RIGHT_ARM
@@ -15,6 +16,7 @@ from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.core.simulation import run_model
 from klwind_ros.data import bagio, model_file
 from klwind_ros.data.config import load_poses
+from klwind_ros.data.training_data import demo_tracks
 
 from conftest import DEMOS
 
@@ -89,9 +91,11 @@ def test_the_push_moves_the_arm(paper_model):
 
 def test_velocities_in_the_filter_pick_the_wrong_branch(paper_model):
     """Why the executor filters on positions only (core.executor): with velocities the belief
-    leaves the branch the policy chose, and the hand distance misses H_ref = 0.35 m."""
-    with_v, _, _ = run(paper_model, 2, 0.35, observe_velocities=True)
-    without, _, _ = run(paper_model, 2, 0.35)
+    leaves the branch the policy chose, and the hand distance misses H_ref = 0.35 m. Without
+    the hand-distance shift (the paper's command rule), which would move the wrong branch
+    toward H_ref and hide which branch the belief took."""
+    with_v, _, _ = run(paper_model, 2, 0.35, observe_velocities=True, hand_shift_max_m=0.0)
+    without, _, _ = run(paper_model, 2, 0.35, hand_shift_max_m=0.0)
     assert with_v.hand_rmse_m(0.35) > 2 * without.hand_rmse_m(0.35)
 
 
@@ -118,3 +122,52 @@ def test_the_push_changes_the_commands(paper_model):
     # small (up to about 0.02 rad: the servo pulls the arm back by itself, docs/findings.md)
     # but not nothing: an open-loop replay's commands are the same to the bit
     assert np.abs(pushed.commands[after] - calm.commands[after]).max() > 1e-3
+
+
+def largest_gap_midpoint(model):
+    """The hand distance halfway across the widest gap between the shipped demonstrations'
+    winding hand distances (read from the bags, not chosen for the test)."""
+    tracks = demo_tracks(DEMOS, float(model.header['rate_hz']),
+                         scene_from_dict(model.header['scene']), KIN)
+    ends = np.sort([t.winding_hand_m for t in tracks])
+    i = int(np.argmax(np.diff(ends)))
+    return 0.5 * (ends[i] + ends[i + 1]), ends[i + 1] - ends[i]
+
+
+@pytest.mark.parametrize('windings', [1, 2])
+def test_the_hand_ends_between_the_demonstrations(paper_model, windings):
+    """At the middle of the widest gap between the demonstrations' winding hand distances the
+    planner ends within 1 cm of H_ref, with the intended windings; with the paper's command
+    rule (no shift) it ends at a demonstration's hand distance, more than a third of the gap
+    off. Every command stays inside the limits and the speed bound."""
+    model = model_file.load(paper_model)
+    hand_ref, gap = largest_gap_midpoint(model)
+    assert gap > 0.03                   # a gap wide enough for the staircase to show
+    shifted, w_ref, levels = run(paper_model, windings, float(hand_ref))
+    paper, _, _ = run(paper_model, windings, float(hand_ref), hand_shift_max_m=0.0)
+    tail = int(3 * float(model.header['rate_hz']))
+    final_shifted = np.median(shifted.hand_m[-tail:])
+    final_paper = np.median(paper.hand_m[-tail:])
+    assert shifted.windings(levels) == windings and abs(shifted.gli[-1] - w_ref) <= 0.15
+    assert abs(final_shifted - hand_ref) <= 0.01
+    assert abs(final_paper - hand_ref) > gap / 3
+    assert not shifted.events
+    limits = KIN.arm_limits('right')
+    assert limits.contains(shifted.commands).all() and np.all(np.isfinite(shifted.commands))
+    step = np.abs(np.diff(shifted.commands, axis=0))
+    assert np.all(step <= limits.velocity * SCALE * 0.01 + 1e-12)
+
+
+def test_a_wide_shift_at_the_end_of_the_range_keeps_commands_safe(paper_model):
+    """The largest shift allowed, at the edge of the reachable range: every command finite,
+    inside the URDF limits and within the velocity bound, from the measured pose."""
+    model = model_file.load(paper_model)
+    start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0]
+    hi = float(np.max(model.state_hand_distance_m))
+    result, _, _ = run(paper_model, 2, hi, hand_shift_max_m=0.2)
+    limits = KIN.arm_limits('right')
+    commands = result.commands
+    assert np.all(np.isfinite(commands)) and limits.contains(commands).all()
+    bound = limits.velocity * SCALE * 0.01 + 1e-12
+    assert np.all(np.abs(commands[0] - start) <= bound)
+    assert np.all(np.abs(np.diff(commands, axis=0)) <= bound)

@@ -49,6 +49,10 @@ class PlannerConfig:
                                 1e-3, 100.0)
     filter_sd_rad: float = _setting(0.05, 'Measurement spread added to the states\' joint '
                                     'position spread in the belief filter, rad.', 0.0, 1.0)
+    hand_shift_max_m: float = _setting(0.05, 'Largest shift of the demonstrated poses along '
+                                       'the hand axis toward H_ref, m (0: none, the paper\'s '
+                                       'command rule: the hand ends where a demonstration '
+                                       'did).', 0.0, 0.2)
     observe_velocities: bool = _setting(False, 'Filter the belief with the joint velocities '
                                         'too (default: positions only).')
     velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '

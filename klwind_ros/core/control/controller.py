@@ -17,6 +17,7 @@ object. What it does each tick:
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -26,7 +27,8 @@ from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
 from .config import PlannerConfig
-from .executor import CommandLimiter, LatentExecutor, check_filter_sd
+from .executor import CommandLimiter, LatentExecutor, check_diagonal, check_filter_sd
+from .hand_shift import HandShift, hand_directions
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
 LEVEL_NAMES = ('hooked', 'single', 'double')
@@ -82,6 +84,10 @@ class Controller:
         states' GLI and hand distance, the header (rate, scene, levels, demonstrated range).
     config : targets, costs, safety settings.
     kin : Baxter kinematics (for the object pose behind the measured GLI).
+    left_q : the left arm's joints (7,), rad, for the hand axis of the hand-distance shift
+        (default: ``config/poses.yaml``'s left_hold, where the mock and the teachers hold
+        the tool; an error of a few degrees tilts the axis and changes the shift's hand
+        distance by its cosine).
 
     Attributes
     ----------
@@ -92,9 +98,14 @@ class Controller:
     """
 
     def __init__(self, model, config: PlannerConfig = PlannerConfig(),
-                 kin: BaxterKinematics | None = None) -> None:
+                 kin: BaxterKinematics | None = None, left_q=None) -> None:
         self.model = model
         self.kin = kin or BaxterKinematics()
+        if left_q is None:
+            from ...data.config import load_poses
+            left_q = load_poses()['left_hold']
+        self.left_q = np.asarray(left_q, dtype=float)
+        self._directions = None
         self.limits: JointLimits = self.kin.arm_limits('right')
         self.geom: SceneGeometry = scene_from_dict(model.header['scene'])
         self.rate_hz = float(model.header['rate_hz'])
@@ -118,6 +129,7 @@ class Controller:
         w_ref = target_gli(config, self.levels)
         self.step_ticks_for(config)
         check_filter_sd(self.model.hmm, config.filter_sd_rad)
+        check_diagonal(self.model.hmm, 'hand_shift_max_m', config.hand_shift_max_m)
         lo, hi = self.hand_range_m
         if not lo <= config.H_ref <= hi:
             raise ValueError(f'parameter H_ref: {config.H_ref} m is outside the range the '
@@ -151,13 +163,33 @@ class Controller:
                                config.weight_gli_running)
         self.policy_: KLPolicy = solve(self.model.hmm.transmat_, q, g, config.horizon,
                                        min(config.settle_ticks, config.horizon))
+        step_ticks = self.step_ticks_for(config)
+        shift = None
+        if config.hand_shift_max_m:
+            shift = HandShift(self.hand_directions(),
+                              self.policy_.expected_terminal(self.model.state_hand_distance_m),
+                              config.H_ref, config.hand_shift_max_m,
+                              math.ceil(config.lookahead / step_ticks))
         self.solve_seconds_ = time.perf_counter() - t0
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,
             self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
-            config.observe_velocities, self.step_ticks_for(config), config.filter_sd_rad)
+            config.observe_velocities, step_ticks, config.filter_sd_rad, shift)
         self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
+
+    def hand_directions(self) -> np.ndarray:
+        """The states' joint change per metre of hand distance (K, 7), made once."""
+        if self._directions is None:
+            self._directions = hand_directions(self.kin, self.model.hmm.means_[:, :7],
+                                               self.left_q)
+        return self._directions
+
+    @property
+    def hand_shift_m(self) -> float:
+        """The hand-distance shift of the last command, m (0 without the shift)."""
+        shift = getattr(getattr(self, 'executor', None), 'hand_shift', None)
+        return 0.0 if shift is None else shift.shift_m
 
     # measurements -------------------------------------------------------------------------
     def trusted_joints(self, q, qdot) -> tuple[np.ndarray, np.ndarray] | None:

@@ -37,6 +37,7 @@ import numpy as np
 from ..learning.hmm import SparseGaussianHMM
 from ..robot.kinematics import JointLimits
 from . import kernels
+from .hand_shift import HandShift
 from .klcontrol import KLPolicy
 
 
@@ -72,12 +73,18 @@ class CommandLimiter:
 POSITIONS = 7   # the observation's first 7 features: right-arm joint positions, rad
 
 
-def check_filter_sd(hmm: SparseGaussianHMM, filter_sd_rad: float) -> None:
-    """ValueError naming the parameter if ``filter_sd_rad`` cannot apply: it widens the
-    joint positions' diagonal spread, so a model with full covariances must have it 0."""
-    if filter_sd_rad and hmm.covariance_type != 'diag':
-        raise ValueError('parameter filter_sd_rad: needs a model with diagonal covariances '
+def check_diagonal(hmm: SparseGaussianHMM, name: str, value: float) -> None:
+    """ValueError naming the parameter if setting ``name`` cannot apply to the model: the
+    filter's measurement spread (filter_sd_rad) and the hand-distance shift
+    (hand_shift_max_m) change the joint positions' diagonal density per state, so a model
+    with full covariances must have them 0."""
+    if value and hmm.covariance_type != 'diag':
+        raise ValueError(f'parameter {name}: needs a model with diagonal covariances '
                          '(this one has full ones); set it to 0')
+
+
+def check_filter_sd(hmm: SparseGaussianHMM, filter_sd_rad: float) -> None:
+    check_diagonal(hmm, 'filter_sd_rad', filter_sd_rad)
 
 
 class LatentExecutor:
@@ -99,12 +106,14 @@ class LatentExecutor:
         states explain it, the belief stays there and the command (an average over the
         branches ahead) stays too: a physics plunge stood still for 8 s, and in the kinematic
         world some demonstrations' branches were never taken (docs/results.md).
+    hand_shift : the hand-distance shift of the states' joint positions
+        (:mod:`.hand_shift`; None: none, the paper's command rule).
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
                  state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
                  observe_velocities: bool = False, step_ticks: int = 1,
-                 filter_sd_rad: float = 0.0) -> None:
+                 filter_sd_rad: float = 0.0, hand_shift: HandShift | None = None) -> None:
         self.hmm = hmm
         self.policy = policy
         self.lookahead = max(int(lookahead), 1)
@@ -114,6 +123,9 @@ class LatentExecutor:
         self.step_ticks = max(int(step_ticks), 1)
         self._diag_model = None
         check_filter_sd(hmm, filter_sd_rad)
+        if hand_shift is not None:
+            check_diagonal(hmm, 'hand_shift_max_m', 1.0)
+        self.hand_shift = hand_shift
         if hmm.covariance_type == 'diag':
             # the observed features' density, precomputed (the filter runs every tick), with
             # the measurement spread added to the positions'
@@ -146,6 +158,10 @@ class LatentExecutor:
             # version's time, which was most of the tick (test_klcontrol checks they agree)
             prior = self._prediction()
             mu, prec, const = self._diag_model
+            if self.hand_shift is not None and self.hand_shift.filter_shift_m():
+                mu = mu.copy()
+                mu[:, :POSITIONS] = self.hand_shift.shifted(mu[:, :POSITIONS],
+                                                            self.hand_shift.filter_shift_m())
             y = np.asarray(y, dtype=float)[:mu.shape[1]]
             belief = np.empty(len(const))
             kernels.filter_step(mu, prec, const, y, belief if prior is None else prior,
@@ -197,12 +213,17 @@ class LatentExecutor:
 
     def command(self) -> np.ndarray:
         """Expected right-arm positions ``lookahead`` ticks ahead under the policy (7,), and
-        advance the time index by ``step_ticks`` (the model ticks of one control tick)."""
+        advance the time index by ``step_ticks`` (the model ticks of one control tick). With
+        the hand-distance shift, of the states' shifted positions."""
         t = min(max(self.t, 0), self.policy.horizon - 1)
         self._v_next = self.policy.value[t + 1]
         ahead = self._push(self.belief, self.lookahead)
+        command = ahead @ self.hmm.means_[:, :POSITIONS]
+        if self.hand_shift is not None:
+            shift = self.hand_shift.command_shift_m(self.belief, self.t)
+            command = command + shift * (ahead @ self.hand_shift.directions)
         self.t = min(self.t + self.step_ticks, self.policy.horizon)
-        return ahead @ self.hmm.means_[:, :7]
+        return command
 
     def expected(self, feature: np.ndarray) -> float:
         """Expectation of a per-state feature (K,) under the current belief."""

@@ -168,6 +168,41 @@ def policy_row(indptr, indices, data, log_p, v_next, i, out):
 
 
 @njit(cache=True, nogil=True)
+def expected_terminal(indptr, indices, data, log_p, running_cost, terminal_cost, settle, value,
+                      feature, out):
+    """E[f(x_T) | x_t = k] under the policy into ``out`` (T + 1, K), for the per-state
+    feature f (K,): out_T = f, out_t = u_t out_t+1. One pass and one exp per non-zero: the
+    policy's row i is P[i, j] exp(-v_t+1(j)) / exp(c_t(i) - v_t(i)) (klcontrol), with c_t the
+    backward pass's cost (q, plus g in the last ``settle`` steps), normalised once more over
+    the row against rounding; the free dynamics in a row where v_t is +inf."""
+    horizon = value.shape[0] - 1
+    k = len(feature)
+    for i in range(k):
+        out[horizon, i] = feature[i]
+    for t in range(horizon - 1, -1, -1):
+        v_next, v_now, f_next, f_now = value[t + 1], value[t], out[t + 1], out[t]
+        for i in range(k):
+            c = running_cost[i] + (terminal_cost[i] if t >= horizon - settle else 0.0)
+            base = v_now[i] - c
+            s = 0.0
+            m = 0.0
+            if base < math.inf:
+                for p in range(indptr[i], indptr[i + 1]):
+                    w = math.exp(log_p[p] - v_next[indices[p]] + base)
+                    s += w
+                    m += w * f_next[indices[p]]
+            if s > 0.0:
+                f_now[i] = m / s
+                continue
+            s = 0.0
+            m = 0.0
+            for p in range(indptr[i], indptr[i + 1]):
+                s += data[p]
+                m += data[p] * f_next[indices[p]]
+            f_now[i] = m / s if s > 0.0 else f_next[i]
+
+
+@njit(cache=True, nogil=True)
 def lookahead(indptr, indices, data, log_p, v_next, belief, steps, prior_steps, prior, ahead):
     """Push the belief (K,) through the policy u_t (from v_t+1): after ``prior_steps`` pushes
     into ``prior`` (the next tick's filter prediction, b u_t^prior_steps: one model step per
@@ -244,6 +279,8 @@ def warm_up() -> None:
     backward(indptr, indices, data, log_p, cost, cost, 1, 0, value)
     lookahead(indptr, indices, data, log_p, value[1], np.ones(1), 1, 1, np.empty(1),
               np.empty(1))
+    expected_terminal(indptr, indices, data, log_p, cost, cost, 0, value, cost,
+                      np.empty((2, 1)))
     one = np.ones((1, 1))
     filter_step(one, one, cost, np.zeros(1), np.ones(1), True, cost, 0.0, 1.0, False,
                 np.empty(1))

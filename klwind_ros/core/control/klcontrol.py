@@ -44,6 +44,8 @@ class KLPolicy:
     log_p: np.ndarray              # log of P's non-zeros, CSR order
     running_cost: np.ndarray       # q (K,)
     value: np.ndarray              # v (T + 1, K); v[T] = g
+    terminal_cost: np.ndarray | None = None   # g (K,)
+    settle: int = 0                # steps before T that also pay g (see solve)
 
     @property
     def horizon(self) -> int:
@@ -58,6 +60,20 @@ class KLPolicy:
         for i in range(p.shape[0]):
             kernels.policy_row(p.indptr, p.indices, p.data, self.log_p, v_next, i, data)
         return sp.csr_matrix((data, p.indices, p.indptr), shape=p.shape)
+
+    def expected_terminal(self, feature: np.ndarray) -> np.ndarray:
+        """E[f(x_T) | x_t = k] under the policy, (T + 1, K), for a per-state feature f (K,):
+        what the policy leads to from each state at each time (for the hand distance: where
+        the hand ends, used by the hand-distance shift of :mod:`.hand_shift`). O(T nnz)."""
+        f = np.asarray(feature, dtype=float)
+        p = self.transmat
+        if f.shape != (p.shape[0],) or not np.all(np.isfinite(f)):
+            raise ValueError(f'feature must be ({p.shape[0]},) finite values, got {f.shape}')
+        g = np.zeros_like(f) if self.terminal_cost is None else self.terminal_cost
+        out = np.empty_like(self.value)
+        kernels.expected_terminal(p.indptr, p.indices, p.data, self.log_p, self.running_cost,
+                                  g, int(self.settle), self.value, f, out)
+        return out
 
 
 def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.ndarray,
@@ -86,4 +102,4 @@ def solve(transmat: sp.csr_matrix, running_cost: np.ndarray, terminal_cost: np.n
     value = np.empty((horizon + 1, k))
     kernels.backward(p.indptr, p.indices, p.data, log_p, q, g, int(horizon), int(settle),
                      value)
-    return KLPolicy(p, log_p, q, value)
+    return KLPolicy(p, log_p, q, value, g, int(settle))
