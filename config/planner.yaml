@@ -20,6 +20,7 @@ planner:
     gli_sigma: 0.1                   # trust in the measured GLI (std of its likelihood)
     filter_sd_rad: 0.05              # rad, measurement spread added in the belief filter
     hand_shift_max_m: 0.05           # m, largest shift of the demonstrated poses toward H_ref
+    hand_shift_when_wound: false     # shift only once the belief is at the target's windings
     observe_velocities: false        # filter with joint positions only (see core.control.executor)
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
     control_rate_hz: 0.0             # Hz, control ticks (0: the model rate; 100 for a 1 kHz model)

@@ -25,8 +25,9 @@ planner:
     # band started wound once was wound a second time with the feedback on. The running GLI
     # cost above winds every H_ref early without it (docs/results.md, "The late plunge")
     filter_sd_rad: 0.0
-    # m: no hand-distance shift. Here the band is wound by the plunge, whose geometry the
-    # shift changes: with the kinematic default, 0.05, the core closed loop ended within 1 cm
-    # of H_ref but wound 4 of 9 H_ref from 0.21 to 0.45 m, against 9 of 9 without
-    # (bench/physics_closed_loop.py, docs/results.md, "H_ref between the demonstrations")
-    hand_shift_max_m: 0.0
+    # the hand-distance shift waits for the winding: here the band is wound by the plunge at
+    # its own hand distance, and the demonstrations move to theirs after it. Shifted from the
+    # start (the kinematic default) the core closed loop ended within 1 cm of H_ref but wound
+    # only 4 of 9 H_ref from 0.21 to 0.45 m (9 of 9 without the shift, and with it waiting);
+    # bench/physics_closed_loop.py, docs/results.md, "H_ref between the demonstrations"
+    hand_shift_when_wound: true

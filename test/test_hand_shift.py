@@ -47,3 +47,7 @@ def test_the_shift_is_bounded_and_the_filter_sees_it_late():
     np.testing.assert_allclose(seen, [0.0, 0.0, 0.05, 0.01])
     nan_end = HandShift(np.ones((k, 7)), end[:, 1:], 0.26, max_m=0.05, lag=0)
     assert nan_end.command_shift_m(np.array([0.0, 0.0, 1.0]), 0) == 0.0   # NaN: keep the last
+    gated = HandShift(np.ones((k, 7)), end[:, :3], 0.40, max_m=0.05, lag=1,
+                      gate=np.array([False, True, True]))
+    assert gated.command_shift_m(np.array([1.0, 0.0, 0.0]), 0) == 0.0      # none at the gate
+    assert gated.command_shift_m(np.array([0.5, 0.0, 0.5]), 1) == 0.025    # half of 0.05

@@ -173,7 +173,8 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     than 0.5 rad at the wrist roll and came back level). And it winds early, with a third of
     the 17 s horizon to spare, and stays wound: H_ref is the start's own hand distance here,
     and with the GLI cost only at the end the policy held the arm still for 7 s and wound at
-    14.8 s, where any lag costs the winding (it did over DDS; docs/results.md)."""
+    14.8 s, where any lag costs the winding (it did over DDS; docs/results.md). After the
+    winding the hand ends within 1 cm of H_ref."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.core.synthetic.plunge import load_plunge
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
@@ -191,3 +192,6 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     wound = np.flatnonzero(np.abs(run.gli - level) < 0.15)
     assert run.t_s[wound[0]] < config.seconds(ctrl.rate_hz) * 2 / 3, run.t_s[wound[0]]
     assert np.all(run.gli[wound[0]:] > level - 0.5)
+    # after the plunge the hand goes to H_ref: the hand-distance shift, waiting for the
+    # winding (without it this run ends at a demonstration's 0.266 m; docs/results.md)
+    assert abs(np.median(run.hand_m[-300:]) - 0.30) < 0.01, np.median(run.hand_m[-300:])

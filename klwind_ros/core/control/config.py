@@ -53,6 +53,9 @@ class PlannerConfig:
                                        'the hand axis toward H_ref, m (0: none, the paper\'s '
                                        'command rule: the hand ends where a demonstration '
                                        'did).', 0.0, 0.2)
+    hand_shift_when_wound: bool = _setting(False, 'Shift only by the belief\'s mass on states '
+                                           'at the target\'s winding count (false: from the '
+                                           'start).')
     observe_velocities: bool = _setting(False, 'Filter the belief with the joint velocities '
                                         'too (default: positions only).')
     velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '

@@ -166,10 +166,15 @@ class Controller:
         step_ticks = self.step_ticks_for(config)
         shift = None
         if config.hand_shift_max_m:
+            gate = None
+            if config.hand_shift_when_wound:
+                count = windings_at(w_ref, self.levels)
+                gate = np.array([windings_at(g, self.levels) == count
+                                 for g in self.model.state_gli])
             shift = HandShift(self.hand_directions(),
                               self.policy_.expected_terminal(self.model.state_hand_distance_m),
                               config.H_ref, config.hand_shift_max_m,
-                              math.ceil(config.lookahead / step_ticks))
+                              math.ceil(config.lookahead / step_ticks), gate)
         self.solve_seconds_ = time.perf_counter() - t0
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,

@@ -19,7 +19,10 @@ the measured pose with the shift of the command ``lag`` ticks before (the arm re
 command about ``lookahead`` ticks after it is given, by the command rule's design): with the
 current shift instead, the first ticks' shift (2 to 5 cm at once) made the unmoved arm look
 like states a branch further and the belief went there (one winding at H_ref 0.22 m ended at
-0.240 instead of 0.221 m; docs/results.md).
+0.240 instead of 0.221 m; docs/results.md). With a ``gate`` the shift is scaled by the
+belief's mass on the gate's states: in the physics world the band is wound by a plunge at
+its own hand distance and the demonstrations move to theirs after it, so the shift waits for
+the winding there (from the start it stopped the plunge from winding).
 """
 from __future__ import annotations
 
@@ -74,6 +77,9 @@ class HandShift:
     hand_ref_m : the target hand distance, m.
     max_m : the largest shift either way, m.
     lag : control ticks between a command and the arm's arrival there (the filter's shift).
+    gate : (K,) bool, optional: states where the shift applies; the shift is then scaled by
+        the belief's mass on them (the physics settings: the states at the target's winding
+        count, so the shift waits for the winding).
 
     Attributes
     ----------
@@ -81,11 +87,12 @@ class HandShift:
     """
 
     def __init__(self, directions: np.ndarray, expected_end_m: np.ndarray, hand_ref_m: float,
-                 max_m: float, lag: int) -> None:
+                 max_m: float, lag: int, gate: np.ndarray | None = None) -> None:
         self.directions = np.asarray(directions, dtype=float)
         self.expected_end_m = expected_end_m
         self.hand_ref_m = float(hand_ref_m)
         self.max_m = float(max_m)
+        self.gate = None if gate is None else np.asarray(gate, dtype=bool)
         # the last ``lag`` commands' shifts; before the first ``lag`` commands, the arm's start
         self._given = deque([0.0], maxlen=max(int(lag), 1))
         self.shift_m = 0.0
@@ -101,6 +108,8 @@ class HandShift:
         t = min(max(int(t), 0), len(self.expected_end_m) - 1)
         end = float(belief @ self.expected_end_m[t])
         shift = float(np.clip(self.hand_ref_m - end, -self.max_m, self.max_m))
+        if self.gate is not None:
+            shift *= float(belief[self.gate].sum())
         if not np.isfinite(shift):
             shift = self._given[-1]
         self._given.append(shift)
