@@ -169,8 +169,8 @@ class Controller:
             gate = None
             if config.hand_shift_when_wound:
                 count = windings_at(w_ref, self.levels)
-                gate = np.array([windings_at(g, self.levels) == count
-                                 for g in self.model.state_gli])
+                gate = np.array([windings_at(gli, self.levels) == count
+                                 for gli in self.model.state_gli])
             shift = HandShift(self.hand_directions(),
                               self.policy_.expected_terminal(self.model.state_hand_distance_m),
                               config.H_ref, config.hand_shift_max_m,
