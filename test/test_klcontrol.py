@@ -207,6 +207,11 @@ def test_filter_sd_widens_the_position_likelihood():
     LatentExecutor(full, policy)            # 0: fine
     with pytest.raises(ValueError, match='filter_sd_rad'):
         LatentExecutor(full, policy, filter_sd_rad=sd)
+    from klwind_ros.core.control.hand_shift import HandShift
+    shift = HandShift(np.ones((k, 7)), np.zeros((6, k)), 0.3, max_m=0.05, lag=1)
+    LatentExecutor(hmm, policy, hand_shift=shift)          # diagonal: fine
+    with pytest.raises(ValueError, match='hand_shift_max_m'):
+        LatentExecutor(full, policy, hand_shift=shift)
 
 
 def test_settle_reaches_the_terminal_target_earlier():
