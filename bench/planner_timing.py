@@ -1,8 +1,10 @@
-"""Planner timing: backward pass, control tick, and tick jitter over DDS.
+"""Planner timing: the solve, control tick, and tick jitter over DDS.
 
   .venv/bin/python bench/planner_timing.py MODEL.npz [--seconds 10]
 
-1. Backward pass: Controller.retarget (the solve) with the planner's defaults (best of 3).
+1. Solve: Controller.retarget with the planner's defaults (best of 3): the backward pass
+   and, with the hand-distance shift, the policy's expected end (bench/kl_backward.py
+   times the backward pass alone).
 2. Control tick: Controller.tick (check, belief filter, command, limiter), the planner's work
    per tick, on 1000 observations of a demonstration (percentiles).
 3. Jitter: mock_baxter (servo) and the planner node run for ``--seconds`` in their own
@@ -65,7 +67,8 @@ def main() -> int:
           f'settle {config.settle_ticks}, lookahead {config.lookahead}, {os.cpu_count()} cores')
     print('| measure | value | target |')
     print('|---|---|---|')
-    print(f'| backward pass (K = {k}, T = {config.horizon}) | {solve_s:.3f} s | <= 1 s |')
+    print(f'| solve, Controller.retarget (K = {k}, T = {config.horizon}) | {solve_s:.3f} s | '
+          '<= 1 s |')
     print(f'| control tick (Controller.tick) p50 / p99 / max | {p50:.2f} / {p99:.2f} / '
           f'{worst:.2f} ms | p99 <= 2 ms |')
     if len(intervals):
