@@ -124,14 +124,40 @@ def test_the_push_changes_the_commands(paper_model):
     assert np.abs(pushed.commands[after] - calm.commands[after]).max() > 1e-3
 
 
+def winding_distances(model) -> np.ndarray:
+    """The shipped demonstrations' winding hand distances, sorted (read from the bags)."""
+    tracks = demo_tracks(DEMOS, float(model.header['rate_hz']),
+                         scene_from_dict(model.header['scene']), KIN)
+    return np.sort([t.winding_hand_m for t in tracks])
+
+
 def largest_gap_midpoint(model):
     """The hand distance halfway across the widest gap between the shipped demonstrations'
     winding hand distances (read from the bags, not chosen for the test)."""
-    tracks = demo_tracks(DEMOS, float(model.header['rate_hz']),
-                         scene_from_dict(model.header['scene']), KIN)
-    ends = np.sort([t.winding_hand_m for t in tracks])
+    ends = winding_distances(model)
     i = int(np.argmax(np.diff(ends)))
     return 0.5 * (ends[i] + ends[i + 1]), ends[i + 1] - ends[i]
+
+
+@pytest.mark.parametrize('windings', [1, 2])
+def test_a_sweep_between_every_pair_of_demonstrations(paper_model, windings):
+    """The H_ref sweep reduced to a test (issue 11; bench/href_sweep.py is the whole one):
+    halfway between every two demonstrations neighbouring in winding hand distance, the run
+    winds the intended count and the hand ends within 1 cm of H_ref. A planner that ends
+    where a demonstration did misses most of them (the gaps are 1 to 5 cm)."""
+    model = model_file.load(paper_model)
+    ends = winding_distances(model)
+    tail = int(3 * float(model.header['rate_hz']))
+    misses = []
+    for lo, hi in zip(ends[:-1], ends[1:]):
+        if hi - lo < 0.01:
+            continue                          # two demonstrations at one distance
+        hand_ref = float(0.5 * (lo + hi))
+        result, w_ref, levels = run(paper_model, windings, hand_ref)
+        final = float(np.median(result.hand_m[-tail:]))
+        if result.windings(levels) != windings or abs(final - hand_ref) > 0.01:
+            misses.append((round(hand_ref, 3), result.windings(levels), round(final, 3)))
+    assert not misses, misses
 
 
 @pytest.mark.parametrize('windings', [1, 2])
