@@ -27,7 +27,7 @@ from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
 from .config import PlannerConfig
-from .executor import CommandLimiter, LatentExecutor, check_diagonal, check_filter_sd
+from .executor import CommandLimiter, LatentExecutor, check_diagonal
 from .hand_shift import HandShift, hand_directions
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
@@ -128,7 +128,7 @@ class Controller:
         the targets do not fit the model."""
         w_ref = target_gli(config, self.levels)
         self.step_ticks_for(config)
-        check_filter_sd(self.model.hmm, config.filter_sd_rad)
+        check_diagonal(self.model.hmm, 'filter_sd_rad', config.filter_sd_rad)
         check_diagonal(self.model.hmm, 'hand_shift_max_m', config.hand_shift_max_m)
         lo, hi = self.hand_range_m
         if not lo <= config.H_ref <= hi:

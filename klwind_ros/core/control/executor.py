@@ -83,10 +83,6 @@ def check_diagonal(hmm: SparseGaussianHMM, name: str, value: float) -> None:
                          '(this one has full ones); set it to 0')
 
 
-def check_filter_sd(hmm: SparseGaussianHMM, filter_sd_rad: float) -> None:
-    check_diagonal(hmm, 'filter_sd_rad', filter_sd_rad)
-
-
 class LatentExecutor:
     """Belief filter and command rule for a solved :class:`KLPolicy`.
 
@@ -122,9 +118,9 @@ class LatentExecutor:
         self.observe_velocities = bool(observe_velocities)
         self.step_ticks = max(int(step_ticks), 1)
         self._diag_model = None
-        check_filter_sd(hmm, filter_sd_rad)
+        check_diagonal(hmm, 'filter_sd_rad', filter_sd_rad)
         if hand_shift is not None:
-            check_diagonal(hmm, 'hand_shift_max_m', 1.0)
+            check_diagonal(hmm, 'hand_shift_max_m', hand_shift.max_m)
         self.hand_shift = hand_shift
         if hmm.covariance_type == 'diag':
             # the observed features' density, precomputed (the filter runs every tick), with
@@ -158,10 +154,10 @@ class LatentExecutor:
             # version's time, which was most of the tick (test_klcontrol checks they agree)
             prior = self._prediction()
             mu, prec, const = self._diag_model
-            if self.hand_shift is not None and self.hand_shift.filter_shift_m():
+            shift = 0.0 if self.hand_shift is None else self.hand_shift.filter_shift_m()
+            if shift:
                 mu = mu.copy()
-                mu[:, :POSITIONS] = self.hand_shift.shifted(mu[:, :POSITIONS],
-                                                            self.hand_shift.filter_shift_m())
+                mu[:, :POSITIONS] += shift * self.hand_shift.directions
             y = np.asarray(y, dtype=float)[:mu.shape[1]]
             belief = np.empty(len(const))
             kernels.filter_step(mu, prec, const, y, belief if prior is None else prior,

@@ -67,8 +67,9 @@ def hand_directions(kin: BaxterKinematics, right_q: np.ndarray, left_q) -> np.nd
 
 
 class HandShift:
-    """The shift of one solved policy: per tick, from the belief, the shift in metres and
-    the state means for the command and for the filter.
+    """The shift of one solved policy: per tick, from the belief, the shift in metres for the
+    command, and the earlier one the filter uses (a state's joint positions move by the
+    shift times its row of ``directions``).
 
     Parameters
     ----------
@@ -115,7 +116,3 @@ class HandShift:
         self._given.append(shift)
         self.shift_m = shift
         return shift
-
-    def shifted(self, means_q: np.ndarray, shift_m: float) -> np.ndarray:
-        """Joint positions (K, 7) of the states moved by ``shift_m`` along the hand axis."""
-        return means_q + shift_m * self.directions

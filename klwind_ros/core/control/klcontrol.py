@@ -44,8 +44,8 @@ class KLPolicy:
     log_p: np.ndarray              # log of P's non-zeros, CSR order
     running_cost: np.ndarray       # q (K,)
     value: np.ndarray              # v (T + 1, K); v[T] = g
-    terminal_cost: np.ndarray | None = None   # g (K,)
-    settle: int = 0                # steps before T that also pay g (see solve)
+    terminal_cost: np.ndarray      # g (K,)
+    settle: int                    # steps before T that also pay g (see solve)
 
     @property
     def horizon(self) -> int:
@@ -69,10 +69,9 @@ class KLPolicy:
         p = self.transmat
         if f.shape != (p.shape[0],) or not np.all(np.isfinite(f)):
             raise ValueError(f'feature must be ({p.shape[0]},) finite values, got {f.shape}')
-        g = np.zeros_like(f) if self.terminal_cost is None else self.terminal_cost
         out = np.empty_like(self.value)
         kernels.expected_terminal(p.indptr, p.indices, p.data, self.log_p, self.running_cost,
-                                  g, int(self.settle), self.value, f, out)
+                                  self.terminal_cost, int(self.settle), self.value, f, out)
         return out
 
 
