@@ -15,6 +15,12 @@ from numba import njit
 
 LN2 = math.log(2.0)
 _NO_EXPONENT = -(1 << 62)
+#: the exponent of z = 0: its terms fall below every real one (v = 2^61 ln 2 = 1.6e18 nats;
+#: the main job's v spans 3e5), so the row loop needs no zero test (8% of the pass)
+_ZERO_EXPONENT = -(1 << 61)
+_SMALLEST_NORMAL = 2.0 ** -1022
+_MANT_BITS = np.int64((1 << 52) - 1)    # a float64's fraction bits ...
+_HALF_BITS = np.int64(1022 << 52)       # ... and the exponent bits of [0.5, 1)
 #: 2^-d for the alignment of two binary exponents d apart (beyond 1074: zero)
 _POW2 = np.ldexp(1.0, -np.arange(1076))
 
@@ -107,9 +113,11 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
     terms aligned to its largest exponent as they come (one pass). A step's row of
     ``value`` becomes v = -log z (:func:`neg_log_extended`) once the step before it is done."""
     k = len(q_mant)
+    buf = np.empty(1)            # x's bits through a view: numba has no scalar bit cast
+    bits = buf.view(np.int64)
     for i in range(k):
         value[horizon, i] = g_mant[i]
-        exponent[horizon % 2, i] = g_exp[i]
+        exponent[horizon % 2, i] = g_exp[i] if g_mant[i] > 0.0 else _ZERO_EXPONENT
     for t in range(horizon - 1, -1, -1):
         m_next, e_next, m_now, e_now = value[t + 1], exponent[(t + 1) % 2], value[t], \
             exponent[t % 2]
@@ -121,25 +129,34 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
             top = _NO_EXPONENT
             s = 0.0
             for p in range(indptr[i], indptr[i + 1]):
-                mj = m_next[indices[p]]
-                if mj > 0.0:
-                    e = e_next[indices[p]] + p_exp[p]
-                    if e > top:                  # a larger term: rescale the sum so far
-                        d = e - top
-                        s = s * pow2[d] if d < 1075 else 0.0
-                        top = e
-                        s += p_mant[p] * mj
-                    else:
-                        d = top - e
-                        if d < 1075:
-                            s += p_mant[p] * mj * pow2[d]
-            if top == _NO_EXPONENT or c_mant[i] == 0.0:
+                j = indices[p]
+                e = e_next[j] + p_exp[p]
+                if e > top:                      # a larger term: rescale the sum so far
+                    d = e - top
+                    s = s * pow2[d] if d < 1075 else 0.0
+                    top = e
+                    s += p_mant[p] * m_next[j]
+                else:
+                    d = top - e
+                    if d < 1075:
+                        s += p_mant[p] * m_next[j] * pow2[d]
+            x = s * c_mant[i]
+            if top == _NO_EXPONENT or not x > 0.0:
                 m_now[i] = 0.0
-                e_now[i] = 0
+                e_now[i] = _ZERO_EXPONENT
                 continue
-            m, e = math.frexp(s * c_mant[i])
-            m_now[i] = m
-            e_now[i] = top + c_exp[i] + e
+            if x >= _SMALLEST_NORMAL:
+                # frexp from the bits (14% of the pass as a call, docs/performance.md): x
+                # is normal here (the row's largest term is a product of mantissas >= 0.25)
+                buf[0] = x
+                b = bits[0]
+                bits[0] = (b & _MANT_BITS) | _HALF_BITS
+                m_now[i] = buf[0]
+                e_now[i] = top + c_exp[i] + (b >> 52) - 1022
+            else:                                # not reached with normalised inputs
+                m, e = math.frexp(x)
+                m_now[i] = m
+                e_now[i] = top + c_exp[i] + e
         neg_log_extended(m_next, e_next)          # row t + 1 is not needed any more
     neg_log_extended(value[0], exponent[0])
 
