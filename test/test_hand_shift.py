@@ -2,6 +2,7 @@
 The closed loop between the demonstrations is in test_simulation.py, the policy's expected
 end in test_klcontrol.py."""
 import numpy as np
+import pytest
 
 from klwind_ros.core.control.hand_shift import HandShift, hand_directions
 from klwind_ros.core.robot.kinematics import BaxterKinematics
@@ -51,3 +52,31 @@ def test_the_shift_is_bounded_and_the_filter_sees_it_late():
                       gate=np.array([False, True, True]))
     assert gated.command_shift_m(np.array([1.0, 0.0, 0.0]), 0) == 0.0      # none at the gate
     assert gated.command_shift_m(np.array([0.5, 0.0, 0.5]), 1) == 0.025    # half of 0.05
+
+
+def test_the_shift_never_moves_the_hand_away_from_the_target():
+    """The command's shift corrects where the branch is expected to end, but the shifted hand
+    distance now is never further from H_ref than the unshifted one: no shift while the
+    belief is on the other side of H_ref from where it ends, the smaller correction while
+    both are on one side, and the end's whole correction once they agree (a shift by the end
+    alone waited 3.5 s off H_ref on the sweep, docs/results.md)."""
+    rng = np.random.default_rng(5)
+    k, horizon, hand_ref, max_m = 6, 8, 0.30, 0.05
+    for _ in range(200):
+        end = rng.uniform(0.2, 0.4, (horizon + 1, k))
+        shift = HandShift(np.ones((k, 7)), end, hand_ref, max_m=max_m, lag=1)
+        belief = rng.dirichlet(np.ones(k))
+        t = int(rng.integers(0, horizon))
+        given = shift.command_shift_m(belief, t)
+        now, ends_at = belief @ end[-1], belief @ end[t]
+        assert abs(hand_ref - (now + given)) <= abs(hand_ref - now) + 1e-15
+        assert abs(given) <= max_m
+        if (hand_ref - now) * (hand_ref - ends_at) <= 0:
+            assert given == 0.0
+        else:
+            assert np.sign(given) == np.sign(hand_ref - ends_at)
+            assert abs(given) == min(abs(hand_ref - now), abs(hand_ref - ends_at), max_m)
+    # where now and end agree (the last tick), the end's whole correction
+    end = np.tile(np.array([0.27, 0.33]), (horizon + 1, 1))
+    shift = HandShift(np.ones((2, 7)), end, hand_ref, max_m=max_m, lag=1)
+    assert shift.command_shift_m(np.array([0.0, 1.0]), horizon) == pytest.approx(-0.03)

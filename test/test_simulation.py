@@ -143,8 +143,12 @@ def largest_gap_midpoint(model):
 def test_a_sweep_between_every_pair_of_demonstrations(paper_model, windings):
     """The H_ref sweep reduced to a test (issue 11; bench/href_sweep.py is the whole one):
     halfway between every two demonstrations neighbouring in winding hand distance, the run
-    winds the intended count and the hand ends within 1 cm of H_ref. A planner that ends
-    where a demonstration did misses most of them (the gaps are 1 to 5 cm)."""
+    winds the intended count, the hand ends within 1 cm of H_ref, and from when it first
+    comes within 1 cm of H_ref (the start pose is at 0.29 m) its RMSE is at most 1.5 cm. A
+    planner that ends where a demonstration did misses most of them (the gaps are 1 to 5 cm);
+    one that shifts the hand by where the branch ends alone waits off H_ref while the branch
+    is on the other side (1.9 cm after the approach at 0.305 m, one winding; 1.0 with the
+    rule that never shifts away from H_ref)."""
     model = model_file.load(paper_model)
     ends = winding_distances(model)
     tail = int(3 * float(model.header['rate_hz']))
@@ -154,9 +158,15 @@ def test_a_sweep_between_every_pair_of_demonstrations(paper_model, windings):
             continue                          # two demonstrations at one distance
         hand_ref = float(0.5 * (lo + hi))
         result, w_ref, levels = run(paper_model, windings, hand_ref)
-        final = float(np.median(result.hand_m[-tail:]))
-        if result.windings(levels) != windings or abs(final - hand_ref) > 0.01:
-            misses.append((round(hand_ref, 3), result.windings(levels), round(final, 3)))
+        hand = np.asarray(result.hand_m)
+        final = float(np.median(hand[-tail:]))
+        near = np.flatnonzero(np.abs(hand - hand_ref) <= 0.01)
+        after = float(np.sqrt(np.mean((hand[near[0]:] - hand_ref) ** 2))) if len(near) \
+            else float('inf')
+        if result.windings(levels) != windings or abs(final - hand_ref) > 0.01 or \
+                after > 0.015:
+            misses.append((round(hand_ref, 3), result.windings(levels), round(final, 3),
+                           round(after, 4)))
     assert not misses, misses
 
 

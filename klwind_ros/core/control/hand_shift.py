@@ -9,10 +9,18 @@ hands. So the planner keeps the latent policy for the winding (which branch, whe
 every state's joint positions by the joint change that translates the right gripper along the
 hand axis, orientation kept, by the residual
 
-    delta_t = clip(H_ref - b_t . m_t, -max, max),   m_t(k) = E[H(x_T) | x_t = k] under u,
+    delta_t = clip(median(0, H_ref - b_t . m_t, H_ref - b_t . m_T), -max, max),
+    m_t(k) = E[H(x_T) | x_t = k] under u,
 
-the hand distance the policy is expected to end at from the current belief b_t
-(:meth:`KLPolicy.expected_terminal`) subtracted from the target. It is a continuum of states
+from the hand distance the policy is expected to end at from the current belief b_t
+(:meth:`KLPolicy.expected_terminal`) and the belief's hand distance now (m_T, the states' own):
+the shift corrects where the branch ends, but never moves the commanded hand away from H_ref
+(none while the branch is on the other side of H_ref from where it ends; the smaller of the
+two corrections while both are on one side; the end's at the end, where the two agree).
+Measured on the H_ref sweep (docs/results.md): correcting the end alone, two windings at
+0.31 m waited 3.5 s at 0.277 m (the branch ending at 0.321 m sits near 0.287 m until its
+second turn); correcting the hand distance now alone sent 0.43 m to a lower branch. It is a
+continuum of states
 along the hand-distance direction, chosen each tick by the belief's own prediction; the
 policy is not solved again. The command uses the shift of this tick; the filter compares
 the measured pose with the shift of the command ``lag`` ticks before (the arm reaches a
@@ -26,6 +34,7 @@ the winding there (from the start it stopped the plunge from winding).
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -74,7 +83,8 @@ class HandShift:
     Parameters
     ----------
     directions : (K, 7) joint change per metre of hand distance (:func:`hand_directions`).
-    expected_end_m : (T + 1, K) the hand distance the policy ends at from each state.
+    expected_end_m : (T + 1, K) the hand distance the policy ends at from each state (its
+        last row: the states' own hand distance).
     hand_ref_m : the target hand distance, m.
     max_m : the largest shift either way, m.
     lag : control ticks between a command and the arm's arrival there (the filter's shift).
@@ -107,12 +117,19 @@ class HandShift:
         """The shift for the command at time index ``t`` from the filtered belief (K,),
         remembered for the filter's later ticks."""
         t = min(max(int(t), 0), len(self.expected_end_m) - 1)
-        end = float(belief @ self.expected_end_m[t])
-        shift = float(np.clip(self.hand_ref_m - end, -self.max_m, self.max_m))
-        if self.gate is not None:
-            shift *= float(belief[self.gate].sum())
-        if not np.isfinite(shift):
+        to_end = self.hand_ref_m - float(belief @ self.expected_end_m[t])
+        to_now = self.hand_ref_m - float(belief @ self.expected_end_m[-1])
+        if not (np.isfinite(to_end) and np.isfinite(to_now)):
             shift = self._given[-1]
+        else:
+            # median(0, to_end, to_now): never away from H_ref (the module docstring)
+            shift = 0.0 if to_end * to_now <= 0.0 else \
+                math.copysign(min(abs(to_end), abs(to_now)), to_end)
+            shift = float(np.clip(shift, -self.max_m, self.max_m))
+            if self.gate is not None:
+                shift *= float(belief[self.gate].sum())
+            if not np.isfinite(shift):
+                shift = self._given[-1]
         self._given.append(shift)
         self.shift_m = shift
         return shift
