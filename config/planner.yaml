@@ -18,6 +18,7 @@ planner:
     lookahead: 15                    # ticks: command the expected pose this far ahead
     gli_feedback: true               # filter the belief with the measured GLI
     gli_sigma: 0.1                   # trust in the measured GLI (std of its likelihood)
+    gli_restart_s: 0.0               # s, restart the policy when the band's windings differ from the belief's this long (0: never)
     filter_sd_rad: 0.05              # rad, measurement spread added in the belief filter
     hand_shift_max_m: 0.05           # m, largest shift of the demonstrated poses toward H_ref
     hand_shift_when_wound: false     # shift only once the belief is at the target's windings

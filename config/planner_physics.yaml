@@ -31,3 +31,10 @@ planner:
     # only 4 of 9 H_ref from 0.21 to 0.45 m (9 of 9 without the shift, and with it waiting);
     # bench/physics_closed_loop.py, docs/results.md, "H_ref between the demonstrations"
     hand_shift_when_wound: true
+    # s: a band whose outer turn is pulled off once wound (core.band.physics.BandTug) keeps the
+    # belief on the wound states (the joints outweigh the GLI: no demonstration was unwound at
+    # that pose) and ends unwound with the GLI feedback alone; restarting the policy from the
+    # states at the measured count after 1 s of disagreement winds it again, and starts a band
+    # already wound once from the wound states (1.81, no event; 1.85 after a detour to 2.34
+    # without). No restart in the other 8 conditions of bench/physics_feedback.py (docs/results.md)
+    gli_restart_s: 1.0

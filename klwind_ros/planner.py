@@ -198,7 +198,13 @@ class Planner(Node):
         self._stale = False
         right = self.merger.positions(RIGHT_ARM)
         gli = self.controller.measure_gli(self._band, right)
+        restarts = self.controller.restarts_
         command = self.controller.tick(right, self.merger.velocities(RIGHT_ARM), gli)
+        if self.controller.restarts_ != restarts:
+            self.get_logger().warning(
+                f'the band\'s GLI {gli:.2f} has stood for another winding count than the '
+                f'belief\'s for {self.controller.config.gli_restart_s:g} s: the policy starts '
+                'again from the states at the measured count')
         if command is None:
             self.get_logger().warning('joint states cannot be trusted: holding (no commands)',
                                       throttle_duration_sec=1.0)

@@ -195,3 +195,68 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     # after the plunge the hand goes to H_ref: the hand-distance shift, waiting for the
     # winding (without it this run ends at a demonstration's 0.266 m; docs/results.md)
     assert abs(np.median(run.hand_m[-300:]) - 0.30) < 0.01, np.median(run.hand_m[-300:])
+
+
+def test_the_restart_starts_the_policy_again_at_the_measured_winding_count(physics_model):
+    """gli_restart_s: once the measured GLI has stood for another winding count than the
+    belief's for that long, the controller starts its policy again (time index 0) with the
+    belief on the states at the measured count; not before, not with gli_feedback off, and
+    not when no state is at that count (this model winds once only)."""
+    from klwind_ros.core.control.controller import Controller, windings_at
+    levels = physics_model.levels
+    demo = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM)
+    rate = float(physics_model.header['rate_hz'])
+    ys = np.hstack([demo.position, demo.velocity])[::int(round(1000 / rate))][:200]
+
+    counts = np.array([windings_at(g, levels) for g in physics_model.state_gli])
+
+    def drive(gli, **changes):
+        ctrl = Controller(physics_model, physics_config(
+            **{'windings': 1, 'H_ref': 0.30, 'gli_restart_s': 0.5, **changes}))
+        times, wound = [], []
+        for y in ys[:80]:             # the start: hooked; the measured GLI says otherwise
+            ctrl.tick(y[:7], y[7:], gli)
+            times.append(ctrl.executor.t)
+            wound.append(ctrl.executor.belief[counts == 1].sum())
+        return ctrl, times, wound
+
+    ctrl, times, wound = drive(levels['single'])
+    assert ctrl.restarts_ == 1
+    # the restart's tick: 0.5 s (50 ticks) of disagreement after the first update (the
+    # belief is made there), and the time index back to one step
+    k = next(i for i in range(1, len(times)) if times[i] < times[i - 1])
+    assert (k, times[k - 1], times[k]) == (50, 50, 1)
+    assert wound[k - 1] < 0.01 and wound[k] > 0.99        # the belief moved to the count
+    for gli, changes in ((levels['single'], {'gli_feedback': False}),
+                         (levels['single'], {'gli_restart_s': 0.0}),
+                         (levels['single'] + 1.0, {}),          # two windings: no such state
+                         (levels['hooked'], {})):               # the belief agrees
+        ctrl, times, _ = drive(gli, **changes)
+        assert ctrl.restarts_ == 0 and times == list(range(1, 81)), (gli, changes)
+
+
+def test_a_band_pulled_unwound_is_wound_again_with_the_restart(physics_paper_model):
+    """Deliver 4's case (issue 16): once the band is wound (9 s), its outer turn is tugged
+    off over the object's head (core.band.physics.BandTug, 15 N over 0.5 s): the physics band
+    drops to the hooked level. With the GLI feedback alone the planner stays where it is
+    (the belief keeps the wound states: no demonstration was unwound at that pose) and the
+    band ends unwound; with gli_restart_s the policy starts again at the measured count and
+    the band ends wound once, every command within the limits."""
+    from klwind_ros.core.band.physics import BandTug
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.core.synthetic.plunge import load_plunge
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
+    level = physics_paper_model.levels['single']
+    ends = {}
+    for restart_s in (0.0, 1.0):
+        config = physics_config(windings=1, H_ref=0.35, gli_restart_s=restart_s)
+        run, ctrl = run_model(physics_paper_model, config, 25.0, 'physics',
+                              start_right=start, physics=physics, tug=BandTug(at_s=9.0))
+        before, after = run.gli[int(8.9 * 100)], run.gli[int(10.5 * 100)]
+        assert abs(before - level) < 0.15 and after < level - 0.7, (before, after)
+        commands = run.commands[np.all(np.isfinite(run.commands), axis=1)]
+        assert np.all(KIN.arm_limits('right').contains(commands))
+        ends[restart_s] = (run.gli[-1], ctrl.restarts_)
+    assert ends[0.0][0] < level - 0.7 and ends[0.0][1] == 0, ends
+    assert abs(ends[1.0][0] - level) < 0.15 and ends[1.0][1] == 1, ends

@@ -99,11 +99,12 @@ def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 1
               world: WorldKind | str = WorldKind.KINEMATIC,
               disturbance: Disturbance = Disturbance(), start_right=None, left=None,
               kin=None, observer=None, band_start: str = 'hooked',
-              physics=None, controller: str = 'kl', demos=None) -> tuple[Run, Controller]:
+              physics=None, controller: str = 'kl', demos=None,
+              tug=None) -> tuple[Run, Controller]:
     """The closed loop with the defaults of the nodes: a controller for ``model`` and
     ``config``, the mock's arm from ``start_right`` (default: the demonstrations' start,
     ``config/poses.yaml``), the left arm at ``left`` (default: holding the tool), and a
-    world of the kind given on the model's scene (``band_start``, ``physics``: see
+    world of the kind given on the model's scene (``band_start``, ``physics``, ``tug``: see
     :func:`make_world`). ``controller``: 'kl' (the planner) or a baseline of
     :mod:`klwind_ros.core.control.baselines` ('replay', 'replay-closed-loop', which need
     ``demos``)."""
@@ -112,6 +113,6 @@ def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 1
     left = poses['left_hold'] if left is None else left
     ctrl = make_controller(controller, model, config, kin, demos)
     arm = SimulatedArm(ctrl.limits, start_right, disturbance=disturbance)
-    run = simulate(ctrl, arm, make_world(world, ctrl.geom, physics, band_start), left,
+    run = simulate(ctrl, arm, make_world(world, ctrl.geom, physics, band_start, tug), left,
                    seconds, observer)
     return run, ctrl

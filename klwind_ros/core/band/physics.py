@@ -304,6 +304,30 @@ def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndar
     return _resample_closed(np.vstack([wrap, around]), samples)
 
 
+@dataclass(frozen=True)
+class BandTug:
+    """A pull on the band's outer turn, as a finger hooking it off over the object's free end
+    (a band that partly unwinds; issue 16, deliver 4): from world time ``at_s`` for
+    ``duration_s``, the band nodes within ``radius_m`` of the object's axis and more than
+    ``beyond_m`` from its held end (chosen when the tug begins; the default is the collar's
+    far face, where a plunge leaves its new turn) are pulled along the object's axis toward
+    its free end with ``force_n`` in all, shared evenly. Measured on the plunge's winding
+    (docs/results.md): 8 N over 0.5 s leaves it wound, 15 N pulls one turn off (GLI 1.80 ->
+    0.89, the band still round the object), 25 N over 1 s pulls the band off the object."""
+
+    at_s: float
+    duration_s: float = 0.5
+    force_n: float = 15.0
+    beyond_m: float = 0.076
+    radius_m: float = 0.03
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f'band tug {f.name}: a finite number >= 0, got {value!r}')
+
+
 # the world --------------------------------------------------------------------------------
 class PhysicsWorld:
     """A MuJoCo band on the Baxter's grippers (see the module docstring).
@@ -314,11 +338,15 @@ class PhysicsWorld:
     settings : the physics settings.
     start : how the band starts: hooked, wound once or twice.
     urdf : the URDF whose collision primitives the arms get (default: the kinematics').
+    tug : a pull on the band's outer turn (:class:`BandTug`), or None.
     """
 
     def __init__(self, geom: SceneGeometry, settings: PhysicsSettings = PhysicsSettings(),
-                 start: Start | str = Start.HOOKED, urdf: Path | None = None) -> None:
+                 start: Start | str = Start.HOOKED, urdf: Path | None = None,
+                 tug: BandTug | None = None) -> None:
         self.geom, self.settings = geom, settings
+        self.tug = tug
+        self._tug_nodes: np.ndarray | None = None
         self.start = Start(start) if isinstance(start, str) else start
         if urdf is None:
             from ..robot.kinematics import default_urdf_path
@@ -520,6 +548,8 @@ class PhysicsWorld:
         q0 = np.array([self._targets[n][1] for n in goal])
         q1 = np.array([goal[n][1] for n in goal])
         q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)   # the short way
+        if self.tug is not None:
+            self._pull(right_pose)
         for j in range(steps):
             # positions linearly, orientations by normalised lerp: within one update (10 ms
             # at 100 Hz) the rotation is small and nlerp is slerp to well under a microradian
@@ -534,6 +564,23 @@ class PhysicsWorld:
         self._targets = goal
         self.t_s = max(self.t_s, float(t_s))
         return self._state(right_pose, left_pose)
+
+    def _pull(self, right_pose: np.ndarray) -> None:
+        """The tug's forces on the band's nodes for this update (zero outside its window)."""
+        tug, d = self.tug, self.data
+        bodies = self.model.flex_vertbodyid
+        if not tug.at_s <= self.t_s < tug.at_s + tug.duration_s:
+            if self._tug_nodes is not None:
+                d.xfrc_applied[bodies[self._tug_nodes], :3] = 0.0
+            return
+        base, u = rod_axis(right_pose, self.geom)
+        if self._tug_nodes is None:
+            rel = d.flexvert_xpos - base
+            along = rel @ u
+            near = np.linalg.norm(rel - along[:, None] * u, axis=1) < tug.radius_m
+            self._tug_nodes = np.flatnonzero(near & (along > tug.beyond_m))
+        if len(self._tug_nodes):
+            d.xfrc_applied[bodies[self._tug_nodes], :3] = tug.force_n / len(self._tug_nodes) * u
 
     def _check_finite(self) -> None:
         import mujoco

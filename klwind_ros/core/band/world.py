@@ -103,11 +103,15 @@ class BandClock:
 
 
 def make_world(kind: WorldKind | str, geom: SceneGeometry, physics=None,
-               start: str = 'hooked') -> BandWorld:
+               start: str = 'hooked', tug=None) -> BandWorld:
     """A band world of the given kind on the scene ``geom``. ``physics``: the physics
     settings (default: the ``physics:`` section of config/scene.yaml); ``start``: how the band
-    starts in the physics world ('hooked', 'wound1', 'wound2')."""
+    starts in the physics world ('hooked', 'wound1', 'wound2'); ``tug``: a pull on the physics
+    band's outer turn (:class:`~klwind_ros.core.band.physics.BandTug`; ValueError in the
+    kinematic world, whose band cannot be pulled)."""
     kind = WorldKind.parse(kind) if isinstance(kind, str) else kind
+    if kind is WorldKind.KINEMATIC and tug is not None:
+        raise ValueError('a band tug needs the physics world (world:=physics)')
     if kind is WorldKind.KINEMATIC:
         from .winding import WindingWorld
         return WindingWorld(geom, phi0=float(('hooked', 'wound1', 'wound2').index(start)))
@@ -115,4 +119,4 @@ def make_world(kind: WorldKind | str, geom: SceneGeometry, physics=None,
     from .physics import PhysicsWorld, load_physics
     if physics is None:
         physics = load_physics(config_path('scene.yaml'))
-    return PhysicsWorld(geom, physics, start)
+    return PhysicsWorld(geom, physics, start, tug=tug)

@@ -47,6 +47,11 @@ class PlannerConfig:
                                   'polygon (false: joints only).')
     gli_sigma: float = _setting(0.1, 'Trust in the measured GLI (std of its likelihood).',
                                 1e-3, 100.0)
+    gli_restart_s: float = _setting(0.0, 'When the measured GLI has stood for another winding '
+                                    "count than the belief's for this long, s, start the "
+                                    'policy again from the states at the measured count (a '
+                                    'band that came unwound is wound again; 0: never; needs '
+                                    'gli_feedback).', 0.0, 60.0)
     filter_sd_rad: float = _setting(0.05, 'Measurement spread added to the states\' joint '
                                     'position spread in the belief filter, rad.', 0.0, 1.0)
     hand_shift_max_m: float = _setting(0.05, 'Largest shift of the demonstrated poses along '

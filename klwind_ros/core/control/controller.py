@@ -95,6 +95,8 @@ class Controller:
     w_ref_ : the target GLI in force.
     solve_seconds_ : time of the last solve.
     untrusted_ : measurements refused so far (joint states and band polygons).
+    restarts_ : times the policy was started again because the measured GLI stood for
+        another winding count than the belief's (``gli_restart_s``).
     """
 
     def __init__(self, model, config: PlannerConfig = PlannerConfig(),
@@ -116,6 +118,11 @@ class Controller:
         self.hand_range_m = (max(self.geom.rest_length_m, float(hands.min())),
                              float(hands.max()))
         self.untrusted_ = 0
+        self.restarts_ = 0
+        self._mismatch_ticks = 0
+        # each state's winding count, for the restart (gli_restart_s)
+        self._state_windings = np.array([windings_at(g, self.levels)
+                                         for g in np.asarray(model.state_gli, dtype=float)])
         self.config: PlannerConfig | None = None
         self.retarget(config)
 
@@ -182,6 +189,7 @@ class Controller:
             config.observe_velocities, step_ticks, config.filter_sd_rad, shift)
         self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
+        self._mismatch_ticks = 0
 
     def hand_directions(self) -> np.ndarray:
         """The states' joint change per metre of hand distance (K, 7), made once."""
@@ -248,10 +256,34 @@ class Controller:
             gli = None
         if self.limiter.last is None:
             self.limiter.start(q)
+        if gli is not None and self.config.gli_feedback and self.config.gli_restart_s:
+            self._watch_windings(gli)
         if self.executor.t < self.policy_.horizon:
             self.executor.update(np.r_[q, qdot], gli)
             return self.limiter(self.executor.command()).copy()
         return self.limiter.last.copy()
+
+    def _watch_windings(self, gli: float) -> None:
+        """Start the policy again once the measured GLI has stood for another winding count
+        than the belief's for ``gli_restart_s``: the filter alone cannot follow a band that
+        came unwound where every demonstration was wound (the joints outweigh the GLI, and no
+        state has that pose at that count; docs/results.md, "A band pulled unwound"). The
+        restart's prior is the start distribution over the states at the measured count (all
+        of them, evenly, if none starts there); nothing happens while no state is at it."""
+        if self.executor.belief is None:
+            return
+        seen = windings_at(gli, self.levels)
+        self._mismatch_ticks = 0 if seen == windings_at(self.expected_gli(), self.levels) \
+            else self._mismatch_ticks + 1
+        if self._mismatch_ticks < max(round(self.config.gli_restart_s * self.tick_hz), 1):
+            return
+        at = self._state_windings == seen
+        if not at.any():
+            return
+        prior = np.where(at, self.model.hmm.startprob_, 0.0)
+        self.executor.restart(prior if prior.sum() > 0 else at.astype(float))
+        self._mismatch_ticks = 0
+        self.restarts_ += 1
 
     def expected_gli(self) -> float:
         """The GLI the belief expects (for telemetry without a band polygon)."""

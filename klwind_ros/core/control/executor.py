@@ -136,6 +136,15 @@ class LatentExecutor:
         self._prior_of = None           # (the belief that prediction was made from)
         self.t = 0
 
+    def restart(self, prior: np.ndarray) -> None:
+        """Start the policy again: time index 0, and ``prior`` (K,), normalised, as the next
+        update's prediction in place of the controlled chain's (the filter then weighs it
+        with the observation as usual)."""
+        prior = np.asarray(prior, dtype=float)
+        self.t = 0
+        self._prior = prior / prior.sum()
+        self._prior_of = self.belief
+
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
         if self._diag_model is not None:
