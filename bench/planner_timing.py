@@ -70,7 +70,7 @@ def main() -> int:
     print(f'| solve, Controller.retarget (K = {k}, T = {config.horizon}) | {solve_s:.3f} s | '
           '<= 1 s |')
     print(f'| control tick (Controller.tick) p50 / p99 / max | {p50:.2f} / {p99:.2f} / '
-          f'{worst:.2f} ms | p99 <= 2 ms |')
+          f'{worst:.2f} ms | p99 <= 0.5 ms |')
     if len(intervals):
         iv = intervals * 1e3
         print(f'| command interval at {controller.tick_hz:g} Hz over {args.seconds:g} s: mean / '
