@@ -15,6 +15,7 @@ as ``python -m klwind_ros.trainer``).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -97,6 +98,9 @@ def main(argv=None) -> int:
                         help='add N blends of each pair of demonstrations neighbouring in hand '
                         'distance, each checked in the winding world (0: none; 2 puts states '
                         'between the branches: docs/results.md, the H_ref sweep)')
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+                        help='processes that read the bags (default: one per core; the model '
+                        'is the same with any number)')
     parser.add_argument('--force', action='store_true', help='replace an existing model file')
     parser.add_argument('--inspect', type=Path, metavar='MODEL', help='summarise a model')
     parser.add_argument('--plot', type=Path, help='with --inspect: write a PNG of the states')
@@ -120,7 +124,10 @@ def main(argv=None) -> int:
                                min_std_velocity=args.min_std_velocity, scene=args.scene,
                                interpolate=args.interpolate)
         print(f'[1/4] reading {len(args.bags)} bags', flush=True)
-        model = train(args.bags, config, log=lambda line: print(line, flush=True))
+        if args.workers < 1:
+            raise ValueError(f'--workers {args.workers}: at least 1')
+        model = train(args.bags, config, log=lambda line: print(line, flush=True),
+                      workers=args.workers)
         model_file.save(model, args.output, force=args.force)
         print(f'model: {args.output} ({model.n_states} states, GLI levels '
               f'{levels_text(model.levels)}, {model.header["training"]["seconds"]:.1f} s)')

@@ -213,3 +213,31 @@ def test_interpolate_out_of_range_is_one_line(tmp_path, value):
     assert result.returncode == 2 and len(lines) == 1, result.stderr
     assert lines[0].startswith('error: --interpolate must be an integer in 0..9'), lines[0]
     assert not out.exists()
+
+
+def test_the_bags_read_in_parallel_give_the_same_model_and_the_same_error(tmp_path):
+    """--workers: the bags read by spawned processes give the model of reading them one after
+    the other, array for array, and a bad bag among them the same one-line error."""
+    outs = []
+    for workers in (1, 2):
+        out = tmp_path / f'w{workers}.npz'
+        result = run_trainer(*DEMOS[:3], '-o', out, '--states', 60, '--iterations', 2,
+                             '--workers', workers)
+        assert result.returncode == 0, result.stderr
+        outs.append(np.load(out, allow_pickle=False))
+    assert outs[0].files == outs[1].files
+    for key in outs[0].files:
+        if key != 'header':
+            np.testing.assert_array_equal(outs[0][key], outs[1][key], err_msg=key)
+    bad = tmp_path / 'not_a_bag'
+    bad.mkdir()
+    errors = []
+    for workers in (1, 2):
+        result = run_trainer(DEMOS[0], bad, DEMOS[1], '-o', tmp_path / f'bad{workers}.npz',
+                             '--workers', workers)
+        assert result.returncode == 2 and not (tmp_path / f'bad{workers}.npz').exists()
+        errors.append(result.stderr.strip())
+    assert errors[0] == errors[1] and str(bad) in errors[0], errors
+    assert len(errors[0].splitlines()) == 1
+    result = run_trainer(*DEMOS[:2], '-o', tmp_path / 'w0.npz', '--workers', 0)
+    assert result.returncode == 2 and '--workers 0' in result.stderr

@@ -113,7 +113,23 @@ def _versions() -> dict:
     return out
 
 
-def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_file.TrainedModel:
+def load_demos(bags, rate_hz: float, geom, kin: BaxterKinematics, workers: int = 1) -> list:
+    """:func:`load_demo` of each bag, in order; with ``workers`` > 1 over that many spawned
+    processes (reading and deserialising the bags is most of a 100 Hz training: about 9 of
+    15 s for the ten shipped ones, docs/performance.md). Spawned, not forked: a caller may run
+    DDS threads. The first bag that fails raises, as one after the other."""
+    bags = list(bags)
+    workers = min(int(workers), len(bags))
+    if workers < 2:
+        return [load_demo(bag, rate_hz, geom, kin) for bag in bags]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool:
+        return list(pool.map(load_demo, bags, [rate_hz] * len(bags), [geom] * len(bags)))
+
+
+def train(bags, config: TrainerConfig = TrainerConfig(), log=print,
+          workers: int = 1) -> model_file.TrainedModel:
     """Demonstration bags -> the HMM free dynamics and its per-state features.
 
     Parameters
@@ -121,18 +137,21 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print) -> model_fil
     bags : demonstration bags (directories or .mcap files), each with band polygons.
     config : the training settings.
     log : called with each progress line (``print`` by default; a no-op silences it).
+    workers : processes that read the bags (:func:`load_demos`; the model is the same; more
+        than 1 needs the calling script's ``if __name__ == '__main__'`` guard, as any
+        spawned pool does).
 
     Raises
     ------
     BagError, ValueError
         Naming the bag or setting that cannot be used.
     """
+    bags = list(bags)
     geom = load_scene(config.scene or config_path('scene.yaml'))
     kin = BaxterKinematics()
     t0 = time.monotonic()
     demos = []
-    for bag in bags:
-        demo = load_demo(bag, config.rate_hz, geom, kin)
+    for bag, demo in zip(bags, load_demos(bags, config.rate_hz, geom, kin, workers)):
         if demo.gli is None:
             raise bagio.BagError(f'{bag}: no {bagio.BAND_TOPIC} band polygons: the model needs '
                                  'the GLI of every sample')
