@@ -44,6 +44,7 @@ The nodes run in a private ROS domain (not the one of any robot on the network) 
 from __future__ import annotations
 
 import argparse
+import os
 import datetime
 import sys
 import time
@@ -141,9 +142,10 @@ class Job:
         self.planner_params = physics_planner_settings() if self.physics else {}
 
     def train(self, bags, path: Path) -> model_file.TrainedModel:
+        # the bags read over the cores (training.load_demos; the model is the same)
         model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz,
                                           interpolate=self.interpolate),
-                      log=lambda line: print(line, flush=True))
+                      log=lambda line: print(line, flush=True), workers=os.cpu_count() or 1)
         model_file.save(model, path)
         print(f'      model: {path} ({model.n_states} states, GLI levels '
               f'{levels_text(model.levels)})', flush=True)
