@@ -44,8 +44,8 @@ The nodes run in a private ROS domain (not the one of any robot on the network) 
 from __future__ import annotations
 
 import argparse
-import os
 import datetime
+import os
 import sys
 import time
 from pathlib import Path
