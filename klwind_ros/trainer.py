@@ -123,9 +123,9 @@ def main(argv=None) -> int:
                                min_std_position=args.min_std_position,
                                min_std_velocity=args.min_std_velocity, scene=args.scene,
                                interpolate=args.interpolate)
-        print(f'[1/4] reading {len(args.bags)} bags', flush=True)
         if args.workers < 1:
             raise ValueError(f'--workers {args.workers}: at least 1')
+        print(f'[1/4] reading {len(args.bags)} bags', flush=True)
         model = train(args.bags, config, log=lambda line: print(line, flush=True),
                       workers=args.workers)
         model_file.save(model, args.output, force=args.force)

@@ -124,8 +124,9 @@ def load_demos(bags, rate_hz: float, geom, kin: BaxterKinematics, workers: int =
         return [load_demo(bag, rate_hz, geom, kin) for bag in bags]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from itertools import repeat
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool:
-        return list(pool.map(load_demo, bags, [rate_hz] * len(bags), [geom] * len(bags)))
+        return list(pool.map(load_demo, bags, repeat(rate_hz), repeat(geom)))
 
 
 def train(bags, config: TrainerConfig = TrainerConfig(), log=print,

@@ -119,8 +119,8 @@ class Controller:
                              float(hands.max()))
         self.untrusted_ = 0
         self.restarts_ = 0
-        self._mismatch_ticks = 0
-        # each state's winding count, for the restart (gli_restart_s)
+        # each state's winding count: the shift's gate (hand_shift_when_wound), the restart's
+        # states (gli_restart_s)
         self._state_windings = np.array([windings_at(g, self.levels)
                                          for g in np.asarray(model.state_gli, dtype=float)])
         self.config: PlannerConfig | None = None
@@ -175,9 +175,7 @@ class Controller:
         if config.hand_shift_max_m:
             gate = None
             if config.hand_shift_when_wound:
-                count = windings_at(w_ref, self.levels)
-                gate = np.array([windings_at(gli, self.levels) == count
-                                 for gli in self.model.state_gli])
+                gate = self._state_windings == windings_at(w_ref, self.levels)
             shift = HandShift(self.hand_directions(),
                               self.policy_.expected_terminal(self.model.state_hand_distance_m),
                               config.H_ref, config.hand_shift_max_m,

@@ -126,10 +126,8 @@ class HandShift:
             shift = 0.0 if to_end * to_now <= 0.0 else \
                 math.copysign(min(abs(to_end), abs(to_now)), to_end)
             shift = float(np.clip(shift, -self.max_m, self.max_m))
-            if self.gate is not None:
+            if self.gate is not None:        # finite: to_end is, so the belief is
                 shift *= float(belief[self.gate].sum())
-            if not np.isfinite(shift):
-                shift = self._given[-1]
         self._given.append(shift)
         self.shift_m = shift
         return shift

@@ -153,7 +153,7 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
                 bits[0] = (b & _MANT_BITS) | _HALF_BITS
                 m_now[i] = buf[0]
                 e_now[i] = top + c_exp[i] + (b >> 52) - 1022
-            else:                                # not reached with normalised inputs
+            else:              # x subnormal: only where P stores an explicit zero on top
                 m, e = math.frexp(x)
                 m_now[i] = m
                 e_now[i] = top + c_exp[i] + e
