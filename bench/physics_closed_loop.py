@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     p.add_argument('--seconds', type=float, default=20.0)
     p.add_argument('--H-ref', dest='h_ref', type=float, nargs='+',
                    default=[0.22, 0.30, 0.38, 0.45])
+    p.add_argument('--windings', type=int, choices=(1, 2), default=1)
     p.add_argument('--controllers', nargs='+', default=['kl', 'replay', 'replay-closed-loop'])
     p.add_argument('--start', type=int, default=0, help='start at this demonstration\'s pose')
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
@@ -92,19 +93,21 @@ def main(argv=None) -> int:
     print('|---|---|---|---|---|---|---|---|---|---|')
     for h in args.h_ref:
         for ctl in args.controllers:
-            cfg = dataclasses.replace(PlannerConfig(), windings=1, H_ref=h, **settings)
+            cfg = dataclasses.replace(PlannerConfig(), windings=args.windings, H_ref=h,
+                                      **settings)
             run, _ = run_model(model, cfg, args.seconds, 'physics', start_right=start,
                                physics=physics, controller=ctl, demos=demos)
             g = float(run.gli[-1])
             rmse = float(np.sqrt(np.mean((run.hand_m - h) ** 2)))
             events = sorted({e for _, e in run.events})
             # when the arm is first 0.05 rad off its start, and when the GLI first comes within
-            # 0.15 of the one-winding level (the finite-horizon policy may put the plunge late)
+            # 0.15 of the wanted level (the finite-horizon policy may put the plunge late)
+            level = levels['single' if args.windings == 1 else 'double']
             moved = np.flatnonzero(np.abs(run.right - run.right[0]).max(axis=1) > 0.05)
-            wound = np.flatnonzero(np.abs(run.gli - levels['single']) < 0.15)
+            wound = np.flatnonzero(np.abs(run.gli - level) < 0.15)
             when = [f'{run.t_s[k[0]]:.1f}' if len(k) else '-' for k in (moved, wound)]
             print(f'| {h:.2f} | {ctl} | {windings_at(g, levels)} | {g:.2f} | '
-                  f'{abs(g - levels["single"]):.3f} | {100 * rmse:.1f} | '
+                  f'{abs(g - level):.3f} | {100 * rmse:.1f} | '
                   f'{run.hand_m[-1]:.3f} | {when[0]} | {when[1]} | '
                   f'{", ".join(events) or "none"} |', flush=True)
     return 0

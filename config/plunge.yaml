@@ -1,9 +1,13 @@
 # The plunge (klwind_ros.core.synthetic.plunge): the right-arm manoeuvre that winds the
-# physics band once, and the physics world it needs. Read by bench/physics_search.py and the
+# physics band once, the valve and second plunge that wind it twice, and the physics world
+# they need. Read by bench/physics_search.py and the
 # tests; docs/physics_world.md has how it was found, what each part does and how robust it is.
 # `physics:` overrides the physics: section of scene.yaml.
 physics:
-  object_shape: collared      # a collar holds the existing wrap, a head the new one
+  object_shape: bladed        # a collar holds the existing wrap, a head the new one, and a
+                              # blade lets that pass toward the hand and then holds it
+  blade_size_m: [0.06, 0.015, 0.012]   # 8 cm long: the first plunge winds 4 of 10 seeds
+  blade_position_m: 0.10      # at 12 cm the second plunge winds less often
   fork_width_m: 0.11          # two pegs spread the band into a wide loop (0.08 to 0.11 wind)
   peg_offset_m: 0.08          # pegs beyond the left fingertips: the head clears the fingers
 plunge:
@@ -22,3 +26,12 @@ plunge:
   hold_s: 1.0
   settle_s: 1.0               # to the home pose first (when the caller gives one) ...
   settle_hold_s: 0.5          # ... and wait there: the band starts each plunge the same
+valve:                        # after the first plunge, at home: the blade's long side down
+  spin_deg: 52.0              # the band (30 to 60 pass the wrap toward the hand)
+  spin_s: 1.5
+  hold_s: 1.0
+second:                       # the second plunge: the plunge's settings, these changed
+  roll_at_deg: 240.0          # a quarter turn on: the blade now holds as the collar did
+  roll_deg: 175.0
+  roll2_deg: -75.0            # less back than the first: on the way up w2 reaches its stop
+  hand_m: 0.28                # the blade is 3 cm further out than the collar

@@ -113,7 +113,8 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     is compared with its demonstration).
 
     ``world`` physics: the physics teacher (:mod:`klwind_ros.core.synthetic.plunge_teacher`)
-    teaches with the plunge in the physics world of ``physics_file`` (default
+    teaches with the plunge (the first half of the set once, the second half twice, with the
+    valve and the second plunge) in the physics world of ``physics_file`` (default
     config/plunge.yaml), mock_baxter replays in that world, and every recorded band polygon
     is compared with the one the teacher's screening simulated."""
     scene = Path(scene or config_path('scene.yaml'))
@@ -141,18 +142,19 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK}
     if world is WorldKind.PHYSICS:
         from .core.synthetic import plunge_teacher
-        from .core.synthetic.plunge import load_plunge
+        from .core.synthetic.plunge import load_winding
         from .data.config import load_poses
-        physics, plunge = load_plunge(physics_file, scene)
+        physics, winding = load_winding(physics_file, scene)
         poses = load_poses()
-        demos = plunge_teacher.generate_set(count, geom, physics, plunge, poses['left_hold'],
+        demos = plunge_teacher.generate_set(count, geom, physics, winding, poses['left_hold'],
                                             poses['start_right'], seed, progress=progress,
                                             indices=indices)
         mock.update(world='physics', scene_file=str(scene), physics_file=str(physics_file))
         manifest.update(style='plunge', world=world.value,
                         mock_baxter={**mock, 'scene_file': scene.name,
                                      'physics_file': physics_file.name},
-                        physics=dataclasses.asdict(physics), plunge=dataclasses.asdict(plunge))
+                        physics=dataclasses.asdict(physics),
+                        winding=dataclasses.asdict(winding))
     else:
         demos = generate_set(count, geom, seed, progress=progress, indices=indices,
                              style=style)
@@ -222,7 +224,8 @@ def main(argv=None) -> int:
                         'pauses, drifting height, tremor; core/synthetic/human.py)')
     parser.add_argument('--world', choices=[k.value for k in WorldKind], default='kinematic',
                         help='kinematic: the winding world (the teacher of --style); physics: '
-                        'the physics teacher winds a MuJoCo band once with the plunge '
+                        'the physics teacher winds a MuJoCo band with the plunge (the first '
+                        'half of the set once, the rest twice) '
                         '(core/synthetic/plunge_teacher.py), each demonstration screened on the '
                         'physics events, mock_baxter replaying in the same world')
     parser.add_argument('--physics-file', type=Path, default=None,

@@ -26,10 +26,11 @@
      the paper's Fig. 6, and the band and object at the end of each case as in Fig. 7.
 
 With ``--world physics`` (issue 16) the same stages run on the physics demonstrations
-(``bags/physics``, one winding each, with the plunge) against the MuJoCo band of
-config/plunge.yaml, with config/planner_physics.yaml's planner settings and 20 s a case: the
-two-winding cases are misses that are not run (the demonstrations have no two-winding level),
-the robustness rows ask for one winding, the seed-100 row is replaced by the cross-world row
+(``bags/physics``: five wind once with the plunge, five twice with the valve and a second
+plunge) against the MuJoCo band of config/plunge.yaml, with config/planner_physics.yaml's
+planner settings, a model of PHYSICS_STATES states and 20 s a case (two-winding cases 40 s,
+with a 36-s horizon: TWO_WINDING_PHYSICS), the robustness rows ask for one winding (to keep
+the job's time), the seed-100 row is replaced by the cross-world row
 (the model of the kinematic demonstrations against the physics band), and the baselines run
 against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
@@ -84,7 +85,18 @@ ROBUSTNESS = (
 OTHER_SEED = 100
 #: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
 CASE_SECONDS = {'kinematic': 13.0, 'physics': 20.0}
-#: --world physics: the physics demonstrations wind once, so the robustness rows ask for one
+#: --world physics, two windings: the demonstrations that wind twice last 34 to 37 s, so the
+#: case runs 40 s with the planner's horizon 36 s (config/planner_physics.yaml's 17 s ends in
+#: the valve)
+TWO_WINDING_PHYSICS = {'seconds': 40.0, 'horizon': 3600}
+#: --world physics: latent states. The set is three times the one-winding set's 8,700 samples
+#: (26,000: the two-winding demonstrations are twice as long), and at the trainer's 2000 the
+#: plunge is too coarse to follow: in the core closed loop one winding at H_ref 0.35 and 0.40 m
+#: did not wind (the arm ran through a smeared plunge, three tries with the restarts), both
+#: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000
+#: (docs/results.md, "Two windings in physics")
+PHYSICS_STATES = 4000
+#: --world physics: the robustness rows ask for one winding (40 s a two-winding row)
 PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
@@ -141,9 +153,9 @@ class Job:
                              if self.physics else {'world': world})
         self.planner_params = physics_planner_settings() if self.physics else {}
 
-    def train(self, bags, path: Path) -> model_file.TrainedModel:
+    def train(self, bags, path: Path, states: int | None = None) -> model_file.TrainedModel:
         # the bags read over the cores (training.load_demos; the model is the same)
-        model = train(bags, TrainerConfig(states=self.states, rate_hz=self.rate_hz,
+        model = train(bags, TrainerConfig(states=states or self.states, rate_hz=self.rate_hz,
                                           interpolate=self.interpolate),
                       log=lambda line: print(line, flush=True), workers=os.cpu_count() or 1)
         model_file.save(model, path)
@@ -176,10 +188,14 @@ class Job:
                   'the demonstrations wind once (the planner refuses two)', flush=True)
             return refused_case(name, condition, windings, hand_ref,
                                 'not demonstrated: no two-winding level')
-        print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), '
-              f'{self.seconds:g} s ...', flush=True)
-        planner = self.planner_params if planner_params is None else planner_params
-        bag = closed_loop(model_path, self.out, name, self.env, self.seconds, start_right,
+        planner = dict(self.planner_params if planner_params is None else planner_params)
+        seconds = self.seconds
+        if self.physics and windings == 2 and planner_params is None:
+            seconds = max(seconds, TWO_WINDING_PHYSICS['seconds'])
+            planner['horizon'] = max(planner.get('horizon', 0), TWO_WINDING_PHYSICS['horizon'])
+        print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
+              '...', flush=True)
+        bag = closed_loop(model_path, self.out, name, self.env, seconds, start_right,
                           {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
                           {**self.world_params, **(mock_params or {})}, self.watcher)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
@@ -249,7 +265,7 @@ class Job:
         path = self.out / 'model_kinematic.npz'
         print(f'  cross-world: training on the {len(DEMOS)} kinematic demonstrations -> {path}',
               flush=True)
-        model = self.train(DEMOS, path)
+        model = self.train(DEMOS, path, TrainerConfig.states)
         start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
         return self.case(f'robust_{len(PHYSICS_ROBUSTNESS)}',
                          'cross-world: the model of the kinematic demonstrations',
@@ -283,8 +299,10 @@ def main(argv=None) -> int:
     parser.add_argument('--demo', type=Path, nargs='+', default=None,
                         help='demonstration bags to replay in stage 1 (default: demo_00 of the '
                         'world\'s set)')
-    parser.add_argument('--states', type=int, default=TrainerConfig.states,
-                        help='latent states (paper: 2000)')
+    parser.add_argument('--states', type=int, default=None,
+                        help=f'latent states (default: the paper\'s {TrainerConfig.states}; '
+                        f'with --world physics {PHYSICS_STATES}: its demonstrations are three '
+                        'times as long)')
     parser.add_argument('--cases', nargs='+', default=list(GRID),
                         help='closed-loop cases windings:H_ref_m (default: the paper\'s grid, '
                         + ' '.join(GRID) + ')')
@@ -301,8 +319,8 @@ def main(argv=None) -> int:
     parser.add_argument('--world', choices=('kinematic', 'physics'), default='kinematic',
                         help='kinematic: the winding world and the shipped demonstrations in '
                         'bags/; physics: a MuJoCo band (the world of config/plunge.yaml), the '
-                        'physics demonstrations in bags/physics (one winding each: the '
-                        'two-winding cases are misses, not run), the planner settings of '
+                        'physics demonstrations in bags/physics (five wind once, five twice; '
+                        'a two-winding case runs 40 s), the planner settings of '
                         'config/planner_physics.yaml, and the cross-world row (the model of '
                         'the kinematic demonstrations against the physics band)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
@@ -330,6 +348,8 @@ def main(argv=None) -> int:
         args.demo = [(PHYSICS_DEMOS if physics else DEMOS)[0]]
     if args.seconds is None:
         args.seconds = CASE_SECONDS[args.world]
+    if args.states is None:
+        args.states = PHYSICS_STATES if physics else TrainerConfig.states
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)

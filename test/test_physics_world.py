@@ -151,15 +151,16 @@ def test_driving_the_hands_together_raises_a_collision():
     assert world._arms_overlap()
 
 
-@pytest.mark.parametrize('shape', ['rod', 'stick', 'headed', 'collared'])
+@pytest.mark.parametrize('shape', ['rod', 'stick', 'headed', 'collared', 'bladed'])
 def test_object_shapes_hold_a_hooked_band(shape, schedule_path):
     world = PhysicsWorld(GEOM, PhysicsSettings(object_shape=shape))
     times, path = schedule_path
     states = run(world, times[:150], path[:150])
     assert abs(states[-1].gli) > 0.7 and not [e for s in states for e in s.events]
     names = {world.model.geom(i).name for i in range(world.model.ngeom)}
-    assert ('object_head' in names) == (shape in ('headed', 'collared'))
-    assert ('object_collar' in names) == (shape == 'collared')
+    assert ('object_head' in names) == (shape in ('headed', 'collared', 'bladed'))
+    assert ('object_collar' in names) == (shape in ('collared', 'bladed'))
+    assert ('object_blade' in names) == (shape == 'bladed')
 
 
 def test_a_fork_spreads_the_band_over_both_its_pegs(schedule_path):
@@ -255,14 +256,15 @@ def test_the_plunge_winds_the_physics_band_once_and_the_winding_holds(plunge_set
 @pytest.mark.parametrize('text,words', [
     ('plunge:\n  push_m: 0.5\n', 'push_m'), ('plunge:\n  roll_s: 0\n', 'roll_s'),
     ('plunge:\n  speed: 3\n', 'speed'), ('physics:\n  fork_width_m: -1\n', 'fork_width_m'),
-    ('plunge: [\n', 'cannot read'),
+    ('plunge: [\n', 'cannot read'), ('valve:\n  spin_s: 0\n', 'spin_s'),
+    ('valve:\n  turn: 3\n', 'turn'), ('second:\n  push_m: 0.5\n', 'push_m'),
 ])
 def test_a_bad_plunge_file_is_named_with_what_is_wrong(tmp_path, text, words):
-    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.core.synthetic.plunge import load_winding
     path = tmp_path / 'plunge.yaml'
     path.write_text(text)
     with pytest.raises(ValueError, match=words) as info:
-        load_plunge(path)
+        load_winding(path)          # the plunge's loader and the valve's and second's
     assert str(path) in str(info.value) and '\n' not in str(info.value)
 
 
@@ -273,9 +275,65 @@ def test_a_bad_rod_direction_is_named():
 
 
 def test_config_plunge_is_the_plunge_s_defaults():
-    """config/plunge.yaml and the Plunge dataclass say the same (one source to edit)."""
-    from klwind_ros.core.synthetic.plunge import Plunge, load_plunge
+    """config/plunge.yaml and the Plunge and Winding dataclasses say the same (one source to
+    edit)."""
+    from klwind_ros.core.synthetic.plunge import Plunge, Winding, load_plunge, load_winding
     assert load_plunge(config_path('plunge.yaml'))[1] == Plunge()
+    assert load_winding(config_path('plunge.yaml'))[1] == Winding()
+
+
+@pytest.fixture(scope='module')
+def winding_setup():
+    """The manoeuvre for two windings from home at the physics teacher's speeds (45% of the
+    URDF's: at 95% the second plunge does not wind, docs/physics_world.md)."""
+    from klwind_ros.core.synthetic.moves import holding_pose
+    from klwind_ros.core.synthetic.plunge import load_winding, winding_path
+    from klwind_ros.core.synthetic.plunge_teacher import PhysicsTeacherSetup
+    physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+    q0 = holding_pose(KIN, 0.30, LEFT, SEED)
+
+    def path(w):
+        return winding_path(KIN, q0, LEFT, GEOM, physics.peg_offset_m, physics.peg_axis, w,
+                            turns=2, home_q=q0, speed_margin=PhysicsTeacherSetup().speed_margin)
+    return physics, winding, path
+
+
+def test_the_valve_and_a_second_plunge_wind_the_band_twice_and_it_holds(winding_setup):
+    """Hooked (about 0.87) -> wound once (about 1.8, held for seconds through the valve) ->
+    wound twice (about 2.8), no event but the band sliding down the object, then through
+    0.30 -> 0.20 -> 0.45 -> 0.30 m without losing it. Executable: every joint within its URDF
+    limits and speeds, every pose reached but on the second plunge's way up, where the wrist
+    roll is at its stop (by design) and the hand within 3 mm."""
+    from klwind_ros.core.synthetic.plunge import WRIST_STOP_RAD
+    physics, winding, path = winding_setup
+    times, q, worst, at_stop = path(winding)
+    limits = KIN.arm_limits('right')
+    assert np.all(limits.contains(q))
+    assert np.all(np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None] <= limits.velocity)
+    assert worst[0] < 1e-3 and worst[1] < 1e-3 and at_stop[0] < 3e-3
+    assert q[:, 6].max() > limits.upper[6] - WRIST_STOP_RAD
+    world = PhysicsWorld(GEOM, physics)
+    states = run(world, times, q)
+    gli = np.array([s.gli for s in states])
+    assert 0.75 < gli[0] < 1.0 and gli[-1] > 2.7
+    once = (gli > 1.7) & (gli < 1.95)
+    assert once.sum() * np.median(np.diff(times)) > 3.0       # a plateau at one winding first
+    assert {e for s in states for e in s.events} <= {'slip'}
+    hold_t, hold_path = hand_distance_path(KIN, (0.30, 0.20, 0.45, 0.30), LEFT, q[-1])
+    after = run(world, hold_t + times[-1] + 0.01, hold_path)
+    assert min(s.gli for s in after) > 2.7 and not [e for s in after for e in s.events]
+
+
+def test_without_the_valve_the_second_plunge_does_not_wind_again(winding_setup):
+    """The valve is what makes the second winding: with it spinning 0 deg the second plunge
+    finds its wrap beyond the blade and leaves at most a strand draped over the head."""
+    import dataclasses
+
+    from klwind_ros.core.synthetic.plunge import Valve
+    physics, winding, path = winding_setup
+    times, q, _, _ = path(dataclasses.replace(winding, valve=Valve(spin_deg=0.0)))
+    assert run(PhysicsWorld(GEOM, physics), times, q)[-1].gli < 2.55
+
 
 
 def test_the_plunge_winds_from_a_start_off_its_home_pose():

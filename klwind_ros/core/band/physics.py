@@ -9,7 +9,8 @@ through the robot. Gripper motion is interpolated between updates (positions lin
 orientations by slerp) over sub-steps of ``timestep_s``.
 
 The object (``object_shape``) is a rod, a box-section stick, a rod with a head on its free
-end, a headed rod or stick with a collar, or a spool (round collar and head); it lies along
+end, a headed rod or stick with a collar, the collared rod with a blade (a thin plate) between
+collar and head, or a spool (round collar and head); it lies along
 the scene's ``rod_direction`` in the right gripper frame. The tool is one peg, or with
 ``fork_width_m`` > 0 two pegs that spread the band (the world the plunge of
 :mod:`klwind_ros.core.synthetic.plunge` winds; ``config/plunge.yaml``).
@@ -66,18 +67,20 @@ class ObjectShape(str, enum.Enum):
     HEADED = 'headed'         # the rod with a box head on its free end
     COLLARED = 'collared'     # the headed rod with a collar (a thin box) between hook and head
     COLLARED_STICK = 'collared_stick'   # the same on a box-section stick
+    BLADED = 'bladed'         # the collared rod with a blade between collar and head
     SPOOL = 'spool'           # the rod with round flanges: a disc collar and a disc head
 
 
-#: each object shape's parts: the section of its shaft, and its head and collar (None, 'box'
-#: or 'disc')
+#: each object shape's parts: the section of its shaft, its head and collar (None, 'box' or
+#: 'disc') and its blade (None or 'box')
 SHAPE_PARTS = {
-    ObjectShape.ROD: ('round', None, None),
-    ObjectShape.STICK: ('square', None, None),
-    ObjectShape.HEADED: ('round', 'box', None),
-    ObjectShape.COLLARED: ('round', 'box', 'box'),
-    ObjectShape.COLLARED_STICK: ('square', 'box', 'box'),
-    ObjectShape.SPOOL: ('round', 'disc', 'disc'),
+    ObjectShape.ROD: ('round', None, None, None),
+    ObjectShape.STICK: ('square', None, None, None),
+    ObjectShape.HEADED: ('round', 'box', None, None),
+    ObjectShape.COLLARED: ('round', 'box', 'box', None),
+    ObjectShape.COLLARED_STICK: ('square', 'box', 'box', None),
+    ObjectShape.BLADED: ('round', 'box', 'box', 'box'),
+    ObjectShape.SPOOL: ('round', 'disc', 'disc', None),
 }
 
 
@@ -123,6 +126,10 @@ class PhysicsSettings:
     head_size_m: tuple = (0.04, 0.06, 0.03)
     collar_size_m: tuple = (0.08, 0.08, 0.012)
     collar_position_m: float = 0.07        # collar centre from the rod base (collared only)
+    # a plate across the rod (bladed only): a wrap slides past it toward the hand when its
+    # long side points down the band, and is held by it when the object points at the tool
+    blade_size_m: tuple = (0.06, 0.015, 0.012)
+    blade_position_m: float = 0.10         # blade centre from the rod base
     body_mass_kg: float = 0.2              # object and tool, each
     slack_tension_n: float = 0.1
     contact_loss_s: float = 0.2
@@ -138,7 +145,7 @@ class PhysicsSettings:
                 if value not in [s.value for s in ObjectShape]:
                     raise ValueError(f'physics setting object_shape: {value!r} is not one of '
                                      f'{[s.value for s in ObjectShape]}')
-            elif f.name in ('head_size_m', 'collar_size_m'):
+            elif f.name in ('head_size_m', 'collar_size_m', 'blade_size_m'):
                 size = np.asarray(value, dtype=float)
                 if size.shape != (3,) or not np.all(size > 0):
                     raise ValueError(f'physics setting {f.name}: 3 sizes > 0, got {value}')
@@ -176,7 +183,7 @@ def _physics_section(path: str | Path) -> dict:
     unknown = sorted(set(section) - known)
     if unknown:
         raise ValueError(f'{path}: unknown physics settings {unknown}')
-    for key in ('head_size_m', 'collar_size_m', 'peg_axis'):
+    for key in ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis'):
         if key in section:
             section[key] = tuple(section[key])
     return section
@@ -372,7 +379,7 @@ class PhysicsWorld:
         arm_contact = contact + ' rgba="0.45 0.45 0.5 0.35"'
         tool_contact = contact + ' rgba="0.2 0.6 0.25 1"'
         obj_contact = contact + ' rgba="0.85 0.2 0.15 1"'   # the object (red, as in Fig. 7)
-        section, head, collar = SHAPE_PARTS[ObjectShape(s.object_shape)]
+        section, head, collar, blade = SHAPE_PARTS[ObjectShape(s.object_shape)]
         if section == 'round':
             obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
                    f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
@@ -384,7 +391,8 @@ class PhysicsWorld:
         for name, kind, size, centre in (
                 ('object_head', head, s.head_size_m,
                  g.rod_offset_m + g.rod_length_m + 0.5 * s.head_size_m[2]),
-                ('object_collar', collar, s.collar_size_m, g.rod_offset_m + s.collar_position_m)):
+                ('object_collar', collar, s.collar_size_m, g.rod_offset_m + s.collar_position_m),
+                ('object_blade', blade, s.blade_size_m, g.rod_offset_m + s.blade_position_m)):
             half = 0.5 * np.asarray(size)
             if kind == 'box':
                 obj.append(f'<geom name="{name}" type="box" size="{_xyz(half)}" '

@@ -1,4 +1,5 @@
-"""The plunge: a right-arm manoeuvre that winds a physical band once (issue 16).
+"""The plunge: a right-arm manoeuvre that winds a physical band once, and twice with the valve
+(issue 16).
 
 Found by reasoning about what the physics searches measured, then adjusted by measurement in
 the physics world (``bench/physics_search.py``; figures in docs/physics_world.md). It needs the
@@ -18,6 +19,22 @@ loop). From the holding pose (object level, at right angles to the band, band ho
 5. up again, and back to the holding pose, level: the strand on the head's far side becomes
    a wrap;
 6. hold.
+
+A second winding (:class:`Winding`, ``turns=2``) needs the ``bladed`` object (a blade, a thin
+plate across the rod, between collar and head). A plunge leaves its new wrap on the head's side
+of the part nearest the head (docs/physics_world.md), here the blade, where a second plunge
+cannot use it. So:
+
+7. the valve: at the holding pose the object spins about its own axis until the blade's long
+   side points down the band (``spin_deg``) and back: the wrap slides past the blade toward
+   the hand, to the collar;
+8. the second plunge, by way of the holding pose: pointing down, the blade holds that wrap as
+   the collar held the first; rolled a quarter turn further (``roll_at_deg``), with the hand
+   lower (the blade is further out than the collar), and rolled back less (``roll2_deg``), so
+   that on the way up the wrist roll (w2) reaches its stop. Measured: the new wrap forms only
+   when it does; ending the roll a few degrees short leaves a strand draped over the head.
+   That part of the path is the arm at its joint limit, not a pose it reaches:
+   :func:`winding_path` reports the IK error there apart from the rest.
 
 Every pose goes through the arm's full-pose IK (:meth:`~klwind_ros.core.robot.ik.ArmIK.
 solve_pose`, seeded with the last), and every step is stretched until each joint is within
@@ -68,6 +85,34 @@ class Plunge:
         if not 0.1 <= self.hand_m <= 0.6 or not 0.0 <= self.push_m < self.hand_m:
             raise ValueError(f'plunge: hand_m in [0.1, 0.6] m and 0 <= push_m < hand_m, got '
                              f'{self.hand_m}, {self.push_m}')
+
+
+@dataclass(frozen=True)
+class Valve:
+    """Between two plunges, at the holding pose: the object spun about its own axis by
+    ``spin_deg`` over ``spin_s``, held ``hold_s``, and spun back (see the module docstring)."""
+
+    spin_deg: float = 52.0
+    spin_s: float = 1.5
+    hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f'valve {f.name}: a finite number, got {value!r}')
+            if f.name.endswith('_s') and value <= 0:
+                raise ValueError(f'valve {f.name}: a duration > 0 s, got {value}')
+
+
+@dataclass(frozen=True)
+class Winding:
+    """The manoeuvre for one or two windings: the plunge, then the valve and the second
+    plunge."""
+
+    first: Plunge = Plunge()
+    valve: Valve = Valve()
+    second: Plunge = Plunge(hand_m=0.28, roll_deg=175.0, roll2_deg=-75.0, roll_at_deg=240.0)
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
@@ -158,6 +203,63 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
     return poses
 
 
+def valve_poses(valve: Valve, right_pose: np.ndarray, geom: SceneGeometry
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Gripper (position (3,), rotation (3, 3)) every 1 / RATE_HZ s of the valve from the
+    gripper pose ``right_pose`` (4, 4): spun about the object's axis, held, spun back."""
+    p0, r0 = right_pose[:3, 3].copy(), right_pose[:3, :3].copy()
+    axis = (r0 @ object_mount(geom))[:, 2]
+    spin = [(p0, rotation_about(axis, math.radians(valve.spin_deg) * a) @ r0)
+            for a in _smooth(max(int(round(valve.spin_s * RATE_HZ)), 1))]
+    return spin + [spin[-1]] * int(round(valve.hold_s * RATE_HZ)) + spin[::-1]
+
+
+def winding_poses(winding: Winding, turns: int, right_pose: np.ndarray, peg: np.ndarray,
+                  peg_axis: np.ndarray, geom: SceneGeometry, home: np.ndarray | None = None
+                  ) -> tuple[list, int]:
+    """Gripper poses of the manoeuvre for ``turns`` (1 or 2) windings (as
+    :func:`plunge_poses`), and how many of them come before the second plunge."""
+    if turns not in (1, 2):
+        raise ValueError(f'winding: turns 1 or 2, got {turns!r}')
+    poses = plunge_poses(winding.first, right_pose, peg, peg_axis, geom, home)
+    if turns == 1:
+        return poses, len(poses)
+    end = np.eye(4)
+    end[:3, 3], end[:3, :3] = poses[-1]
+    poses += valve_poses(winding.valve, end, geom)
+    n_before = len(poses)
+    return poses + plunge_poses(winding.second, end, peg, peg_axis, geom, home), n_before
+
+
+#: the wrist roll (w2) this close to its URDF limit is at its stop
+WRIST_STOP_RAD = 0.06
+
+
+def winding_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray,
+                 geom: SceneGeometry, peg_offset_m: float, peg_axis_local,
+                 winding: Winding = Winding(), turns: int = 1, home_q=None,
+                 speed_margin: float = SPEED_MARGIN) -> tuple:
+    """:func:`plunge_path` for :func:`winding_poses`: times (N,) s, right-arm joints (N, 7),
+    the worst IK error (m, rad) and the worst IK error (m, rad) where the wrist roll is at
+    its stop (within WRIST_STOP_RAD of its limit; the second plunge's way up, by design)."""
+    from ..band.physics import tool_peg
+    right, left_pose = kin.gripper_poses(q0, left_q)
+    peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
+    home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
+    poses, _ = winding_poses(winding, turns, right, peg, axis, geom, home)
+    times, path, _ = ik_path(kin, q0, poses, rate_hz=RATE_HZ, speed_margin=speed_margin)
+    lim = kin.arm_limits('right')
+    worst, at_stop = [0.0, 0.0], [0.0, 0.0]
+    for q, (position, rotation) in zip(path[1:], poses):
+        got = kin.gripper_poses(q, left_q)[0]
+        err = (float(np.linalg.norm(got[:3, 3] - position)),
+               float(np.linalg.norm(pin.log3(rotation.T @ got[:3, :3]))))
+        stop = min(q[6] - lim.lower[6], lim.upper[6] - q[6]) < WRIST_STOP_RAD
+        into = at_stop if stop else worst
+        into[0], into[1] = max(into[0], err[0]), max(into[1], err[1])
+    return times, path, tuple(worst), tuple(at_stop)
+
+
 def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom: SceneGeometry,
                 peg_offset_m: float, peg_axis_local, plunges=Plunge(), home_q=None,
                 speed_margin: float = SPEED_MARGIN
@@ -174,6 +276,24 @@ def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom:
     home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
     return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom, home),
                    rate_hz=RATE_HZ, speed_margin=speed_margin)
+
+
+def load_winding(path, scene_path=None):
+    """The physics settings and the :class:`Winding` of a plunge YAML: its ``plunge:``, its
+    ``valve:``, and its ``second:`` (overrides of the plunge for the second pass);
+    ValueError naming the file."""
+    from pathlib import Path
+
+    import yaml
+    physics, first = load_plunge(path, scene_path)
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    try:
+        valve = Valve(**(data.get('valve') or {}))
+        second = Plunge(**{**{f.name: getattr(first, f.name) for f in fields(first)},
+                           **(data.get('second') or {})})
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+    return physics, Winding(first, valve, second)
 
 
 def load_plunge(path, scene_path=None):

@@ -1,18 +1,21 @@
-"""The physics teacher: demonstrations that wind the physics band once, by the plunge.
+"""The physics teacher: demonstrations that wind the physics band once or twice, by the plunge.
 
 The scripted teacher (:mod:`.teacher`) winds the kinematic world's band, which no physical
 band follows (docs/physics_world.md). This one teaches in the physics world, with the one
 motion found that winds a physical band (:mod:`.plunge`, ``config/plunge.yaml``). Each
-demonstration, about 16 s at 100 Hz (the Baxter's joint-state rate):
+demonstration, about 16 s (one winding) or 32 s (two) at 100 Hz (the Baxter's joint-state
+rate):
 
 1. starts where the teacher's hand happens to be: the plunge's home pose (object level, hand
    0.30 m above the tool) with every joint off by N(0, ``start_noise_rad``);
 2. plunges, going home first, with every parameter of the plunge's search (timings, hand
    height, rolls, push, lean) off its value by N(0, ``param_noise``) of it: no two are alike;
+   for two windings then the valve and the second plunge, each parameter off the same way;
 3. moves to the demonstration's hand distance through the holding family (the object level)
    at a speed drawn for it, and holds.
 
-A teacher's seed draws all of that; the hand distances of a set are stratified over
+A teacher's seed draws all of that; the first half of a set winds once and the second half
+twice (:func:`turns_of`), and within each half the hand distances are stratified over
 ``hand_range_m`` (each member anywhere in its part, not in the part's middle). The spread of
 start and parameters is the one measured as what the plunge withstands (9 of 10 wind under
 either, docs/physics_world.md), so a seed now and then fails: like a teacher, the set then
@@ -22,7 +25,10 @@ Every demonstration is run in the physics world exactly as mock_baxter will run 
 bag is replayed (the same samples, band updates on the same :class:`~klwind_ros.core.band.
 world.BandClock`), and screened on what the physics did: no slack, no contact loss, no
 fall-off, no collision (the band sliding down to the collar, ``slip``, is the plunge's own
-way), one winding (the GLI up by 0.7 to 1.3), joints within the URDF limits and speeds.
+way), the GLI up by one or two windings (0.7 to 1.3 above the hooked band per winding less
+one: 1.7 to 2.3 for two), joints within the URDF limits and speeds, and every pose reached
+(the IK within 1 mm and 1 mrad) but where the wrist roll is at its stop by design (the second
+plunge's way up, :mod:`.plunge`; within 3 mm there).
 """
 from __future__ import annotations
 
@@ -36,13 +42,17 @@ from ..band.scene import SceneGeometry
 from ..band.world import BandClock, advance
 from ..robot.kinematics import BaxterKinematics
 from .moves import hand_distance_path, holding_pose
-from .plunge import Plunge, plunge_path
+from .plunge import Winding, winding_path
 from .teacher import Demonstration, quantise, redo_failed
 
 RATE_HZ = 100.0
 #: the plunge's parameters that a teacher varies (those its search varied)
 VARIED = ('hand_m', 'roll_deg', 'roll_s', 'push_m', 'push_s', 'roll2_deg', 'roll2_s',
           'enter_s', 'leave_s', 'lean_deg', 'roll_at_deg')
+#: the valve's parameters that a teacher varies
+VALVE_VARIED = ('spin_deg', 'spin_s')
+#: the IK's position error allowed where the wrist roll is at its stop (m)
+STOP_POSITION_ERROR_M = 0.003
 #: the compatibility events (the paper's constraint) that make a demonstration unusable
 FORBIDDEN_EVENTS = ('slack', 'contact_loss', 'off_rod', 'collision')
 
@@ -67,17 +77,30 @@ def home_pose(kin: BaxterKinematics, left_q, seed_q, setup=PhysicsTeacherSetup()
     return holding_pose(kin, setup.home_hand_m, left_q, seed_q)
 
 
-def draw(seed: int, plunge: Plunge, hand_part: tuple, setup=PhysicsTeacherSetup()) -> dict:
-    """What seed ``seed`` makes of the demonstration: start-pose noise (7,), the plunge, the
-    hand distance (in ``hand_part``), the speed there and the hold."""
+def turns_of(j: int, count: int) -> int:
+    """How many windings member ``j`` of a set of ``count`` teaches: the first half (rounded
+    up) once, the rest twice."""
+    return 1 if j < (count + 1) // 2 else 2
+
+
+def draw(seed: int, winding: Winding, hand_part: tuple, setup=PhysicsTeacherSetup()) -> dict:
+    """What seed ``seed`` makes of the demonstration: start-pose noise (7,), the manoeuvre,
+    the hand distance (in ``hand_part``), the speed there and the hold. The first plunge's
+    draws come first, so that a member's first plunge does not depend on its turns."""
     rng = np.random.default_rng([seed, 16])
+
+    def varied(obj, names):
+        return dataclasses.replace(obj, **{n: getattr(obj, n) *
+                                           (1.0 + rng.normal(0.0, setup.param_noise))
+                                           for n in names})
     noise = rng.normal(0.0, setup.start_noise_rad, 7)
-    changed = {name: getattr(plunge, name) * (1.0 + rng.normal(0.0, setup.param_noise))
-               for name in VARIED}
-    return {'start_noise_rad': noise.tolist(), 'plunge': dataclasses.replace(plunge, **changed),
-            'hand_m': float(rng.uniform(*hand_part)),
-            'hand_speed_m_s': float(rng.uniform(*setup.hand_speed_m_s)),
-            'hold_s': float(rng.uniform(*setup.hold_s))}
+    first = varied(winding.first, VARIED)
+    out = {'start_noise_rad': noise.tolist(), 'hand_m': float(rng.uniform(*hand_part)),
+           'hand_speed_m_s': float(rng.uniform(*setup.hand_speed_m_s)),
+           'hold_s': float(rng.uniform(*setup.hold_s))}
+    out['winding'] = Winding(first, varied(winding.valve, VALVE_VARIED),
+                             varied(winding.second, VARIED))
+    return out
 
 
 def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.ndarray,
@@ -100,16 +123,18 @@ def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.nda
     return np.array(idx), np.array(gli), np.array(hand), np.array(bands), events
 
 
-def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, plunge: Plunge,
+def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: Winding,
              kin: BaxterKinematics, left: np.ndarray, home: np.ndarray, hand_part: tuple,
-             setup: PhysicsTeacherSetup = PhysicsTeacherSetup()) -> Demonstration:
-    """One demonstration from ``seed`` (see the module docstring), its physics band along it
-    (GLI and hand distance at every sample, from the band updates between)."""
-    p = draw(seed, plunge, hand_part, setup)
+             setup: PhysicsTeacherSetup = PhysicsTeacherSetup(), turns: int = 1
+             ) -> Demonstration:
+    """One demonstration from ``seed`` winding ``turns`` times (see the module docstring),
+    its physics band along it (GLI and hand distance at every sample, from the band updates
+    between)."""
+    p = draw(seed, winding, hand_part, setup)
     start = home + np.asarray(p['start_noise_rad'])
-    times, path, worst = plunge_path(kin, start, left, geom, physics.peg_offset_m,
-                                     physics.peg_axis, p['plunge'], home_q=home,
-                                     speed_margin=setup.speed_margin)
+    times, path, worst, at_stop = winding_path(kin, start, left, geom, physics.peg_offset_m,
+                                               physics.peg_axis, p['winding'], turns,
+                                               home_q=home, speed_margin=setup.speed_margin)
     reach = abs(p['hand_m'] - setup.home_hand_m)
     leg_s = max(1.875 * reach / p['hand_speed_m_s'], 0.5)
     move_t, move = hand_distance_path(kin, (setup.home_hand_m, p['hand_m']), left, path[-1],
@@ -124,10 +149,12 @@ def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, plunge: P
     velocity = quantise(np.gradient(right, t, axis=0))
     idx, gli, hand, bands, events = physics_rollout(PhysicsWorld(geom, physics), kin, t, right,
                                                 left)
-    params = {'start_noise_rad': p['start_noise_rad'],
-              'plunge': dataclasses.asdict(p['plunge']), 'hand_m': p['hand_m'],
+    used = p['winding'] if turns == 2 else dataclasses.replace(
+        p['winding'], valve=None, second=None)
+    params = {'turns': turns, 'start_noise_rad': p['start_noise_rad'],
+              'winding': dataclasses.asdict(used), 'hand_m': p['hand_m'],
               'hand_speed_m_s': p['hand_speed_m_s'], 'hold_s': p['hold_s'],
-              'ik_worst_error': max(worst)}
+              'ik_worst_error': max(worst), 'ik_stop_error_m': at_stop[0]}
     return Demonstration(seed, t, right, velocity, np.asarray(left, dtype=float), None,
                          np.interp(t, t[idx], gli), np.interp(t, t[idx], hand), events, params,
                          idx, bands)
@@ -146,30 +173,42 @@ def check(demo: Demonstration, kin: BaxterKinematics) -> list[str]:
         i, e = bad[0]
         problems.append(f'{len(bad)} compatibility events, first {e} at {demo.t_s[i]:.2f} s')
     rise = float(np.median(demo.gli[-20:]) - np.median(demo.gli[:20]))
-    if not 0.7 < rise < 1.3:
-        problems.append(f'GLI {demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}: not one winding')
+    turns = demo.params.get('turns', 1)
+    if not turns - 0.3 < rise < turns + 0.3:
+        problems.append(f'GLI {demo.gli[0]:.2f} -> {demo.gli[-1]:.2f}: not '
+                        f'{"one winding" if turns == 1 else f"{turns} windings"}')
     if demo.params['ik_worst_error'] > 1e-3:
         problems.append(f'IK error {demo.params["ik_worst_error"]:.1e}')
+    if demo.params.get('ik_stop_error_m', 0.0) > STOP_POSITION_ERROR_M:
+        problems.append(f'IK error at the wrist stop {demo.params["ik_stop_error_m"]:.1e} m')
     return problems
 
 
-def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, plunge: Plunge,
+def hand_part(j: int, count: int, setup=PhysicsTeacherSetup()) -> tuple[float, float]:
+    """Member ``j``'s part of ``setup.hand_range_m``: the range cut into as many equal parts
+    as members winding as often as it does (:func:`turns_of`), its own by rank among them."""
+    same = [k for k in range(count) if turns_of(k, count) == turns_of(j, count)]
+    edges = np.linspace(*setup.hand_range_m, len(same) + 1)
+    r = same.index(j)
+    return float(edges[r]), float(edges[r + 1])
+
+
+def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, winding: Winding,
                  left, seed_q, base_seed: int = 0, setup=PhysicsTeacherSetup(),
                  max_tries: int = 50, progress=None, indices=None) -> list[Demonstration]:
-    """``count`` demonstrations that pass :func:`check`, member j's hand distance in the
-    j-th of ``count`` equal parts of ``setup.hand_range_m``; seeds from ``base_seed``, a
-    failed seed redone with the next (the set is deterministic). ``indices`` (default all):
-    only those members, the first from ``base_seed``."""
+    """``count`` demonstrations that pass :func:`check`, member j winding
+    :func:`turns_of` times, its hand distance in :func:`hand_part`; seeds from
+    ``base_seed``, a failed seed redone with the next (the set is deterministic).
+    ``indices`` (default all): only those members, the first from ``base_seed``."""
     kin = BaxterKinematics()
     left = np.asarray(left, dtype=float)
     home = home_pose(kin, left, np.asarray(seed_q, dtype=float), setup)
-    edges = np.linspace(*setup.hand_range_m, count + 1)
     todo = list(range(count) if indices is None else indices)
     if any(not 0 <= j < count for j in todo):
         raise ValueError(f'indices {todo} are not all in [0, {count})')
 
     def attempt(seed, j):
-        demo = generate(seed, geom, physics, plunge, kin, left, home,
-                        (float(edges[j]), float(edges[j + 1])), setup)
+        demo = generate(seed, geom, physics, winding, kin, left, home,
+                        hand_part(j, count, setup), setup, turns_of(j, count))
         return demo, check(demo, kin)
     return redo_failed(todo, attempt, base_seed, max_tries, progress)
