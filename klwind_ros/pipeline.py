@@ -28,9 +28,9 @@
 With ``--world physics`` (issue 16) the same stages run on the physics demonstrations
 (``bags/physics``: five wind once with the plunge, five twice with the valve and a second
 plunge) against the MuJoCo band of config/plunge.yaml, with config/planner_physics.yaml's
-planner settings, a model of PHYSICS_STATES states and 20 s a case (two-winding cases 40 s,
-with a 36-s horizon: TWO_WINDING_PHYSICS), the robustness rows ask for one winding (to keep
-the job's time), the seed-100 row is replaced by the cross-world row
+planner settings, a model of PHYSICS_STATES states and 20 s a case (two-winding cases
+TWO_WINDING_PHYSICS_S, 25 s), the robustness rows ask for one winding (to keep the job's
+time), the seed-100 row is replaced by the cross-world row
 (the model of the kinematic demonstrations against the physics band), and the baselines run
 against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
@@ -85,10 +85,10 @@ ROBUSTNESS = (
 OTHER_SEED = 100
 #: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
 CASE_SECONDS = {'kinematic': 13.0, 'physics': 20.0}
-#: --world physics, two windings: the demonstrations that wind twice last 34 to 37 s, so the
-#: case runs 40 s with the planner's horizon 36 s (config/planner_physics.yaml's 17 s ends in
-#: the valve)
-TWO_WINDING_PHYSICS = {'seconds': 40.0, 'horizon': 3600}
+#: --world physics, two windings: a case runs this long. The planner's own settings (horizon
+#: 17 s) wind twice by 14 to 16 s in the core closed loop (it runs the demonstrations' holds
+#: short: they take 31 s to wind twice), and the hand then still has to reach H_ref
+TWO_WINDING_PHYSICS_S = 25.0
 #: --world physics: latent states. The set is three times the one-winding set's 8,700 samples
 #: (26,000: the two-winding demonstrations are twice as long), and at the trainer's 2000 the
 #: plunge is too coarse to follow: in the core closed loop one winding at H_ref 0.35 and 0.40 m
@@ -188,11 +188,10 @@ class Job:
                   'the demonstrations wind once (the planner refuses two)', flush=True)
             return refused_case(name, condition, windings, hand_ref,
                                 'not demonstrated: no two-winding level')
-        planner = dict(self.planner_params if planner_params is None else planner_params)
+        planner = self.planner_params if planner_params is None else planner_params
         seconds = self.seconds
         if self.physics and windings == 2 and planner_params is None:
-            seconds = max(seconds, TWO_WINDING_PHYSICS['seconds'])
-            planner['horizon'] = max(planner.get('horizon', 0), TWO_WINDING_PHYSICS['horizon'])
+            seconds = max(seconds, TWO_WINDING_PHYSICS_S)
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
               '...', flush=True)
         bag = closed_loop(model_path, self.out, name, self.env, seconds, start_right,
@@ -320,7 +319,7 @@ def main(argv=None) -> int:
                         help='kinematic: the winding world and the shipped demonstrations in '
                         'bags/; physics: a MuJoCo band (the world of config/plunge.yaml), the '
                         'physics demonstrations in bags/physics (five wind once, five twice; '
-                        'a two-winding case runs 40 s), the planner settings of '
+                        'a two-winding case runs 25 s), the planner settings of '
                         'config/planner_physics.yaml, and the cross-world row (the model of '
                         'the kinematic demonstrations against the physics band)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,

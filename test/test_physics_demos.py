@@ -215,18 +215,18 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
 
 def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_model):
     """Two windings in the reduced physics closed loop: the planner (config/planner_physics.
-    yaml, the main job's 36-s horizon for two windings) on the physics demonstrations' model
-    against the physics band, H_ref 0.30 m from the first demonstration's start. Judged on the
-    physics band: it wound once first (a plateau of a second or more), ends within 0.15 of the
-    two-winding level with no compatibility event, every command within the URDF limits, and
-    the hand within 1 cm of H_ref at the end."""
+    yaml as it is: its 17-s horizon) on the physics demonstrations' model against the physics
+    band, H_ref 0.30 m from the first demonstration's start, for the main job's 25 s. Judged
+    on the physics band: it wound once first (a plateau of a second or more), ends within 0.15
+    of the two-winding level with no compatibility event, every command within the URDF
+    limits, and the hand within 1 cm of H_ref at the end."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.core.synthetic.plunge import load_plunge
-    from klwind_ros.pipeline import TWO_WINDING_PHYSICS
+    from klwind_ros.pipeline import TWO_WINDING_PHYSICS_S
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
-    config = physics_config(windings=2, H_ref=0.30, horizon=TWO_WINDING_PHYSICS['horizon'])
-    run, _ = run_model(physics_paper_model, config, TWO_WINDING_PHYSICS['seconds'], 'physics',
+    config = physics_config(windings=2, H_ref=0.30)
+    run, _ = run_model(physics_paper_model, config, TWO_WINDING_PHYSICS_S, 'physics',
                        start_right=start, physics=physics)
     levels = physics_paper_model.levels
     assert abs(run.gli[-1] - levels['double']) < 0.15, run.gli[-1]
@@ -235,7 +235,7 @@ def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_m
     assert np.flatnonzero(once)[0] < np.flatnonzero(np.abs(run.gli - levels['double']) < 0.15)[0]
     assert not {e for _, e in run.events} - {'slip'}
     commands = run.commands[np.all(np.isfinite(run.commands), axis=1)]
-    assert len(commands) > 3000 and np.all(KIN.arm_limits('right').contains(commands))
+    assert len(commands) > 2000 and np.all(KIN.arm_limits('right').contains(commands))
     assert abs(np.median(run.hand_m[-200:]) - 0.30) < 0.01, np.median(run.hand_m[-200:])
 
 
