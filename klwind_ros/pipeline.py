@@ -147,7 +147,7 @@ class Job:
                        'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
         self.watcher: Watcher | None = None
         self.physics = world == 'physics'
-        # the physics world of the physics demonstrations (collared object, fork), and the
+        # the physics world of the physics demonstrations (bladed object, fork), and the
         # planner settings for them (config/planner_physics.yaml: why, in that file)
         self.world_params = ({'world': 'physics', 'physics_file': str(config_path('plunge.yaml'))}
                              if self.physics else {'world': world})

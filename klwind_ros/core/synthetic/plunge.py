@@ -56,6 +56,17 @@ RATE_HZ = 100.0
 SPEED_MARGIN = 0.95          # of the URDF velocity limits
 
 
+def _check_numbers(settings, what: str) -> None:
+    """ValueError unless every field of ``settings`` is a finite number and every ``*_s`` a
+    duration > 0."""
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f'{what} {f.name}: a finite number, got {value!r}')
+        if f.name.endswith('_s') and value <= 0:
+            raise ValueError(f'{what} {f.name}: a duration > 0 s, got {value}')
+
+
 @dataclass(frozen=True)
 class Plunge:
     """The plunge's parameters (see the module docstring), angles in degrees."""
@@ -76,12 +87,7 @@ class Plunge:
     settle_hold_s: float = 0.5      # ... and the band left to settle there
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ValueError(f'plunge {f.name}: a finite number, got {value!r}')
-            if f.name.endswith('_s') and value <= 0:
-                raise ValueError(f'plunge {f.name}: a duration > 0 s, got {value}')
+        _check_numbers(self, 'plunge')
         if not 0.1 <= self.hand_m <= 0.6 or not 0.0 <= self.push_m < self.hand_m:
             raise ValueError(f'plunge: hand_m in [0.1, 0.6] m and 0 <= push_m < hand_m, got '
                              f'{self.hand_m}, {self.push_m}')
@@ -97,12 +103,7 @@ class Valve:
     hold_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ValueError(f'valve {f.name}: a finite number, got {value!r}')
-            if f.name.endswith('_s') and value <= 0:
-                raise ValueError(f'valve {f.name}: a duration > 0 s, got {value}')
+        _check_numbers(self, 'valve')
 
 
 @dataclass(frozen=True)
