@@ -80,24 +80,25 @@ def one(args) -> dict:
 
 def figure(out: Path) -> Path:
     """Pictures of the nominal manoeuvre (no noise, the teacher's speeds) at its steps."""
-    from klwind_ros.core.band.physics import PhysicsWorld
+    from klwind_ros.core.band.physics import PhysicsWorld, tool_peg
     from klwind_ros.core.band.world import advance
     from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.plunge import RATE_HZ, winding_path
+    from klwind_ros.core.synthetic.plunge import RATE_HZ, plunge_poses, winding_path, winding_poses
     from klwind_ros.job.snapshot import save_strip, snapshot_image
     kin, geom, physics, winding, left, home = _setup()
     times, path, _, _ = winding_path(kin, home, left, geom, physics.peg_offset_m,
                                      physics.peg_axis, winding, 2, home_q=home,
                                      speed_margin=pt.PhysicsTeacherSetup().speed_margin)
-    # the steps' ends in pose counts (one pose every 1 / RATE_HZ s before stretching)
-    f, v, sec = winding.first, winding.valve, winding.second
-    n_first = round(RATE_HZ * (f.settle_s + f.settle_hold_s + f.enter_s + f.roll_s
-                               + 2 * f.push_s + f.roll2_s + f.leave_s + f.hold_s))
-    n_spin = round(RATE_HZ * (v.spin_s + v.hold_s))
+    # the steps' ends, in poses (path[k + 1] is pose k's joints)
+    grip, left_pose = kin.gripper_poses(home, left)
+    peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
+    n_first = len(plunge_poses(winding.first, grip, peg, axis, geom, grip))
+    _, n_valve = winding_poses(winding, 2, grip, peg, axis, geom, grip)
+    sec = winding.second
     n_down = round(RATE_HZ * (sec.settle_s + sec.settle_hold_s + sec.enter_s))
-    marks = {n_first: 'plunge 1 done', n_first + n_spin: 'valve: the blade down the band',
-             n_first + n_spin + round(RATE_HZ * v.spin_s): 'valve done',
-             n_first + n_spin + round(RATE_HZ * v.spin_s) + n_down: 'plunge 2: pointing down',
+    half = n_first + (n_valve - n_first) // 2
+    marks = {n_first: 'plunge 1 done', half: 'valve: the blade down the band',
+             n_valve: 'valve done', n_valve + n_down: 'plunge 2: pointing down',
              len(path) - 1: 'plunge 2 done'}
     world = PhysicsWorld(geom, physics)
     frames = []

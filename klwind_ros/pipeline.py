@@ -96,7 +96,7 @@ TWO_WINDING_PHYSICS_S = 25.0
 #: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000
 #: (docs/results.md, "Two windings in physics")
 PHYSICS_STATES = 4000
-#: --world physics: the robustness rows ask for one winding (40 s a two-winding row)
+#: --world physics: the robustness rows ask for one winding (to keep the job's time)
 PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
@@ -190,6 +190,7 @@ class Job:
                                 'not demonstrated: no two-winding level')
         planner = self.planner_params if planner_params is None else planner_params
         seconds = self.seconds
+        # the physics demonstrations' own case (not the cross-world row's kinematic model)
         if self.physics and windings == 2 and planner_params is None:
             seconds = max(seconds, TWO_WINDING_PHYSICS_S)
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '

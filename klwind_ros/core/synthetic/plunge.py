@@ -42,6 +42,7 @@ its URDF speed limit, so the path is one the Baxter's right arm can execute.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 
@@ -232,6 +233,16 @@ def winding_poses(winding: Winding, turns: int, right_pose: np.ndarray, peg: np.
     return poses + plunge_poses(winding.second, end, peg, peg_axis, geom, home), n_before
 
 
+def _frames(kin: BaxterKinematics, q0, left_q, peg_offset_m: float, peg_axis_local, home_q):
+    """The right gripper's pose (4, 4) at ``q0``, the tool's peg (3,) and axis (3,), and the
+    gripper pose at ``home_q`` (None without it), base frame."""
+    from ..band.physics import tool_peg
+    right, left_pose = kin.gripper_poses(q0, left_q)
+    peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
+    home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
+    return right, peg, axis, home
+
+
 #: the wrist roll (w2) this close to its URDF limit is at its stop
 WRIST_STOP_RAD = 0.06
 
@@ -243,10 +254,7 @@ def winding_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray,
     """:func:`plunge_path` for :func:`winding_poses`: times (N,) s, right-arm joints (N, 7),
     the worst IK error (m, rad) and the worst IK error (m, rad) where the wrist roll is at
     its stop (within WRIST_STOP_RAD of its limit; the second plunge's way up, by design)."""
-    from ..band.physics import tool_peg
-    right, left_pose = kin.gripper_poses(q0, left_q)
-    peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
-    home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
+    right, peg, axis, home = _frames(kin, q0, left_q, peg_offset_m, peg_axis_local, home_q)
     poses, _ = winding_poses(winding, turns, right, peg, axis, geom, home)
     times, path, _ = ik_path(kin, q0, poses, rate_hz=RATE_HZ, speed_margin=speed_margin)
     lim = kin.arm_limits('right')
@@ -271,35 +279,14 @@ def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom:
     ``peg_axis_local`` in the left gripper frame; with ``home_q`` (7,), by way of that pose's
     gripper pose (:func:`plunge_poses`' ``home``); every step stretched until each joint
     is within ``speed_margin`` of its URDF speed limit."""
-    from ..band.physics import tool_peg
-    right, left_pose = kin.gripper_poses(q0, left_q)
-    peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
-    home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
+    right, peg, axis, home = _frames(kin, q0, left_q, peg_offset_m, peg_axis_local, home_q)
     return ik_path(kin, q0, plunge_poses(plunges, right, peg, axis, geom, home),
                    rate_hz=RATE_HZ, speed_margin=speed_margin)
 
 
-def load_winding(path, scene_path=None):
-    """The physics settings and the :class:`Winding` of a plunge YAML: its ``plunge:``, its
-    ``valve:``, and its ``second:`` (overrides of the plunge for the second pass);
-    ValueError naming the file."""
-    from pathlib import Path
-
-    import yaml
-    physics, first = load_plunge(path, scene_path)
-    data = yaml.safe_load(Path(path).read_text()) or {}
-    try:
-        valve = Valve(**(data.get('valve') or {}))
-        second = Plunge(**{**{f.name: getattr(first, f.name) for f in fields(first)},
-                           **(data.get('second') or {})})
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'{path}: {exc}') from None
-    return physics, Winding(first, valve, second)
-
-
-def load_plunge(path, scene_path=None):
-    """The physics settings (scene.yaml's, with the file's ``physics:`` overrides) and the
-    :class:`Plunge` of a plunge YAML (``config/plunge.yaml``); ValueError naming the file."""
+def _load(path, scene_path) -> tuple:
+    """The physics settings, the file's mapping and its :class:`Plunge` (see
+    :func:`load_plunge`)."""
     from pathlib import Path
 
     import yaml
@@ -313,7 +300,25 @@ def load_plunge(path, scene_path=None):
                          ) from None
     physics = load_physics(scene_path, path)
     try:
-        plunge = Plunge(**(data.get('plunge') or {}))
+        return physics, data, Plunge(**(data.get('plunge') or {}))
     except (TypeError, ValueError) as exc:
         raise ValueError(f'{path}: {exc}') from None
+
+
+def load_winding(path, scene_path=None):
+    """The physics settings and the :class:`Winding` of a plunge YAML: its ``plunge:``, its
+    ``valve:``, and its ``second:`` (overrides of the plunge for the second pass);
+    ValueError naming the file."""
+    physics, data, first = _load(path, scene_path)
+    try:
+        return physics, Winding(first, Valve(**(data.get('valve') or {})),
+                                dataclasses.replace(first, **(data.get('second') or {})))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+
+
+def load_plunge(path, scene_path=None):
+    """The physics settings (scene.yaml's, with the file's ``physics:`` overrides) and the
+    :class:`Plunge` of a plunge YAML (``config/plunge.yaml``); ValueError naming the file."""
+    physics, _, plunge = _load(path, scene_path)
     return physics, plunge
