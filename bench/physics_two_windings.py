@@ -4,6 +4,8 @@ the second plunge of config/plunge.yaml, from randomised teacher seeds.
   .venv/bin/python bench/physics_two_windings.py [--seeds 10] [--workers 2]
   .venv/bin/python bench/physics_two_windings.py --figure docs/figures/physics_two_windings.png
   .venv/bin/python bench/physics_two_windings.py --parts
+  .venv/bin/python bench/physics_two_windings.py --search [--starts 8] [--population 8]
+        [--iterations 5] [--out out/two_windings_search]
 
 ``--parts``: what each part does, from the nominal first plunge's end (simulated once, its
 world copied for every row, the teacher's speeds): where the band lies along the object
@@ -11,6 +13,14 @@ world copied for every row, the teacher's speeds): where the band lies along the
 the blade at 9.4 to 10.6) after the valve at other spins, and the second plunge's GLI with
 other roll-backs and roll positions, with the worst IK error and whether the wrist roll
 reached its stop.
+
+``--search``: the cross-entropy method over the valve and the second plunge (SEARCH_PARAMS),
+each candidate scored by the fraction of starts it winds twice as the teacher would keep it
+(under the teacher's 2% draws on its parameters, the same draw per start for every candidate),
+the starts being the first plunges of teacher seeds from ``--first-seed`` (100: apart from the
+rows' 0 to 9), each simulated once per process and copied; every candidate and its rollouts to
+``--out``/rollouts.jsonl. :func:`search_rollout` (one candidate from one start, or without the
+noise) is what docs/physics_world.md's session-13 measurements ran.
 
 Each row is the physics teacher's own demonstration (``plunge_teacher.generate`` with two
 windings and ``check``: the same draws, path, physics and screening as bags/physics) for
@@ -178,13 +188,163 @@ def parts() -> int:
     return 0
 
 
+#: what ``search`` varies: (part, parameter, low, high)
+SEARCH_PARAMS = (('valve', 'spin_deg', 30.0, 65.0), ('valve', 'hold_s', 0.5, 2.0),
+                 ('second', 'roll_at_deg', 225.0, 275.0), ('second', 'roll_deg', 160.0, 195.0),
+                 ('second', 'roll2_deg', -95.0, -55.0), ('second', 'hand_m', 0.26, 0.30),
+                 ('second', 'push_m', 0.0, 0.08))
+_STARTS: dict = {}
+
+
+def _first_end(seed: int):
+    """The physics world after seed ``seed``'s first plunge (the teacher's start and
+    first-plunge draws), simulated once per process: (world, joints (7,), time s, gripper
+    pose (4, 4), GLI of the hooked band, GLI after)."""
+    if seed not in _STARTS:
+        from klwind_ros.core.band.physics import PhysicsWorld, tool_peg
+        from klwind_ros.core.band.world import advance
+        from klwind_ros.core.synthetic import plunge as pl
+        from klwind_ros.core.synthetic import plunge_teacher as pt
+        from klwind_ros.core.synthetic.moves import ik_path
+        kin, geom, physics, winding, left, home = _setup()
+        setup = pt.PhysicsTeacherSetup()
+        p = pt.draw(seed, winding, (0.20, 0.46), setup)
+        start = home + np.asarray(p['start_noise_rad'])
+        grip, left_pose = kin.gripper_poses(start, left)
+        peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
+        home_grip = kin.gripper_poses(home, left)[0]
+        poses = pl.plunge_poses(p['winding'].first, grip, peg, axis, geom, home_grip)
+        times, path, _ = ik_path(kin, start, poses, rate_hz=pl.RATE_HZ,
+                                 speed_margin=setup.speed_margin)
+        world = PhysicsWorld(geom, physics)
+        glis = [advance(world, kin, q, left, t).gli for t, q in zip(times, path)]
+        end = np.eye(4)
+        end[:3, 3], end[:3, :3] = poses[-1]
+        _STARTS[seed] = (world, path[-1], float(times[-1]), end, glis[0], glis[-1])
+    return _STARTS[seed]
+
+
+def search_rollout(args) -> dict:
+    """The valve and second plunge of candidate ``x`` (in [-1, 1] over SEARCH_PARAMS), every
+    teacher-varied parameter then off by N(0, 2%) (seeded by ``noise_seed``; None: not), from start
+    ``seed``'s first plunge: what it did and whether the teacher would keep it."""
+    import copy
+
+    from klwind_ros.core.band.physics import tool_peg
+    from klwind_ros.core.band.world import advance
+    from klwind_ros.core.synthetic import plunge as pl
+    from klwind_ros.core.synthetic import plunge_teacher as pt
+    from klwind_ros.core.synthetic.moves import ik_path
+    x, seed, noise_seed = args
+    kin, geom, physics, winding, left, home = _setup()
+    world, q, t0, end, gli0, gli1 = _first_end(seed)
+    values = _search_values(x)
+    rng = np.random.default_rng([0 if noise_seed is None else noise_seed, 17])
+    setup = pt.PhysicsTeacherSetup()
+    noise = 0.0 if noise_seed is None else setup.param_noise
+    valve = pt.varied(dataclasses.replace(winding.valve, **values['valve']), pt.VALVE_VARIED,
+                      rng, noise)
+    second = pt.varied(dataclasses.replace(winding.second, **values['second']), pt.VARIED, rng,
+                       noise)
+    _, left_pose = kin.gripper_poses(q, left)
+    peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
+    home_grip = kin.gripper_poses(home, left)[0]
+    poses = (pl.valve_poses(valve, end, geom)
+             + pl.plunge_poses(second, end, peg, axis, geom, home_grip))
+    times, path, _ = ik_path(kin, q, poses, rate_hz=pl.RATE_HZ, speed_margin=setup.speed_margin)
+    worst, at_stop = pl.ik_errors(kin, path, poses, left)
+    world = copy.deepcopy(world)
+    events, gli = set(), gli1
+    for t, qq in zip(times, path):
+        s = advance(world, kin, qq, left, t0 + 1e-3 + t)
+        events |= set(s.events)
+        gli = s.gli
+    bad = sorted(events & set(pt.FORBIDDEN_EVENTS))
+    wound = 1.7 < gli - gli0 < 2.3
+    ok = (wound and not bad and max(worst) <= 1e-3
+          and at_stop[0] <= pt.STOP_POSITION_ERROR_M)
+    return {'seed': seed, 'gli_first': round(gli1, 3), 'gli_end': round(float(gli), 3),
+            'events': sorted(events), 'ik': [round(worst[0], 5), round(worst[1], 4)],
+            'ik_stop_m': round(at_stop[0], 5), 'ok': bool(ok)}
+
+
+def _search_values(x) -> dict:
+    """Candidate ``x`` (in [-1, 1] per SEARCH_PARAMS) as overrides per part."""
+    out: dict = {'valve': {}, 'second': {}}
+    for (part, name, lo, hi), c in zip(SEARCH_PARAMS, np.clip(x, -1.0, 1.0)):
+        out[part][name] = float(lo + (c + 1.0) * 0.5 * (hi - lo))
+    return out
+
+
+def search(args) -> int:
+    """``search``: the cross-entropy method over the valve and the second plunge, each
+    candidate scored by how many of the starts (first plunges of teacher seeds
+    ``--first-seed`` on, those that wound once) it winds twice under the teacher's 2% noise;
+    every rollout to ``--out``/rollouts.jsonl."""
+    import json
+    _, _, _, winding, _, _ = _setup()
+    nominal = {'valve': dataclasses.asdict(winding.valve),
+               'second': dataclasses.asdict(winding.second)}
+    mean = np.array([2.0 * (nominal[part][n] - lo) / (hi - lo) - 1.0
+                     for part, n, lo, hi in SEARCH_PARAMS])
+    seeds = list(range(args.first_seed, args.first_seed + args.starts))
+    rng = np.random.default_rng(args.seed)
+    std = np.full(len(mean), args.std)
+    args.out.mkdir(parents=True, exist_ok=True)
+    t_start, best = time.monotonic(), None
+    with ProcessPoolExecutor(args.workers, mp_context=get_context('spawn')) as pool, \
+            (args.out / 'rollouts.jsonl').open('a') as log:
+        for it in range(args.iterations):
+            pop = np.clip(mean + std * rng.standard_normal((args.population, len(mean))), -1, 1)
+            if it == 0:
+                pop[0] = mean                    # config/plunge.yaml's, for reference
+            # the same noise per start for every candidate: they differ only by themselves
+            jobs = [(x, s, s) for x in pop for s in seeds]
+            results = list(pool.map(search_rollout, jobs))
+            scores = []
+            for i, x in enumerate(pop):
+                rs = results[i * len(seeds):(i + 1) * len(seeds)]
+                used = [r for r in rs if 1.7 < r['gli_first'] < 1.95]   # the first wound
+                score = (sum(r['ok'] for r in used) / max(len(used), 1)
+                         + 0.01 * float(np.mean([min(r['gli_end'], 2.85) for r in used])))
+                line = {'iteration': it, 'score': round(score, 4), 'x': x.tolist(),
+                        'values': _search_values(x), 'rollouts': rs}
+                log.write(json.dumps(line) + '\n')
+                log.flush()
+                scores.append(score)
+                if best is None or score > best['score']:
+                    best = line
+            order = np.argsort(scores)[::-1][:args.elite]
+            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
+            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
+            print(f'iteration {it + 1}/{args.iterations}: best {scores[order[0]]:.3f}, '
+                  f'overall {best["score"]:.3f} ({len(used)} starts wound once), '
+                  f'{time.monotonic() - t_start:.0f} s', flush=True)
+    (args.out / 'best.json').write_text(json.dumps(best, indent=1))
+    print(f'best: {json.dumps(best["values"])}, score {best["score"]}')
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--seeds', type=int, default=10)
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--figure', type=Path, help='draw the nominal manoeuvre there instead')
     p.add_argument('--parts', action='store_true', help='what each part does, instead')
+    p.add_argument('--search', action='store_true',
+                   help='search the valve and second plunge for robustness, instead')
+    p.add_argument('--first-seed', type=int, default=100,
+                   help='search: the starts are teacher seeds from here (not the rows\' 0..)')
+    p.add_argument('--starts', type=int, default=8, help='search: how many')
+    p.add_argument('--iterations', type=int, default=5, help='search')
+    p.add_argument('--population', type=int, default=8, help='search')
+    p.add_argument('--elite', type=int, default=3, help='search')
+    p.add_argument('--std', type=float, default=0.25, help='search: first spread, of [-1, 1]')
+    p.add_argument('--seed', type=int, default=0, help='search: its own draws')
+    p.add_argument('--out', type=Path, default=REPO / 'out' / 'two_windings_search')
     args = p.parse_args(argv)
+    if args.search:
+        return search(args)
     if args.parts:
         return parts()
     if args.figure:

@@ -12,8 +12,9 @@ physics:
   peg_offset_m: 0.08          # pegs beyond the left fingertips: the head clears the fingers
 plunge:
   hand_m: 0.30                # hand above the fork while the object points down at it
-  roll_deg: 200.0             # roll about the object's own axis: the strands cross (180
-                              # winds from 5 of 10 start poses, 190 to 205 from 8, 210 none)
+  roll_deg: 190.0             # roll about the object's own axis: the strands cross (175
+                              # to 195 wind at hands 0.28 to 0.32 m; 200 at 0.32 and 205
+                              # to 210 do not: the middle of the plateau)
   roll_s: 1.5
   push_m: 0.05                # down the band line (0 to 0.10 wind; 0.12 meets the fingers)
   push_s: 1.5
@@ -31,7 +32,8 @@ valve:                        # after the first plunge, at home: the blade's lon
   spin_s: 1.5
   hold_s: 1.0
 second:                       # the second plunge: the plunge's settings, these changed
-  roll_at_deg: 240.0          # a quarter turn on: the blade now holds as the collar did
+  roll_at_deg: 250.0          # on from the first's: the blade now holds as the collar
+                              # did (233 to 267 wind; the middle, as 2% of it is 5 deg)
   roll_deg: 175.0
   roll2_deg: -75.0            # less back than the first: on the way up w2 reaches its stop
   hand_m: 0.28                # the blade is 3 cm further out than the collar

@@ -93,9 +93,11 @@ TWO_WINDING_PHYSICS_S = 25.0
 #: (26,000: the two-winding demonstrations are twice as long), and at the trainer's 2000 the
 #: plunge is too coarse to follow: in the core closed loop one winding at H_ref 0.35 and 0.40 m
 #: did not wind (the arm ran through a smeared plunge, three tries with the restarts), both
-#: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000
-#: (docs/results.md, "Two windings in physics")
-PHYSICS_STATES = 4000
+#: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000.
+#: Session 13's set (the same length) stalled at 4000 (1:0.20 and 1:0.35: the arm held the
+#: bottom of the plunge for 10 s) and winds the whole grid at 6000 (docs/results.md, "Two
+#: windings in physics")
+PHYSICS_STATES = 6000
 #: --world physics: the robustness rows ask for one winding (to keep the job's time)
 PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'

@@ -82,16 +82,21 @@ def test_the_physics_teacher_is_not_laid_out_for_a_grid(recorded):
 
 
 def test_the_screening_refuses_a_plunge_that_did_not_wind():
-    """The teacher's seed 2 (of the shipped set's draws) leaves the band twisted, not wound
-    (GLI about 0.9): the check says so, and the set has no demonstration from that seed."""
+    """A first roll of 210 deg (past the plateau where it winds, 175 to 195 deg at this hand
+    height: docs/physics_world.md) leaves the band twisted, not wound (GLI about 0.9), and
+    the teacher's check says so. (Session 12's teacher seed 2 did that by its draws; since
+    the rolls sit in their plateaus' middles no seed of the shipped set's does.)"""
     from klwind_ros.core.synthetic import plunge_teacher as pt
     from klwind_ros.core.synthetic.plunge import load_winding
     physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+    winding = dataclasses.replace(winding, first=dataclasses.replace(winding.first,
+                                                                     roll_deg=210.0))
     home = pt.home_pose(KIN, LEFT, np.asarray(load_poses()['start_right']))
-    demo = pt.generate(2, GEOM, physics, winding, KIN, LEFT, home, (0.20, 0.46))
+    exact = dataclasses.replace(pt.PhysicsTeacherSetup(), start_noise_rad=0.0, param_noise=0.0)
+    demo = pt.generate(0, GEOM, physics, winding, KIN, LEFT, home, (0.20, 0.46), exact)
+    assert demo.gli[-1] < 1.2
     problems = pt.check(demo, KIN)
     assert any('not one winding' in p for p in problems)
-    assert 2 not in [d['seed'] for d in MANIFEST['demos']]
 
 
 def test_a_physics_demo_regenerates_from_its_seed_bit_for_bit(tmp_path):
@@ -162,7 +167,7 @@ def test_a_one_winding_model_keeps_no_two_winding_level_and_the_planner_refuses_
 @pytest.fixture(scope='module')
 def physics_paper_model(tmp_path_factory):
     """The model the main job's --world physics trains: the trainer's defaults but its states
-    (pipeline.PHYSICS_STATES, 4000) on the ten physics demonstrations (about 1 min)."""
+    (pipeline.PHYSICS_STATES, 6000) on the ten physics demonstrations (about 1 min)."""
     from klwind_ros.data import model_file
     from klwind_ros.data.training import TrainerConfig, train
     from klwind_ros.pipeline import PHYSICS_STATES

@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 17730000000
+    nanoseconds: 18430000000
   files:
   - duration:
-      nanoseconds: 17730000000
-    message_count: 3902
+      nanoseconds: 18430000000
+    message_count: 4056
     path: demo_03.mcap
     starting_time:
       nanoseconds_since_epoch: 1800000300000000000
-  message_count: 3902
+  message_count: 4056
   relative_file_paths:
   - demo_03.mcap
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1800000300000000000
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 2128
+  - message_count: 2212
     topic_metadata:
       name: /robot/joint_states
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1774
+  - message_count: 1844
     topic_metadata:
       name: /klwind/band
       offered_qos_profiles: []

@@ -11,7 +11,7 @@ loop). From the holding pose (object level, at right angles to the band, band ho
    the fork's middle, its roll about its own axis fixed against the fork (``roll_at_deg``),
    so that where the arm starts changes only the way there (the band slides down to the
    collar);
-2. roll: the object rolls about its own axis (200 deg); the strands cross between collar
+2. roll: the object rolls about its own axis (190 deg); the strands cross between collar
    and fork, and as the roll goes on the crossing slides down over the head;
 3. push: the hand goes down the band line and back (``push_m``; with the fork's pegs 8 cm
    beyond the left fingertips 0 to 10 cm all wind, so it is a margin, not a need);
@@ -73,7 +73,7 @@ class Plunge:
     """The plunge's parameters (see the module docstring), angles in degrees."""
 
     hand_m: float = 0.30            # hand above the tool's peg while the object points down
-    roll_deg: float = 200.0
+    roll_deg: float = 190.0
     roll_s: float = 1.5
     push_m: float = 0.05            # down the band line
     push_s: float = 1.5
@@ -114,7 +114,7 @@ class Winding:
 
     first: Plunge = Plunge()
     valve: Valve = Valve()
-    second: Plunge = Plunge(hand_m=0.28, roll_deg=175.0, roll2_deg=-75.0, roll_at_deg=240.0)
+    second: Plunge = Plunge(hand_m=0.28, roll_deg=175.0, roll2_deg=-75.0, roll_at_deg=250.0)
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
@@ -257,6 +257,13 @@ def winding_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray,
     right, peg, axis, home = _frames(kin, q0, left_q, peg_offset_m, peg_axis_local, home_q)
     poses, _ = winding_poses(winding, turns, right, peg, axis, geom, home)
     times, path, _ = ik_path(kin, q0, poses, rate_hz=RATE_HZ, speed_margin=speed_margin)
+    return (times, path) + ik_errors(kin, path, poses, left_q)
+
+
+def ik_errors(kin: BaxterKinematics, path: np.ndarray, poses: list, left_q) -> tuple:
+    """The worst IK error (m, rad) of ``path`` (N + 1, 7; from :func:`ik_path`) against its
+    ``poses`` (N), and apart from it the worst where the wrist roll is at its stop (within
+    WRIST_STOP_RAD of its limit)."""
     lim = kin.arm_limits('right')
     worst, at_stop = [0.0, 0.0], [0.0, 0.0]
     for q, (position, rotation) in zip(path[1:], poses):
@@ -266,7 +273,7 @@ def winding_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray,
         stop = min(q[6] - lim.lower[6], lim.upper[6] - q[6]) < WRIST_STOP_RAD
         into = at_stop if stop else worst
         into[0], into[1] = max(into[0], err[0]), max(into[1], err[1])
-    return times, path, tuple(worst), tuple(at_stop)
+    return tuple(worst), tuple(at_stop)
 
 
 def plunge_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray, geom: SceneGeometry,

@@ -88,19 +88,21 @@ def draw(seed: int, winding: Winding, hand_part: tuple, setup=PhysicsTeacherSetu
     the hand distance (in ``hand_part``), the speed there and the hold. The first plunge's
     draws come first, so that a member's first plunge does not depend on its turns."""
     rng = np.random.default_rng([seed, 16])
-
-    def varied(obj, names):
-        return dataclasses.replace(obj, **{n: getattr(obj, n) *
-                                           (1.0 + rng.normal(0.0, setup.param_noise))
-                                           for n in names})
     noise = rng.normal(0.0, setup.start_noise_rad, 7)
-    first = varied(winding.first, VARIED)
+    first = varied(winding.first, VARIED, rng, setup.param_noise)
     out = {'start_noise_rad': noise.tolist(), 'hand_m': float(rng.uniform(*hand_part)),
            'hand_speed_m_s': float(rng.uniform(*setup.hand_speed_m_s)),
            'hold_s': float(rng.uniform(*setup.hold_s))}
-    out['winding'] = Winding(first, varied(winding.valve, VALVE_VARIED),
-                             varied(winding.second, VARIED))
+    out['winding'] = Winding(first, varied(winding.valve, VALVE_VARIED, rng, setup.param_noise),
+                             varied(winding.second, VARIED, rng, setup.param_noise))
     return out
+
+
+def varied(settings, names, rng: np.random.Generator, noise: float):
+    """``settings`` (a frozen dataclass) with each field of ``names`` off its value by
+    N(0, ``noise``) of it, drawn from ``rng`` in the order of ``names``."""
+    return dataclasses.replace(settings, **{n: getattr(settings, n) *
+                                            (1.0 + rng.normal(0.0, noise)) for n in names})
 
 
 def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.ndarray,
