@@ -288,8 +288,9 @@ def test_a_band_pulled_unwound_is_wound_again_with_the_restart(physics_paper_mod
     drops to the hooked level. With the GLI feedback alone the planner stays where it is
     (the belief keeps the wound states) and the band ends unwound; with gli_restart_s the
     policy starts again at the measured count and the band ends wound once, every command
-    within the limits. (Tugged at 9 s, session 11's time, the restart now fails with this
-    set's model: two restarts, 0.88 at 30 s; docs/results.md, "A band pulled unwound".)"""
+    within the limits. (Tugged at 9 s, session 11's time, the restart fails with the mixed
+    sets' models: session 12's two restarts, 0.88 at 30 s, session 13's three, 0.87;
+    docs/results.md, "A band pulled unwound".)"""
     from klwind_ros.core.band.physics import BandTug
     from klwind_ros.core.simulation import run_model
     from klwind_ros.core.synthetic.plunge import load_plunge
