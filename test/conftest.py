@@ -19,12 +19,16 @@ REPO = Path(__file__).resolve().parents[1]
 # other ROS processes do not hear each other, and logs in a temporary folder, not ~/.ros.
 # Under pytest-xdist (setup.cfg runs two workers) each worker is a process of its own and gets
 # a domain of its own: the run's id picks a block of domains, the worker its place in it.
+# Both ranges lie apart from job.processes.node_env's private default (150 to 229), which the
+# code under test takes when a test runs the demos CLI in-process or the main job as a
+# subprocess: with overlapping ranges one worker's job now and then shared the other worker's
+# domain and each heard the other's joint states (a CI run of session 13).
 _WORKER = os.environ.get('PYTEST_XDIST_WORKER')
 if _WORKER:
     _RUN = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())
-    os.environ['ROS_DOMAIN_ID'] = str(100 + (_RUN % 20) * 6 + int(_WORKER[2:]) % 6)
+    os.environ['ROS_DOMAIN_ID'] = str(30 + (_RUN % 10) * 6 + int(_WORKER[2:]) % 6)
 else:
-    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+    os.environ['ROS_DOMAIN_ID'] = str(90 + os.getpid() % 60)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
 # The default model's cache: fresh for each run, as on a fresh install (the first use builds it)
 os.environ.setdefault('KLWIND_CACHE_DIR', tempfile.mkdtemp(prefix='klwind_cache_'))

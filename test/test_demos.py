@@ -1,6 +1,7 @@
 """The shipped demonstrations in bags/: compatible, continuous, two windings, reproducible."""
 import hashlib
 import json
+import os
 
 import numpy as np
 import pytest
@@ -97,8 +98,9 @@ def test_regenerated_from_its_seed_bit_for_bit(tmp_path):
     first demonstration: the same bytes as the shipped bag."""
     from klwind_ros import demos
     entry = MANIFEST['demos'][0]
+    # in this worker's own ROS domain (conftest), not the CLI's default private one
     code = demos.main(['--out', str(tmp_path), '--count', '10', '--only', '0',
-                       '--seed', str(entry['seed'])])
+                       '--seed', str(entry['seed']), '--domain-id', os.environ['ROS_DOMAIN_ID']])
     assert code == 0
     mcap = tmp_path / 'demo_00' / 'demo_00.mcap'
     assert hashlib.sha256(mcap.read_bytes()).hexdigest() == entry['mcap_sha256']

@@ -6,6 +6,7 @@ planner."""
 import dataclasses
 import hashlib
 import json
+import os
 
 import numpy as np
 import pytest
@@ -105,8 +106,10 @@ def test_a_physics_demo_regenerates_from_its_seed_bit_for_bit(tmp_path):
     (checked inside) every recorded band polygon the one the screening simulated."""
     from klwind_ros import demos
     entry = MANIFEST['demos'][0]
+    # in this worker's own ROS domain (conftest), not the CLI's default private one
     code = demos.main(['--world', 'physics', '--out', str(tmp_path), '--count', '10',
-                       '--only', '0', '--seed', str(entry['seed'])])
+                       '--only', '0', '--seed', str(entry['seed']),
+                       '--domain-id', os.environ['ROS_DOMAIN_ID']])
     assert code == 0
     mcap = tmp_path / 'demo_00' / 'demo_00.mcap'
     assert hashlib.sha256(mcap.read_bytes()).hexdigest() == entry['mcap_sha256']
