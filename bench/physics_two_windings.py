@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -55,6 +56,7 @@ ROWS = (
 RESOLUTIONS = ((60, 0.001), (48, 0.0005), (80, 0.0005))
 
 
+@functools.lru_cache(maxsize=1)
 def _setup():
     """Kinematics, scene, the physics and manoeuvre of config/plunge.yaml, the left arm's
     joints and the plunge's home (7,)."""
@@ -318,7 +320,8 @@ def search(args) -> int:
             mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
             std = 0.7 * pop[order].std(axis=0) + 0.3 * std
             print(f'iteration {it + 1}/{args.iterations}: best {scores[order[0]]:.3f}, '
-                  f'overall {best["score"]:.3f} ({len(used)} starts wound once), '
+                  f'overall {best["score"]:.3f} ({len(used)} of {len(seeds)} first plunges '
+                  'wound once), '
                   f'{time.monotonic() - t_start:.0f} s', flush=True)
     (args.out / 'best.json').write_text(json.dumps(best, indent=1))
     print(f'best: {json.dumps(best["values"])}, score {best["score"]}')
