@@ -89,18 +89,23 @@ def _timed(fn) -> float:
 def _jitter(model: Path, seconds: float, params: dict) -> np.ndarray:
     import tempfile
 
+    with tempfile.TemporaryDirectory(prefix='klwind_bench_') as work:
+        return _jitter_in(model, seconds, params, Path(work))
+
+
+def _jitter_in(model: Path, seconds: float, params: dict, work: Path) -> np.ndarray:
     from klwind_ros.job.processes import node_env, start_node
-    env = node_env(None, Path(tempfile.mkdtemp(prefix='klwind_bench_log_')))
+    (work / 'ros_log').mkdir()
+    env = node_env(None, work / 'ros_log')
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    log = Path(tempfile.mkdtemp(prefix='klwind_bench_'))
     start = bagio.read_joint_states(REPO / 'bags' / 'demo_00', RIGHT_ARM).position[0].tolist()
     mock = start_node('mock_baxter', {'mode': 'servo', 'initial_right': start},
-                      log / 'mock.log', env)
+                      work / 'mock.log', env)
     planner = start_node('planner', {'model': str(model), 'windings': 2, **params},
-                         log / 'planner.log', env)
+                         work / 'planner.log', env)
     rclpy.init()
     node = rclpy.create_node('jitter_listener')
     arrivals = []

@@ -1,7 +1,9 @@
 """Shared fixtures: a private ROS domain and log folder, nodes as subprocesses, source bags."""
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,9 +31,22 @@ if _WORKER:
     os.environ['ROS_DOMAIN_ID'] = str(30 + (_RUN % 10) * 6 + int(_WORKER[2:]) % 6)
 else:
     os.environ['ROS_DOMAIN_ID'] = str(90 + os.getpid() % 60)
-os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='klwind_roslog_'))
+
+
+def _private_dir(name: str, prefix: str) -> None:
+    """Point `name` at a fresh folder unless it is set; removed when this process exits.
+
+    Created by the first process that imports this file (the xdist controller) and inherited
+    by the workers, so that a run leaves nothing behind in the temporary folder.
+    """
+    if name not in os.environ:
+        os.environ[name] = tempfile.mkdtemp(prefix=prefix)
+        atexit.register(shutil.rmtree, os.environ[name], ignore_errors=True)
+
+
+_private_dir('ROS_LOG_DIR', 'klwind_roslog_')
 # The default model's cache: fresh for each run, as on a fresh install (the first use builds it)
-os.environ.setdefault('KLWIND_CACHE_DIR', tempfile.mkdtemp(prefix='klwind_cache_'))
+_private_dir('KLWIND_CACHE_DIR', 'klwind_cache_')
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
 os.environ['PYTHONUNBUFFERED'] = '1'
