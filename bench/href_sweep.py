@@ -9,6 +9,11 @@ from the demonstrations' start) for one and two windings at each H_ref. Per cont
 winding count: how many H_ref end with the intended count, and the hand-distance RMSE (the
 issue's target: <= 1.5 cm at every H_ref in range). The figure plots the median hand
 distance of the last 3 s against H_ref, with the diagonal.
+
+For reference, the teacher: each demonstration's own hand-distance RMSE over the same 13 s
+(its last sample held) against the hand distance it wound at (median of its last 3 s), on the
+same measure as the runs'. A demonstration that starts far from where it winds misses 1.5 cm
+by its own approach, and the KL policy follows the demonstrations' dynamics by design.
 """
 from __future__ import annotations
 
@@ -63,6 +68,22 @@ def run_one(args) -> dict:
                 hand_ref)), 'final_hand_m': float(np.median(tail)),
             'approach_s': float(run.t_s[near[0]]) if len(near) else float('nan'),
             'rmse_after_approach_m': float(np.sqrt(np.mean((after - hand_ref) ** 2)))}
+
+
+def teacher_reference(demos, rate_hz: float, seconds: float = 13.0) -> list[dict]:
+    """Each demonstration's hand-distance RMSE over ``seconds`` (its last sample held)
+    against the hand distance it ends at, and when it first comes within 1 cm of it."""
+    rows = []
+    n = int(round(seconds * rate_hz))
+    for demo in demos:
+        hand = np.asarray(demo.hand_distance_m, dtype=float)
+        hand = np.r_[hand, np.full(max(n - len(hand), 0), hand[-1])][:n]
+        end = float(np.median(hand[-int(3.0 * rate_hz):]))
+        near = np.flatnonzero(np.abs(hand - end) <= 0.01)
+        rows.append({'start_m': float(hand[0]), 'end_m': end,
+                     'rmse_m': float(np.sqrt(np.mean((hand - end) ** 2))),
+                     'approach_s': float(near[0] / rate_hz)})
+    return rows
 
 
 def plot(results: list[dict], path: Path) -> None:
@@ -135,10 +156,22 @@ def main() -> int:
                   f'{np.nanmedian(approach):.1f} / {np.nanmax(approach):.1f}'
                   f'{"" if np.all(np.isfinite(approach)) else " (some never)"} | '
                   f'{np.median(after):.1f} / {after.max():.1f} |')
+    rate_hz = float(model.header['rate_hz'])
+    teacher = teacher_reference(_setup(args.model)[1], rate_hz)
+    print('\nThe teacher, for reference: each demonstration over 13 s (its last sample held) '
+          'against the hand distance it winds at\n')
+    print('| start (m) | winds at (m) | RMSE (cm) | within 1 cm after (s) |')
+    print('|---|---|---|---|')
+    for row in sorted(teacher, key=lambda r: r['end_m']):
+        print(f'| {row["start_m"]:.3f} | {row["end_m"]:.3f} | {100 * row["rmse_m"]:.1f} | '
+              f'{row["approach_s"]:.1f} |')
+    met = sum(r['rmse_m'] <= 0.015 for r in teacher)
+    print(f'\n{met} of {len(teacher)} demonstrations meet RMSE <= 1.5 cm on their own.')
     plot(results, args.png)
     print(f'\nfigure: {args.png}')
     if args.json:
-        args.json.write_text(json.dumps(results, indent=1) + '\n')
+        args.json.write_text(json.dumps({'runs': results, 'teacher': teacher}, indent=1)
+                             + '\n')
     return 0
 
 
