@@ -96,7 +96,9 @@ TWO_WINDING_PHYSICS_S = 25.0
 #: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000.
 #: Session 13's set (the same length) stalled at 4000 (1:0.20 and 1:0.35: the arm held the
 #: bottom of the plunge for 10 s) and winds the whole grid at 6000 (docs/results.md, "Two
-#: windings in physics")
+#: windings in physics"). Not a plateau: over ten models of 3000 to 8000 states and seeds 0
+#: to 2, 4 wind every grid case in the core loop, this one among them; the others miss 1 to 5
+#: (docs/results.md, "How much the physics grid rests on its one model")
 PHYSICS_STATES = 6000
 #: --world physics: the robustness rows ask for one winding (to keep the job's time)
 PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
