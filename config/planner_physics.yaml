@@ -38,3 +38,11 @@ planner:
     # already wound once from the wound states (1.81, no event; 1.85 after a detour to 2.34
     # without). No restart in the other 8 conditions of bench/physics_feedback.py (docs/results.md)
     gli_restart_s: 1.0
+    # s: the command (the average of the states the policy may reach) can stand at the arm's
+    # own pose where those states lie ahead of and behind it, and the arm then stands: over ten
+    # models of these demonstrations (3,000 to 8,000 states, seeds 0 to 2) the core-loop grid
+    # wound every case with 4 of them; following the policy's own prediction for 0.5 s once
+    # the command has stood still for 0.2 s while the states expect motion, with 6 of 9
+    # (54 of 57 cases; the main job's model never stalls and is unchanged). docs/results.md,
+    # "How much the physics grid rests on its one model"
+    stall_push_s: 0.5

@@ -388,3 +388,54 @@ def test_the_expected_end_is_the_policy_pushed_forward():
     assert got[0, 29] == feature[29]         # the trap keeps its own feature
     with pytest.raises(ValueError, match='finite'):
         policy.expected_terminal(np.full(30, np.nan))
+
+
+def _stall_chain(n_chain: int = 30):
+    """A state the arm is at (x 0, expecting +0.7 rad/s, the widest in position, so it
+    explains every pose near 0 best), whose successors lie on both sides of it (two nearly
+    still states at -0.03 and +0.02 rad, linked both ways) and lead on to a chain out to
+    x 1 rad, where the terminal cost is lowest: the lookahead's average stays within 0.01 of
+    the arm's pose, a fixed point (docs/results.md, "How much the physics grid rests on its
+    one model")."""
+    k = 3 + n_chain
+    p = sp.lil_matrix((k, k))
+    p[0, 0], p[0, 1], p[0, 2] = 0.5, 0.25, 0.25
+    for a, b in ((1, 2), (2, 1)):
+        p[a, a], p[a, b], p[a, 3] = 0.65, 0.3, 0.05
+    for i in range(3, k - 1):
+        p[i, i], p[i, i + 1] = 0.5, 0.5
+    p[k - 1, k - 1] = 1.0
+    p = sp.csr_matrix(p)
+    means = np.zeros((k, 14))
+    means[:3, 0] = (0.0, -0.03, 0.02)
+    means[3:, 0] = np.linspace(0.05, 1.0, n_chain)
+    means[0, 7], means[3:, 7] = 0.7, 0.7
+    covars = np.full((k, 14), 1e-6)
+    covars[0, 0] = 1e-4
+    hmm = SparseGaussianHMM(k).set_params(np.eye(k)[0], p, means, covars)
+    g = 5 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
+    return hmm, solve(p, np.zeros(k), g, horizon=400)
+
+
+@pytest.mark.parametrize('push_ticks', [0, 50])
+def test_a_stall_is_left_by_following_the_policy(push_ticks):
+    """Where the states ahead lie on both sides of the arm, the command (their average)
+    stands where the arm is and the filter keeps the belief on the state that explains it:
+    without the way out the arm never leaves; with it (stall_push_ticks) the belief follows
+    the policy's prediction for a while, the arm follows the commands, and it reaches the
+    chain's end. Once the belief is on the chain the joints count again (the command follows
+    the arm's filter, not a runaway prediction)."""
+    hmm, policy = _stall_chain()
+    ex = LatentExecutor(hmm, policy, lookahead=5, stall_push_ticks=push_ticks)
+    y = hmm.means_[0].copy()
+    commands = []
+    for _ in range(300):
+        ex.update(y)
+        cmd = ex.command()
+        commands.append(cmd[0])
+        y[0] = cmd[0]                                     # a perfect position servo
+    commands = np.asarray(commands)
+    if push_ticks:
+        assert ex.pushes_ >= 1 and commands[-1] > 0.9
+    else:
+        assert ex.pushes_ == 0 and np.ptp(commands[20:]) < 1e-3 and abs(commands[-1]) < 0.05

@@ -32,6 +32,8 @@ from .hand_shift import HandShift, hand_directions
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
 LEVEL_NAMES = ('hooked', 'single', 'double')
+#: s the command must stand still for a stall (stall_push_s; core/control/executor.py)
+STALL_WINDOW_S = 0.2
 
 
 def target_gli(config: PlannerConfig, levels: dict) -> float:
@@ -184,7 +186,9 @@ class Controller:
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,
             self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
-            config.observe_velocities, step_ticks, config.filter_sd_rad, shift)
+            config.observe_velocities, step_ticks, config.filter_sd_rad, shift,
+            round(config.stall_push_s * self.rate_hz / step_ticks),
+            max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
         self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
         self._mismatch_ticks = 0

@@ -26,6 +26,17 @@ velocities, 14):
 3. Make it safe (:class:`CommandLimiter`): inside the URDF limits, no joint faster than its
    velocity limit times ``velocity_scale``, starting from the measured pose.
 
+4. Optionally, a stall's way out (``stall_push_ticks``): the command is an average over the
+   states the policy may reach, and where those lie ahead of and behind the arm (a mesh of
+   nearly still states where the demonstrations' rolls end at different angles) the average
+   is the arm's own pose: the arm stands, the filter keeps the belief where it was, and the
+   command stays (docs/results.md, "How much the physics grid rests on its one model"). Once
+   the command has stayed within ``STALL_RANGE_RAD`` for ``stall_window_ticks`` while the
+   belief's states expect a joint to move faster than ``STALL_SPEED_RAD_S``, the filter
+   leaves the joints out for ``stall_push_ticks``: the belief follows the policy's own
+   prediction (weighed by the measured GLI, if any), the command with it, and the arm leaves
+   the fixed point; then the joints count again.
+
 After the horizon the executor holds its last command.
 """
 from __future__ import annotations
@@ -71,6 +82,11 @@ class CommandLimiter:
 
 
 POSITIONS = 7   # the observation's first 7 features: right-arm joint positions, rad
+#: a stall: every joint's command within this range over the window, rad, ...
+STALL_RANGE_RAD = 2e-3
+#: ... while the belief's states expect some joint faster than this, rad/s (a demonstrated
+#: hold expects about 0; the stalls measured expected 0.6 to 0.8)
+STALL_SPEED_RAD_S = 0.2
 
 
 def check_diagonal(hmm: SparseGaussianHMM, name: str, value: float) -> None:
@@ -104,12 +120,20 @@ class LatentExecutor:
         world some demonstrations' branches were never taken (docs/results.md).
     hand_shift : the hand-distance shift of the states' joint positions
         (:mod:`.hand_shift`; None: none, the paper's command rule).
+    stall_push_ticks : control ticks the filter leaves the joints out once a stall is seen
+        (0: never; see the module docstring, step 4).
+    stall_window_ticks : control ticks the command must have stood still to be a stall.
+
+    Attributes
+    ----------
+    pushes_ : stalls seen (each followed by ``stall_push_ticks`` of the policy's prediction).
     """
 
     def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
                  state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
                  observe_velocities: bool = False, step_ticks: int = 1,
-                 filter_sd_rad: float = 0.0, hand_shift: HandShift | None = None) -> None:
+                 filter_sd_rad: float = 0.0, hand_shift: HandShift | None = None,
+                 stall_push_ticks: int = 0, stall_window_ticks: int = 20) -> None:
         self.hmm = hmm
         self.policy = policy
         self.lookahead = max(int(lookahead), 1)
@@ -135,6 +159,11 @@ class LatentExecutor:
         self._prior = None              # and its prediction u_t^T b_t for the next update
         self._prior_of = None           # (the belief that prediction was made from)
         self.t = 0
+        self.stall_push_ticks = max(int(stall_push_ticks), 0)
+        self.stall_window_ticks = max(int(stall_window_ticks), 1)
+        self._recent: list[np.ndarray] = []   # the last commands, while they may be a stall
+        self._push_left = 0
+        self.pushes_ = 0
 
     def restart(self, prior: np.ndarray) -> None:
         """Start the policy again: time index 0, and ``prior`` (K,), normalised, as the next
@@ -144,6 +173,7 @@ class LatentExecutor:
         self.t = 0
         self._prior = prior / prior.sum()
         self._prior_of = self.belief
+        self._recent, self._push_left = [], 0
 
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
@@ -158,6 +188,8 @@ class LatentExecutor:
         """Filter the belief with observation y (14,) and, if given and the executor has the
         states' GLI, the measured GLI; returns the belief (K,)."""
         use_gli = gli is not None and self.state_gli is not None and np.isfinite(gli)
+        if self._push_left and self.belief is not None:
+            return self._follow_policy(gli if use_gli else None)
         if self._diag_model is not None:
             # the same filter step compiled (kernels.filter_step): a tenth of the numpy
             # version's time, which was most of the tick (test_klcontrol checks they agree)
@@ -197,6 +229,35 @@ class LatentExecutor:
         self.belief = b / b.sum()
         return self.belief
 
+    def _follow_policy(self, gli: float | None) -> np.ndarray:
+        """The filter step of a stall's way out: the policy's prediction, weighed by the
+        measured GLI only (the joints left out)."""
+        self._push_left -= 1
+        belief = self._prediction().copy()
+        if gli is not None:
+            weighed = belief * np.exp(-0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2)
+            if weighed.sum() > 0:
+                belief = weighed
+        self.belief = belief / belief.sum()
+        return self.belief
+
+    def _watch_stall(self, command: np.ndarray) -> None:
+        """Start a stall's way out once the command has stood still for the window while
+        the belief's states expect motion (module docstring, step 4)."""
+        speed = np.abs(self.belief @ self.hmm.means_[:, POSITIONS:2 * POSITIONS]).max() \
+            if self.hmm.means_.shape[1] >= 2 * POSITIONS else 0.0
+        if self._push_left or speed <= STALL_SPEED_RAD_S:
+            self._recent = []
+            return
+        self._recent.append(command)
+        if len(self._recent) < self.stall_window_ticks:
+            return
+        recent = np.asarray(self._recent[-self.stall_window_ticks:])
+        self._recent = self._recent[-self.stall_window_ticks:]
+        if np.ptp(recent, axis=0).max() < STALL_RANGE_RAD:
+            self._push_left, self._recent = self.stall_push_ticks, []
+            self.pushes_ += 1
+
     def _prediction(self) -> np.ndarray | None:
         """The filter's prior for this update, b u_t (None before the first update); made
         here when the belief was updated twice without a command between."""
@@ -227,6 +288,8 @@ class LatentExecutor:
         if self.hand_shift is not None:
             shift = self.hand_shift.command_shift_m(self.belief, self.t)
             command = command + shift * (ahead @ self.hand_shift.directions)
+        if self.stall_push_ticks:
+            self._watch_stall(command)
         self.t = min(self.t + self.step_ticks, self.policy.horizon)
         return command
 
