@@ -42,7 +42,7 @@ planner:
     # own pose where those states lie ahead of and behind it, and the arm then stands: over ten
     # models of these demonstrations (3,000 to 8,000 states, seeds 0 to 2) the core-loop grid
     # wound every case with 4 of them; following the policy's own prediction for 0.5 s once
-    # the command has stood still for 0.2 s while the states expect motion, with 6 of 9
-    # (54 of 57 cases; the main job's model never stalls and is unchanged). docs/results.md,
+    # the command has stood still for 0.2 s while the states expect motion, with 6 of 10
+    # (56 of 60 cases; the main job's model never stalls and is unchanged). docs/results.md,
     # "How much the physics grid rests on its one model"
     stall_push_s: 0.5
