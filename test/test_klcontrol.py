@@ -138,6 +138,18 @@ def test_limiter_keeps_random_commands_safe():
     assert limiter.clamped > 0
 
 
+def servo_loop(ex: LatentExecutor, y0: np.ndarray, ticks: int) -> np.ndarray:
+    """The first joint's commands of ``ex`` over ``ticks`` with a perfect position servo
+    (the measured pose is the last command), from the observation ``y0`` (14,)."""
+    y = np.asarray(y0, dtype=float).copy()
+    commands = []
+    for _ in range(ticks):
+        ex.update(y)
+        y[0] = ex.command()[0]
+        commands.append(y[0])
+    return np.asarray(commands)
+
+
 def test_executor_commands_follow_the_controlled_chain():
     """A 1-D chain of states along a line: with the terminal cost at the far end the command
     moves toward it, step by step."""
@@ -150,14 +162,7 @@ def test_executor_commands_follow_the_controlled_chain():
     hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, np.full((k, 14), 1e-3))
     g = 50 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
     policy = solve(p, np.zeros(k), g, horizon=100)
-    ex = LatentExecutor(hmm, policy, lookahead=3)
-    y = means[0].copy()
-    commands = []
-    for _ in range(60):
-        ex.update(y)
-        cmd = ex.command()
-        commands.append(cmd[0])
-        y[0] = cmd[0]                                     # a perfect position servo
+    commands = servo_loop(LatentExecutor(hmm, policy, lookahead=3), means[0], 60)
     assert np.all(np.diff(commands) >= -1e-9)
     assert commands[-1] > 0.9
 
@@ -423,18 +428,10 @@ def test_a_stall_is_left_by_following_the_policy(push_ticks):
     stands where the arm is and the filter keeps the belief on the state that explains it:
     without the way out the arm never leaves; with it (stall_push_ticks) the belief follows
     the policy's prediction for a while, the arm follows the commands, and it reaches the
-    chain's end. Once the belief is on the chain the joints count again (the command follows
-    the arm's filter, not a runaway prediction)."""
+    chain's end."""
     hmm, policy = _stall_chain()
     ex = LatentExecutor(hmm, policy, lookahead=5, stall_push_ticks=push_ticks)
-    y = hmm.means_[0].copy()
-    commands = []
-    for _ in range(300):
-        ex.update(y)
-        cmd = ex.command()
-        commands.append(cmd[0])
-        y[0] = cmd[0]                                     # a perfect position servo
-    commands = np.asarray(commands)
+    commands = servo_loop(ex, hmm.means_[0], 300)
     if push_ticks:
         assert ex.pushes_ >= 1 and commands[-1] > 0.9
     else:
