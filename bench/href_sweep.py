@@ -121,7 +121,7 @@ def main() -> int:
     args = parser.parse_args()
     from physics_closed_loop import parse_set
     settings = parse_set(args.set)
-    model, _ = _setup(args.model)
+    model, demos = _setup(args.model)
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.control.controller import Controller
     lo, hi = Controller(model, PlannerConfig(windings=2)).hand_range_m
@@ -157,7 +157,7 @@ def main() -> int:
                   f'{"" if np.all(np.isfinite(approach)) else " (some never)"} | '
                   f'{np.median(after):.1f} / {after.max():.1f} |')
     rate_hz = float(model.header['rate_hz'])
-    teacher = teacher_reference(_setup(args.model)[1], rate_hz)
+    teacher = teacher_reference(demos, rate_hz)
     print('\nThe teacher, for reference: each demonstration over 13 s (its last sample held) '
           'against the hand distance it winds at\n')
     print('| start (m) | winds at (m) | RMSE (cm) | within 1 cm after (s) |')

@@ -198,9 +198,9 @@ class Planner(Node):
         self._stale = False
         right = self.merger.positions(RIGHT_ARM)
         gli = self.controller.measure_gli(self._band, right)
-        restarts, pushes = self.controller.restarts_, self.controller.executor.pushes_
+        restarts, pushes = self.controller.restarts_, self.controller.pushes_
         command = self.controller.tick(right, self.merger.velocities(RIGHT_ARM), gli)
-        if self.controller.executor.pushes_ != pushes:
+        if self.controller.pushes_ != pushes:
             self.get_logger().warning(
                 'the command has stood still while the belief\'s states expect motion: '
                 f'following the policy\'s prediction for {self.controller.config.stall_push_s:g}'

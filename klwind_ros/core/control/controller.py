@@ -99,6 +99,8 @@ class Controller:
     untrusted_ : measurements refused so far (joint states and band polygons).
     restarts_ : times the policy was started again because the measured GLI stood for
         another winding count than the belief's (``gli_restart_s``).
+    pushes_ : stalls left by following the policy's prediction since the last solve
+        (``stall_push_s``).
     """
 
     def __init__(self, model, config: PlannerConfig = PlannerConfig(),
@@ -241,6 +243,11 @@ class Controller:
         return value if np.isfinite(value) else None
 
     # control ------------------------------------------------------------------------------
+    @property
+    def pushes_(self) -> int:
+        """Stalls left by following the policy's prediction (``stall_push_s``)."""
+        return self.executor.pushes_
+
     @property
     def t(self) -> int:
         """Ticks of the horizon done (the policy's time index)."""

@@ -41,6 +41,7 @@ After the horizon the executor holds its last command.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,7 +162,8 @@ class LatentExecutor:
         self.t = 0
         self.stall_push_ticks = max(int(stall_push_ticks), 0)
         self.stall_window_ticks = max(int(stall_window_ticks), 1)
-        self._recent: list[np.ndarray] = []   # the last commands, while they may be a stall
+        # the last commands, while they may be a stall
+        self._recent: deque = deque(maxlen=self.stall_window_ticks)
         self._push_left = 0
         self.pushes_ = 0
 
@@ -173,7 +175,8 @@ class LatentExecutor:
         self.t = 0
         self._prior = prior / prior.sum()
         self._prior_of = self.belief
-        self._recent, self._push_left = [], 0
+        self._recent.clear()
+        self._push_left = 0
 
     def _log_likelihood(self, y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
@@ -214,7 +217,7 @@ class LatentExecutor:
         """The filter step in numpy (full covariances; and the reference of filter_step)."""
         ll = self._log_likelihood(y)
         if gli is not None and self.state_gli is not None and np.isfinite(gli):
-            ll = ll - 0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2
+            ll = ll + self._gli_log_likelihood(gli)
         predicted = self._prediction()
         if predicted is None:
             prior = np.zeros_like(ll)
@@ -229,13 +232,17 @@ class LatentExecutor:
         self.belief = b / b.sum()
         return self.belief
 
+    def _gli_log_likelihood(self, gli: float) -> np.ndarray:
+        """log N(gli | the states' GLI, gli_sigma^2) per state, up to a constant (K,)."""
+        return -0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2
+
     def _follow_policy(self, gli: float | None) -> np.ndarray:
         """The filter step of a stall's way out: the policy's prediction, weighed by the
         measured GLI only (the joints left out)."""
         self._push_left -= 1
         belief = self._prediction().copy()
         if gli is not None:
-            weighed = belief * np.exp(-0.5 * ((gli - self.state_gli) / self.gli_sigma) ** 2)
+            weighed = belief * np.exp(self._gli_log_likelihood(gli))
             if weighed.sum() > 0:
                 belief = weighed
         self.belief = belief / belief.sum()
@@ -247,15 +254,13 @@ class LatentExecutor:
         speed = np.abs(self.belief @ self.hmm.means_[:, POSITIONS:2 * POSITIONS]).max() \
             if self.hmm.means_.shape[1] >= 2 * POSITIONS else 0.0
         if self._push_left or speed <= STALL_SPEED_RAD_S:
-            self._recent = []
+            self._recent.clear()
             return
         self._recent.append(command)
-        if len(self._recent) < self.stall_window_ticks:
-            return
-        recent = np.asarray(self._recent[-self.stall_window_ticks:])
-        self._recent = self._recent[-self.stall_window_ticks:]
-        if np.ptp(recent, axis=0).max() < STALL_RANGE_RAD:
-            self._push_left, self._recent = self.stall_push_ticks, []
+        if len(self._recent) == self.stall_window_ticks and \
+                np.ptp(np.asarray(self._recent), axis=0).max() < STALL_RANGE_RAD:
+            self._push_left = self.stall_push_ticks
+            self._recent.clear()
             self.pushes_ += 1
 
     def _prediction(self) -> np.ndarray | None:
