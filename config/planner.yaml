@@ -1,8 +1,8 @@
 # Parameters of the planner (ros2 run klwind_ros planner --ros-args --params-file ...).
-# The settings (all but the first and the last five) are klwind_ros.core.control.config's
+# The settings (all but the first and the last seven) are klwind_ros.core.control.config's
 # PlannerConfig: its defaults, checked by test/test_controller.py. All of them but
-# control_rate_hz can be changed at run time (the policy is solved again); control_rate_hz,
-# model, the interface and the topics cannot.
+# control_rate_hz, servo_lag_s and servo_lag_margin_rad can be changed at run time (the policy
+# is solved again); those three, model, the interface, the topics and the band limits cannot.
 # docs/results.md has the figures these defaults give on the mock Baxter.
 planner:
   ros__parameters:
@@ -27,7 +27,11 @@ planner:
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
     control_rate_hz: 0.0             # Hz, control ticks (0: the model rate; 100 for a 1 kHz model)
     stale_timeout_s: 0.2             # s, no command while joint states are older
+    servo_lag_s: 0.15                # s, the arm's lag behind its commands (beyond it: start again from the measured pose)
+    servo_lag_margin_rad: 0.05       # rad, noise and steady tracking error on top of that lag
     command_interface: joint_state   # joint_state | baxter | float64_array | trajectory
     command_topic: ''                # default per interface
     joint_states_topic: /robot/joint_states
     band_topic: klwind/band          # relative: moves with the node's namespace
+    band_frame_id: base              # band polygons in another frame are refused
+    band_max_vertices: 500           # band polygons with more vertices are refused

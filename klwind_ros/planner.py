@@ -13,8 +13,11 @@ Safety (design notes, section 8): every command is inside the URDF limits and mo
 faster than velocity_scale times its velocity limit; the first is the measured pose. No
 command while joint states are older than ``stale_timeout_s`` (the real arm then holds by
 itself after 0.2 s), or when they cannot be trusted (non-finite values; joint states that
-lack the right arm do not count as fresh). The node refuses to start without a loadable
-model. A setting changed at run time is checked like one given at start; a refused change
+lack right-arm positions, or name a joint twice, do not count as fresh). After such a pause,
+and whenever the arm is further from the last command than it can lag behind it
+(``servo_lag_s``), the commands start again from the measured pose. Band polygons in another
+frame than ``band_frame_id`` or with more than ``band_max_vertices`` are refused. The node
+refuses to start without a loadable model. A setting changed at run time is checked like one given at start; a refused change
 names the parameter and the reason, and the node goes on with its previous settings.
 """
 from __future__ import annotations
@@ -37,7 +40,8 @@ from .core.control.controller import Controller, describe_target
 from .core.robot.joints import LEFT_ARM, RIGHT_ARM, JointStateMerger
 from .data import model_file
 from .data.default_model import default_model
-from .ros.band_topics import polygon_points, scene_markers
+from .data.polygon_cdr import read_polygon_stamped
+from .ros.band_topics import FRAME_ID, scene_markers
 from .ros.commands import INTERFACES, CommandPublisher
 from .ros.nodeutil import ConfigError, declare, declare_spec, run
 
@@ -45,7 +49,10 @@ MARKER_RATE_HZ = 10.0
 #: A horizon shorter than this is warned about (the demonstrations wind in about 10 s), s.
 SHORT_HORIZON_S = 5.0
 #: Settings fixed at start (read-only parameters).
-FIXED_SETTINGS = ('control_rate_hz',)
+FIXED_SETTINGS = ('control_rate_hz', 'servo_lag_s', 'servo_lag_margin_rad')
+#: Band polygons with more vertices are refused: the GLI costs a segment pair per vertex and
+#: object segment each tick, and a contact polygon has a few dozen (the paper's has 7).
+BAND_MAX_VERTICES = 500
 SENSOR_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -71,6 +78,15 @@ class Planner(Node):
                               'Joint states of the robot.')
         band_topic = declare(self, 'band_topic', topics.BAND,
                              'Measured band polygon (geometry_msgs/PolygonStamped).')
+        self._band_frame = declare(self, 'band_frame_id', FRAME_ID,
+                                   'The frame band polygons must be in (the robot base): '
+                                   'polygons in another frame are refused.')
+        self._band_max = declare(self, 'band_max_vertices', BAND_MAX_VERTICES,
+                                 'Band polygons with more vertices are refused (the GLI '
+                                 'feedback costs a tick time in proportion).',
+                                 int_range=(3, 100000))
+        if not self._band_frame:
+            raise ConfigError('parameter band_frame_id: must name a frame, got \'\'')
         self.commands = CommandPublisher(self, interface, topic, self.controller.tick_hz)
         self.merger = JointStateMerger()
         self._last_state = None          # monotonic time of the last trusted right-arm state
@@ -79,7 +95,9 @@ class Planner(Node):
         self._pending: PlannerConfig | None = None
         # inputs subscribed BEST_EFFORT: both reliable and best-effort publishers are heard
         self.create_subscription(JointState, joint_topic, self._on_joint_state, SENSOR_QOS)
-        self.create_subscription(PolygonStamped, band_topic, self._on_band, SENSOR_QOS)
+        # raw: the polygon's frame and size are checked before its vertices are read
+        self.create_subscription(PolygonStamped, band_topic, self._on_band, SENSOR_QOS,
+                                 raw=True)
         self._pub_step = self.create_publisher(Int32, topics.PLANNER_STEP, 10)
         self._pub_cost = self.create_publisher(Float64, topics.PLANNER_COST_TO_GO, 10)
         self._pub_gli = self.create_publisher(Float64, topics.PLANNER_GLI, 10)
@@ -161,28 +179,50 @@ class Planner(Node):
 
     # messages -----------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
+        """Merge a joint state; only one that carries every right-arm position, each name
+        once, refreshes the stale clock (an empty ``position`` or a gripper message does
+        not)."""
         names_, position, velocity = list(msg.name), list(msg.position), list(msg.velocity)
         if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity))):
             self.get_logger().warning('joint state with non-finite values dropped',
                                       throttle_duration_sec=1.0)
             return
         try:
-            self.merger.update(names_, position, velocity)
+            updated = self.merger.update(names_, position, velocity)
         except ValueError as exc:
             self.get_logger().warning(f'joint state dropped: {exc}', throttle_duration_sec=1.0)
             return
-        if all(n in names_ for n in RIGHT_ARM):
+        if all(n in updated for n in RIGHT_ARM):
             self._last_state = time.monotonic()
 
-    def _on_band(self, msg: PolygonStamped) -> None:
-        band = polygon_points(msg)
-        if len(band) < 3 or not np.all(np.isfinite(band)):
-            self.get_logger().warning(f'band polygon dropped ({len(band)} vertices, '
-                                      f'{int((~np.isfinite(band)).any(axis=1).sum())} '
-                                      'non-finite)', throttle_duration_sec=1.0)
-            self._band = None
+    def _on_band(self, data: bytes) -> None:
+        """Keep a band polygon (its serialized bytes) for the GLI feedback, or refuse it (no
+        feedback until the next good one): not a PolygonStamped, another frame than
+        ``band_frame_id``, more vertices than ``band_max_vertices`` (known from the count,
+        before the vertices are read: a huge polygon costs the callback nothing), fewer
+        than 3, or non-finite ones."""
+        try:
+            raw = read_polygon_stamped(data, self._band_max)
+        except ValueError as exc:
+            self._refuse_band(f'unreadable: {exc}')
             return
-        self._band = band
+        if raw.frame_id != self._band_frame:
+            self._refuse_band(f'frame {raw.frame_id!r}, not {self._band_frame!r} (no '
+                              'transform is applied)')
+            return
+        if raw.points is None:
+            self._refuse_band(f'{raw.count} vertices, more than band_max_vertices '
+                              f'{self._band_max}')
+            return
+        bad = int((~np.isfinite(raw.points)).any(axis=1).sum())
+        if raw.count < 3 or bad:
+            self._refuse_band(f'{raw.count} vertices, {bad} non-finite')
+            return
+        self._band = raw.points
+
+    def _refuse_band(self, why: str) -> None:
+        self.get_logger().warning(f'band polygon dropped ({why})', throttle_duration_sec=1.0)
+        self._band = None
 
     # control ------------------------------------------------------------------------------
     def _on_control_tick(self) -> None:
@@ -192,14 +232,22 @@ class Planner(Node):
             return
         if time.monotonic() - self._last_state > self.controller.config.stale_timeout_s:
             if not self._stale:
-                self.get_logger().warning('joint states are stale: holding (no commands)')
+                self.get_logger().warning('joint states are stale: holding (no commands); '
+                                          'the next command starts from the measured pose')
+                self.controller.pause()
             self._stale = True
             return
         self._stale = False
         right = self.merger.positions(RIGHT_ARM)
         gli = self.controller.measure_gli(self._band, right)
-        restarts, pushes = self.controller.restarts_, self.controller.pushes_
-        command = self.controller.tick(right, self.merger.velocities(RIGHT_ARM), gli)
+        c = self.controller
+        restarts, pushes, lags = c.restarts_, c.pushes_, c.lag_restarts_
+        command = c.tick(right, self.merger.velocities(RIGHT_ARM), gli)
+        if c.lag_restarts_ != lags:
+            self.get_logger().warning(
+                'the arm is further from the last command than it can lag (moved by hand or '
+                'pushed?): the commands start again from the measured pose',
+                throttle_duration_sec=1.0)
         if self.controller.pushes_ != pushes:
             self.get_logger().warning(
                 'the command has stood still while the belief\'s states expect motion: '

@@ -35,6 +35,7 @@ from .ros.nodeutil import ConfigError, StopNode, declare, run
 
 QOS_MODES = ('auto', 'reliable', 'best_effort')
 LOG_TIMES = ('receive', 'header')
+BAG_NAME_MAX = 200
 
 
 def message_class(msgtype: str):
@@ -56,6 +57,10 @@ class Recorder(Node):
                               or self.bag_name in ('.', '..')):
             raise ConfigError(f'parameter bag_name: {self.bag_name!r} must be a plain name: '
                               'the bag is created inside output_dir')
+        # the bag's files add '_0.mcap' to the name; most file systems stop at 255 bytes
+        if len(self.bag_name.encode()) > BAG_NAME_MAX:
+            raise ConfigError(f'parameter bag_name: {len(self.bag_name.encode())} bytes long, '
+                              f'more than {BAG_NAME_MAX}')
         joint_topic = declare(self, 'joint_states_topic', bagio.JOINT_STATES_TOPIC,
                               'Joint-state topic (always recorded).')
         extra = declare(self, 'topics', [''],

@@ -113,10 +113,7 @@ def main(argv=None) -> int:
             return 0
         if not args.bags or args.output is None:
             parser.error('give demonstration bags and -o MODEL.npz (or --inspect MODEL)')
-        if args.output.suffix != '.npz':
-            raise ValueError(f'{args.output}: the model file must end in .npz')
-        if args.output.exists() and not args.force:
-            raise FileExistsError(f'{args.output}: exists already (use --force to replace it)')
+        model_file.check_writable(args.output, args.force)      # before, not after, training
         config = TrainerConfig(states=args.states, rate_hz=args.rate_hz,
                                iterations=args.iterations, tol=args.tol,
                                covariance=args.covariance, seed=args.seed,

@@ -96,6 +96,31 @@ def test_recorder_bag_name_cannot_escape_output_dir(tmp_path, name):
     line = _one_error_line(run_node('recorder', {'output_dir': str(tmp_path / 'out'),
                                                  'bag_name': name}, tmp_path))
     assert 'parameter bag_name' in line and 'plain name' in line
+    assert not (tmp_path / 'out').exists() or not any((tmp_path / 'out').iterdir())
+
+
+@pytest.mark.parametrize('name,words', [('a' * 300, '300 bytes long, more than 200'),
+                                        ('é' * 120, '240 bytes long, more than 200')])
+def test_recorder_bag_name_too_long_or_odd_is_one_line(tmp_path, name, words):
+    line = _one_error_line(run_node('recorder', {'output_dir': str(tmp_path / 'out'),
+                                                 'bag_name': name}, tmp_path))
+    assert 'parameter bag_name' in line and words in line
+
+
+@pytest.mark.parametrize('module', ['recorder', 'planner', 'mock_baxter'])
+def test_a_missing_params_file_is_one_line(tmp_path, module):
+    """rcl refuses the command line before any node exists: our one line names the file
+    (rcl prints its own '[ERROR] ... Failed to parse global arguments' before it)."""
+    import subprocess
+    import sys
+    missing = tmp_path / 'nope.yaml'
+    result = subprocess.run([sys.executable, '-m', f'klwind_ros.{module}', '--ros-args',
+                             '--params-file', str(missing)], capture_output=True, text=True,
+                            cwd=tmp_path, timeout=60)
+    assert result.returncode == 2, result.stderr
+    ours = [line for line in result.stderr.splitlines() if line.startswith('error: ')]
+    assert len(ours) == 1 and str(missing) in ours[0], result.stderr
+    assert 'Traceback' not in result.stderr
     assert not (tmp_path / 'escaped').exists()
 
 
@@ -166,6 +191,9 @@ def _model_variants(src, out):
                                                          'double': 3})
     with_header('bad_scene', 'scene', scene={'rod_length_m': -1})
     with_header('future_version', 'version 9', version=9)
+    for shape, value in (('list', [1, 2]), ('string', 'model'), ('number', 3)):
+        write(f'header_{shape}', dict(data, header=np.array(json.dumps(value))),
+              words=f'the header is a JSON {type(value).__name__}')
     write('bad_indices', dict(data, transmat_indices=data['transmat_indices'] + 10 ** 4),
           words='transition indices')
     write('bad_indptr', dict(data, transmat_indptr=data['transmat_indptr'][:-3]),
@@ -192,3 +220,31 @@ def test_the_planner_refuses_a_broken_model_in_one_line(small_model, tmp_path):
     path, _ = _model_variants(small_model, tmp_path)['bad_indices']
     line = _one_error_line(run_node('planner', {'model': str(path)}, tmp_path))
     assert 'parameter model' in line and 'transition indices' in line
+
+
+def test_a_cached_default_model_that_does_not_load_is_built_again(small_model, tmp_path,
+                                                                 monkeypatch):
+    """A truncated cache file (a full disk, a killed copy) is replaced, with a log line,
+    instead of failing every later start. The training is replaced by a copy of a small
+    model: what is tested is the cache's handling, not the training."""
+    import shutil
+
+    from klwind_ros.data import default_model as dm
+    from klwind_ros.data import model_file
+    monkeypatch.setenv('KLWIND_CACHE_DIR', str(tmp_path / 'cache'))
+    small = model_file.load(small_model)
+    trained = []
+    monkeypatch.setattr(dm, 'train', lambda bags, config, log: trained.append(1) or small)
+    key = dm.cache_key(dm.shipped_bags(), dm.TrainerConfig())
+    path = dm.cache_dir() / f'default_model_{key}.npz'
+    path.parent.mkdir(parents=True)
+    shutil.copy(small_model, path)
+    path.write_bytes(path.read_bytes()[:1000])                      # truncated
+    lines = []
+    model, got = dm.default_model(log=lines.append)
+    assert got == path and trained == [1] and model.n_states == small.n_states
+    assert any('does not load' in line and 'building it again' in line for line in lines)
+    model_file.load(path)                                           # whole again
+    lines.clear()
+    dm.default_model(log=lines.append)                              # and now simply loaded
+    assert trained == [1] and lines == []

@@ -21,7 +21,7 @@ def test_planner_yaml_agrees_with_the_config():
     params = yaml.safe_load((REPO / 'config' / 'planner.yaml').read_text())
     params = params['planner']['ros__parameters']
     node_only = {'model', 'command_interface', 'command_topic', 'joint_states_topic',
-                 'band_topic'}
+                 'band_topic', 'band_frame_id', 'band_max_vertices'}
     for spec in parameter_specs():
         assert spec.name in params, spec.name
         assert params[spec.name] == spec.default and type(params[spec.name]) is \
@@ -72,6 +72,7 @@ def test_node_and_simulation_command_the_same_tick_for_tick(small_model, rclpy_c
     import rclpy
     from geometry_msgs.msg import Point32, PolygonStamped
     from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM
@@ -99,9 +100,10 @@ def test_node_and_simulation_command_the_same_tick_for_tick(small_model, rclpy_c
         names = list(RIGHT_ARM + LEFT_ARM)
         for k in range(len(run.t_s)):
             polygon = PolygonStamped()
+            polygon.header.frame_id = 'base'
             polygon.polygon.points = [Point32(x=float(x), y=float(y), z=float(z))
                                       for x, y, z in world.bands[k]]
-            node._on_band(polygon)
+            node._on_band(serialize_message(polygon))
             node._on_joint_state(JointState(
                 name=names, position=list(run.measured[k]) + list(poses['left_hold']),
                 velocity=list(run.velocity[k]) + [0.0] * 7))
@@ -119,7 +121,8 @@ def test_node_and_simulation_command_the_same_tick_for_tick(small_model, rclpy_c
 
 def test_untrusted_measurements_never_become_commands(small_model):
     """Random streams of finite and non-finite joint states (and band polygons): every
-    command is finite, inside the URDF limits and within one tick's step of the last."""
+    command is finite, inside the URDF limits and within one tick's step of the last (or of
+    the measured pose, where the commands started again from it)."""
     model = model_file.load(small_model)
     controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30, horizon=150))
     limits, poses = controller.limits, load_poses()
@@ -148,8 +151,9 @@ def test_untrusted_measurements_never_become_commands(small_model):
         published += 1
         assert np.all(np.isfinite(command)), tick
         assert limits.contains(command), tick
-        if last is not None:
-            assert np.all(np.abs(command - last) <= step + 1e-12), tick
+        if last is not None and np.any(np.abs(command - last) > step + 1e-12):
+            # the measured pose beyond the lag bound of the last command: from it again
+            assert np.all(np.abs(command - limits.clip(q)) <= step + 1e-12), tick
         last = command
     assert published > 100 and refused > 50
     assert controller.untrusted_ >= refused
@@ -215,3 +219,61 @@ def test_a_slower_control_rate_advances_the_policy_by_the_model_ticks_elapsed(pa
     assert abs(run.gli[-1] - ctrl.w_ref_) < 0.15
     with pytest.raises(ValueError, match='parameter control_rate_hz: 30 Hz does not divide'):
         ctrl.retarget(config.replace(control_rate_hz=30.0))
+
+
+def _follow(controller, q, ticks):
+    """``ticks`` commands with a perfect servo (the measured pose is the last command)."""
+    for _ in range(ticks):
+        command = controller.tick(q, np.zeros(7))
+        q = command
+    return q
+
+
+def test_a_retarget_and_a_pause_start_again_from_the_measured_pose(small_model):
+    """After new settings (a re-solve) and after a pause in the measurements, the first
+    command is within one velocity-limited step of the measured pose, even where that pose
+    is within the lag bound of the last command (so only the new start can explain it)."""
+    model = model_file.load(small_model)
+    controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30))
+    step = controller.limiter.step_rad
+    assert np.all(step * 5 < controller.limiter.lag_bound_rad)
+    q = _follow(controller, np.array(load_poses()['start_right']), 40)
+    away = np.zeros(7)
+    away[[0, 3, 5]] = [0.1, -0.1, 0.1]               # within the lag bound, many steps
+    assert np.all(np.abs(away) < controller.limiter.lag_bound_rad)
+    for change in (lambda: controller.retarget(controller.config.replace(H_ref=0.35)),
+                   controller.pause):
+        last = controller.limiter.last.copy()
+        change()
+        measured = controller.limits.clip(last + away)
+        first = controller.tick(measured, np.zeros(7))
+        assert np.all(np.abs(first - measured) <= step + 1e-12), np.abs(first - measured)
+        _follow(controller, first, 20)
+    assert controller.lag_restarts_ == 0
+
+
+def test_the_belief_follows_the_measured_joints(small_model):
+    """One tick at a state's own pose puts the belief near that pose: its expected pose
+    lies closer to the measurement than the states' average does (a filter without the
+    joints' likelihood would stay at its prior, that average)."""
+    model = model_file.load(small_model)
+    means = model.hmm.means_[:, :7]
+    average = means.mean(axis=0)
+    far = np.argsort(-np.abs(means - average).max(axis=1))[:5]
+    for k in far:
+        controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30))
+        controller.tick(means[k], np.zeros(7))
+        expected = controller.executor.belief @ means
+        assert np.abs(expected - means[k]).max() < 0.25 * np.abs(average - means[k]).max(), k
+
+
+def test_the_hand_distance_target_moves_the_hand(small_model):
+    """The running cost on the hand distance, alone (no hand-distance shift): the core loop
+    at H_ref 0.22 m ends with the hands closer than at 0.45 m."""
+    model = model_file.load(small_model)
+    ends = []
+    for hand_ref in (0.22, 0.45):
+        run, _ = run_model(model, PlannerConfig(windings=1, H_ref=hand_ref,
+                                                hand_shift_max_m=0.0), seconds=10.0)
+        ends.append(float(np.mean(run.hand_m[-100:])))
+    assert ends[1] - ends[0] > 0.05, ends

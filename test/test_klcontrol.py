@@ -370,6 +370,29 @@ def test_the_lookahead_keeps_the_prediction_whole_and_the_command_exact():
     np.testing.assert_allclose(ahead @ means, dense @ means, rtol=1e-12, atol=1e-15)
 
 
+def test_the_executors_command_is_its_formula():
+    """The command is b u_t^h mu: the belief pushed h steps through the controlled chain of
+    the current time index, u_t(k'|k) proportional to P[k, k'] exp(-v_t+1(k')), computed
+    here densely in numpy, at every tick of a run (not only at its start)."""
+    rng = np.random.default_rng(21)
+    k, h = 30, 4
+    p = random_sparse_chain(rng, k=k)
+    means = rng.normal(size=(k, 14))
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means,
+                                          np.full((k, 14), 0.5))
+    policy = solve(p, rng.uniform(0, 1, k), rng.uniform(0, 30, k), horizon=12)
+    ex = LatentExecutor(hmm, policy, lookahead=h)
+    dense = p.toarray()
+    for tick in range(14):
+        ex.update(means[rng.integers(k)] + rng.normal(scale=0.3, size=14))
+        t = min(ex.t, policy.horizon - 1)
+        u = dense * np.exp(-policy.value[t + 1])[None, :]
+        u /= u.sum(axis=1, keepdims=True)
+        want = ex.belief @ np.linalg.matrix_power(u, h) @ means[:, :7]
+        np.testing.assert_allclose(ex.command(), want, rtol=1e-10, atol=1e-12,
+                                   err_msg=f'tick {tick}')
+
+
 def test_the_expected_end_is_the_policy_pushed_forward():
     """E[f(x_T) | x_t] from the kernel equals f pushed back through the policy's matrices,
     with a settle window and states that cannot reach a finite cost (free dynamics there)."""

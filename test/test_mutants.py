@@ -11,6 +11,8 @@ import pytest
 from conftest import REPO
 
 SIM = 'test/test_simulation.py::'
+CTRL = 'test/test_controller.py::'
+PAUSE = 'test/test_arm_after_pause.py::'
 MUTANTS = {
     'open_loop_replay': [SIM + 'test_the_gli_feedback_counts_a_winding_already_on_the_band',
                          SIM + 'test_the_push_changes_the_commands'],
@@ -23,6 +25,18 @@ MUTANTS = {
     'kl_no_log_guard': ['test/test_klcontrol.py::test_large_problem_does_not_underflow',
                         'test/test_klcontrol.py::test_states_with_no_finite_cost_to_go'],
     'no_variance_floor': ['test/test_trainer.py::test_small_model_round_trip'],
+    'limiter_no_restart': [PAUSE + 'test_commands_stay_by_the_measured_pose_through_pauses_'
+                           'jumps_and_broken_states',
+                           PAUSE + 'test_a_paused_and_hand_moved_arm_gets_its_first_command_'
+                           'next_to_it'],
+    'limiter_kept_across_retarget': [CTRL + 'test_a_retarget_and_a_pause_start_again_from_'
+                                     'the_measured_pose'],
+    'executor_value_early': ['test/test_klcontrol.py::test_the_executors_command_is_its_'
+                             'formula'],
+    'recorder_header_log_time': ['test/test_record_roundtrip.py::test_receive_mode_logs_the_'
+                                 'receive_time_not_the_old_stamps'],
+    'filter_without_joints': [CTRL + 'test_the_belief_follows_the_measured_joints'],
+    'no_hand_cost': [CTRL + 'test_the_hand_distance_target_moves_the_hand'],
 }
 
 

@@ -137,6 +137,19 @@ def test_levels_of_a_series_that_winds_once():
     assert set_levels([(t, once)])['double'] is None
 
 
+def test_a_demonstration_that_never_winds_gives_no_winding_level():
+    """A 1-s demonstration whose GLI rises by 0.01 gives no "one winding" level a hair
+    above the hooked one: alone it is refused, beside a winding one it is left out."""
+    t = np.arange(100) * 0.01
+    still = np.where(t < 0.5, 0.85, 0.86)
+    assert series_levels(t, still) == {'hooked': 0.85, 'single': None, 'double': None}
+    with pytest.raises(ValueError, match='single-winding level cannot be measured'):
+        set_levels([(t, still)])
+    t10 = np.arange(1000) * 0.01
+    once = np.where(t10 < 5, 0.85, 1.82)
+    assert set_levels([(t, still), (t10, once)])['single'] == 1.82
+
+
 @pytest.fixture(scope='module')
 def physics_model(tmp_path_factory):
     """A small model (60 states, 2 EM iterations) of three physics demonstrations."""

@@ -95,6 +95,23 @@ def test_a_simulation_that_diverges_stops_with_a_message():
         run(world, times, path)
 
 
+def test_a_divergence_names_the_time_it_happened():
+    """A world that runs well for 0.19 s and then diverges (its band made 1000 times
+    stiffer): the time named lies in the update that failed, not MuJoCo's clock after the
+    reset it does on a divergence (which said t = 0.001 s)."""
+    times, path = hand_distance_path(KIN, (0.30, 0.45), LEFT, SEED, seconds_per_leg=0.3,
+                                     hold_s=0.1)
+    world = PhysicsWorld(GEOM, PhysicsSettings())
+    run(world, times[:20], path[:20])
+    world.model.flex_edgestiffness[:] *= 1000
+    with pytest.raises(PhysicsDiverged) as caught:
+        run(world, times[20:], path[20:])
+    named = float(str(caught.value).split('t = ')[1].split(' s')[0])
+    done = world.t_s - times[0]                    # the last update that did not fail
+    assert done > 0.15
+    assert done < named <= done + (times[1] - times[0]) + 1e-9, (named, done)
+
+
 @pytest.mark.parametrize('line,setting', [
     ('band_mass_kg: 0', 'band_mass_kg'), ('band_ea_n: -1', 'band_ea_n'),
     ('timestep_s: 0.05', 'timestep_s'), ('nodes: 3', 'nodes'),

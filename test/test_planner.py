@@ -130,7 +130,13 @@ def test_safety_properties_with_random_models_and_joint_states(small_models, nod
     assert len(cmds) > 100
     assert np.all(limits.contains(cmds))
     step = limits.velocity * SCALE / 100.0
-    assert np.all(np.abs(np.diff(cmds, axis=0)) <= step + 1e-9)
+    # one step a tick from the last command, or (the walk leaves the commands behind, as no
+    # servo would) one step from a measured pose: the commands started again from it
+    sent = np.array([limits.clip(q) for _, q in robot.sent])
+    jumps = np.flatnonzero(np.any(np.abs(np.diff(cmds, axis=0)) > step + 1e-9, axis=1)) + 1
+    for i in jumps:
+        assert np.any(np.all(np.abs(sent - cmds[i]) <= step + 1e-9, axis=1)), i
+    assert len(jumps) < len(cmds) / 2
     assert np.all(np.abs(cmds[0] - start) <= step + 1e-9)        # starts at the measured pose
     assert times[-1] <= stopped + 0.2 + 0.1                       # timeout + a tick + latency
     assert planner.wait_for_output('joint states are stale: holding', 5)
@@ -162,6 +168,7 @@ def test_non_finite_joint_states_never_become_commands(small_models, nodes, rclp
         robot.pub.publish(robot.JointState(name=list(BAXTER_JOINT_STATE_NAMES),
                                            position=pos.tolist(), velocity=vel.tolist()))
         band = PolygonStamped()
+        band.header.frame_id = 'base'
         pts = rng.normal(0.6, 0.05, (rng.integers(1, 10), 3))
         if rng.random() < 0.3:
             pts[0, 1] = np.nan
@@ -343,3 +350,56 @@ def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclp
         assert set_one('w_ref', 2).successful                 # an integer for a float
     finally:
         node.destroy_node()
+
+
+def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, nodes,
+                                                                 rclpy_context):
+    """Over DDS: a band polygon in another frame (camera_link) and one of 10,000 vertices are
+    refused with a line naming why; the GLI feedback then comes from the belief, and the
+    commands go on. A polygon in the base frame is used (the GLI source says band)."""
+    from geometry_msgs.msg import Point32, PolygonStamped
+    from std_msgs.msg import String
+    left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
+    q = np.array(bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0])
+    robot = FakeRobot()
+    band_pub = robot.node.create_publisher(PolygonStamped, '/klwind/band', 10)
+    sources = []
+    robot.node.create_subscription(String, '/klwind/planner/gli_source',
+                                   lambda m: sources.append(m.data), 10)
+
+    def polygon(n, frame):
+        msg = PolygonStamped()
+        msg.header.frame_id = frame
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        msg.polygon.points = [Point32(x=float(0.7 + 0.1 * np.cos(t)), y=float(0.1 * np.sin(t)),
+                                      z=0.1) for t in a]
+        return msg
+
+    planner = nodes('planner', {'model': str(small_models[1]), 'windings': 1})
+    try:
+        assert planner.wait_for_output('policy solved', 30)
+        deadline = time.monotonic() + 30
+        while not robot.commands and time.monotonic() < deadline:      # discovery
+            robot.publish(q, left)
+            robot.spin(0.02)
+        phases = {}
+        for name, msg, expect in (
+                ('base', polygon(20, 'base'), None),
+                ('camera', polygon(20, 'camera_link'), "frame 'camera_link', not 'base'"),
+                ('huge', polygon(10000, 'base'), '10000 vertices, more than band_max_vertices')):
+            n0, s0 = len(robot.commands), len(sources)
+            end = time.monotonic() + 1.5
+            while time.monotonic() < end:
+                band_pub.publish(msg)
+                for _ in range(10):
+                    robot.publish(q, left)
+                    robot.spin(0.01)
+            phases[name] = (len(robot.commands) - n0, set(sources[s0 + 20:]))
+            if expect:
+                assert planner.wait_for_output(expect, 5), name
+    finally:
+        robot.close()
+    assert phases['base'][1] == {'band'}
+    for name in ('camera', 'huge'):
+        count, source = phases[name]
+        assert count > 50 and source == {'belief'}, (name, phases[name])

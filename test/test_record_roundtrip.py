@@ -12,12 +12,13 @@ from conftest import make_source_bag
 from mcap_check import read_joint_states_mcap
 
 
-def _record(nodes, tmp_path, source, name, rate_factor=1.0, extra=None):
+def _record(nodes, tmp_path, source, name, rate_factor=1.0, extra=None, mock_extra=None):
     recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': name,
                                   'status_period_s': 0.5, **(extra or {})})
     assert recorder.wait_for_output('recording')
     mock = nodes('mock_baxter', {'mode': 'replay', 'bag': str(source), 'rate_factor': rate_factor,
-                                 'wait_for_subscribers': 1, 'exit_when_done': True})
+                                 'wait_for_subscribers': 1, 'exit_when_done': True,
+                                 **(mock_extra or {})})
     assert mock.wait(60) == 0, mock.output
     return recorder, mock
 
@@ -43,6 +44,27 @@ def test_replay_at_1khz_is_recorded_without_loss(nodes, tmp_path):
     # the recorded timing is the published one: 1 kHz over about 2 s
     span_s = (series.log_time_ns[-1] - series.log_time_ns[0]) * 1e-9
     assert 1.8 < span_s < 3.0
+
+
+def test_receive_mode_logs_the_receive_time_not_the_old_stamps(nodes, tmp_path):
+    """A replay that keeps the bag's own (years old) header stamps, recorded with the
+    default ``log_time: receive``: the log times are when the messages came, the stamps are
+    kept as they were."""
+    import time
+    n = 200
+    make_source_bag(tmp_path / 'src', n=n, rate_hz=200.0)
+    t0 = time.time_ns()
+    recorder, mock = _record(nodes, tmp_path, tmp_path / 'src', 'rec',
+                             extra={'log_time': 'receive'}, mock_extra={'restamp': False})
+    recorder.signal(signal.SIGINT)
+    assert recorder.wait(20) == 0, recorder.output
+    t1 = time.time_ns()
+    source = bagio.read_joint_states(tmp_path / 'src', RIGHT_ARM)
+    series = bagio.read_joint_states(tmp_path / 'out' / 'rec', RIGHT_ARM)
+    assert len(series.position) == n
+    np.testing.assert_array_equal(series.stamp_ns, source.stamp_ns)
+    assert series.stamp_ns[0] < t0 - 10**16                 # stamps from 2023
+    assert np.all((series.log_time_ns >= t0) & (series.log_time_ns <= t1))
 
 
 def test_extra_topics_and_restart_make_a_second_bag(nodes, tmp_path, rclpy_context):

@@ -207,3 +207,31 @@ def test_a_wide_shift_at_the_end_of_the_range_keeps_commands_safe(paper_model):
     bound = limits.velocity * SCALE * 0.01 + 1e-12
     assert np.all(np.abs(commands[0] - start) <= bound)
     assert np.all(np.abs(np.diff(commands, axis=0)) <= bound)
+
+
+def test_the_starts_own_events_are_reported(paper_model):
+    """An event the world reports at its first update (a start in collision: object jammed
+    into the tool) is in the run's events at tick 0, as mock_baxter logs it; it once was
+    dropped, since the first update made only the start state."""
+    from klwind_ros.core.band.world import make_world
+    from klwind_ros.core.control.controller import Controller
+    from klwind_ros.core.robot.arm import SimulatedArm
+    from klwind_ros.core.simulation import simulate
+
+    class JammedStart:
+        def __init__(self, world):
+            self.world, self.geom, self.link_frames, self.first = world, world.geom, (), True
+
+        def update(self, right_pose, left_pose, t_s, links=None):
+            state = self.world.update(right_pose, left_pose, t_s, links)
+            if self.first:
+                state.events, self.first = list(state.events) + ['collision'], False
+            return state
+
+    model = model_file.load(paper_model)
+    controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30))
+    poses = load_poses()
+    run = simulate(controller, SimulatedArm(controller.limits, poses['start_right']),
+                   JammedStart(make_world('kinematic', controller.geom)),
+                   poses['left_hold'], 0.1)
+    assert (0, 'collision') in run.events

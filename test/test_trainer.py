@@ -65,6 +65,25 @@ def test_never_overwrites_unless_forced(tmp_path):
     assert model_file.load(out).n_states <= 20
 
 
+def test_an_unwritable_output_is_refused_before_training(tmp_path):
+    """A model path in a folder that cannot be written (or under a file) is one line at
+    once, before any bag is read: no '[1/4] reading' on stdout."""
+    import os
+    locked = tmp_path / 'locked'
+    locked.mkdir()
+    blocker = tmp_path / 'file'
+    blocker.write_text('x')
+    cases = [(blocker / 'm.npz', 'is not a folder')]
+    if os.geteuid() != 0:                   # root writes anywhere: the mode means nothing
+        locked.chmod(0o500)
+        cases.append((locked / 'sub' / 'm.npz', 'cannot write in'))
+    for out, words in cases:
+        result = run_trainer(*DEMOS, '-o', out, '--states', 20, '--iterations', 1)
+        assert result.returncode == 2 and words in result.stderr, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
+        assert 'reading' not in result.stdout, result.stdout
+
+
 def test_paper_scale_on_the_shipped_demos(tmp_path):
     """K = 2000, 14-dim, all ten demonstrations: finishes, every state reachable (or pruned),
     no NaN, and the per-state GLI spans the single and double winding levels."""

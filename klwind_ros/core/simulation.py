@@ -68,7 +68,7 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
     ticks = int(round(seconds * rate))
     state = advance(world, kin, arm.q, left, 0.0)
     rows = {k: [] for k in ('t', 'gli', 'hand', 'ten', 'q', 'meas', 'vel', 'mgli', 'cmd')}
-    events = []
+    events = [(0, e) for e in state.events]      # the start's own (a start in collision)
     for tick in range(ticks):
         t = tick / rate
         measured, velocity = arm.measure()

@@ -55,16 +55,26 @@ def cache_key(bags: list[Path], config: TrainerConfig) -> str:
 
 def default_model(log=print, config: TrainerConfig = TrainerConfig()
                   ) -> tuple[model_file.TrainedModel, Path]:
-    """The default model and its file: loaded from the cache, or trained and cached first."""
+    """The default model and its file: loaded from the cache, or trained and cached first.
+
+    A cached file that does not load (truncated by a full disk or a killed copy, or edited)
+    is built again, with a log line saying why, instead of failing every later start."""
     bags = shipped_bags()
     folder = cache_dir()
     path = folder / f'default_model_{cache_key(bags, config)}.npz'
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with open(path.with_suffix('.lock'), 'w') as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)          # another process may be building it
-            if not path.exists():
-                log(f'building the default model from the {len(bags)} shipped demonstrations '
-                    f'with the trainer\'s defaults, once (about a minute) -> {path}')
-                model_file.save(train(bags, config, log=lambda line: None), path)
+    if path.exists():
+        try:
+            return model_file.load(path), path
+        except ValueError as exc:
+            log(f'the cached default model does not load ({exc}): building it again')
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix('.lock'), 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)              # another process may be building it
+        try:
+            return model_file.load(path), path        # built meanwhile by that process
+        except ValueError:
+            pass
+        log(f'building the default model from the {len(bags)} shipped demonstrations '
+            f'with the trainer\'s defaults, once (about a minute) -> {path}')
+        model_file.save(train(bags, config, log=lambda line: None), path, force=True)
     return model_file.load(path), path

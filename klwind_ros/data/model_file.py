@@ -48,6 +48,25 @@ class TrainedModel:
         return self.header['gli_levels']
 
 
+def check_writable(path: str | os.PathLike, force: bool = False) -> None:
+    """What :func:`save` would refuse, checked before the work that makes the model: not
+    .npz, an existing file without ``force``, a folder that cannot be made or written."""
+    path = Path(path)
+    if path.suffix != '.npz':
+        raise ValueError(f'{path}: the model file must end in .npz')
+    if path.is_dir():
+        raise ValueError(f'{path}: is a folder')
+    if path.exists() and not force:
+        raise FileExistsError(f'{path}: exists already (use --force to replace it)')
+    folder = path.parent.absolute()
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ValueError(f'{path}: {folder} is not a folder')
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f'{path}: cannot write in {folder}')
+
+
 def save(model: TrainedModel, path: str | os.PathLike, force: bool = False) -> Path:
     """Write ``model`` to ``path`` atomically; refuse an existing path unless ``force``."""
     path = Path(path)
@@ -99,6 +118,9 @@ def load(path: str | os.PathLike) -> TrainedModel:
         header = json.loads(str(arrays['header']))
     except (KeyError, json.JSONDecodeError) as exc:
         raise ValueError(f'{path}: no readable header ({exc})') from None
+    if not isinstance(header, dict):
+        raise ValueError(f'{path}: the header is a JSON {type(header).__name__}, not an object '
+                         '(not a klwind_ros model file)')
     if header.get('format') != FORMAT:
         raise ValueError(f'{path}: format {header.get("format")!r} is not {FORMAT!r}')
     if header.get('version') != VERSION:

@@ -80,6 +80,12 @@ def declare_spec(node: Node, spec, read_only: bool = True):
                    dynamic_typing=True)
 
 
+def _rcl_reason(exc: BaseException) -> str:
+    """What rcl says is wrong, without the source locations it appends (', at file:line')."""
+    text = _first_line(exc).removeprefix('failed to initialize rcl: ')
+    return text.split(', at ')[0]
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
@@ -99,7 +105,11 @@ def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     A :class:`ConfigError` while building or running the node is printed as one line naming
     the parameter or file, and the process exits with status 2.
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:        # the command line's own errors: a missing --params-file
+        print(f'error: {_rcl_reason(exc)}', file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
     node = None
     code = 0
     try:

@@ -115,6 +115,90 @@ def _no_variance_floor():
     hmm.SparseGaussianHMM.floor_covars = lambda self, covars: covars
 
 
+def _limiter_no_restart():
+    """The limiter that never starts again from the measured pose once it has a command:
+    after a pause or a hand-moved arm it continues from its last command (as it once did)."""
+    from klwind_ros.core.control import executor
+
+    def follow(self, measured):
+        if self.last is None:
+            self.start(measured)
+        return False
+    executor.CommandLimiter.follow = follow
+    executor.CommandLimiter.pause = lambda self: None
+
+
+def _limiter_kept_across_retarget():
+    """A re-solve whose new limiter starts from the old limiter's last command."""
+    from klwind_ros.core.control import controller
+    original = controller.Controller.retarget
+
+    def retarget(self, config):
+        old = getattr(self, 'limiter', None)
+        original(self, config)
+        if old is not None and old.last is not None:
+            self.limiter.last = old.last.copy()
+    controller.Controller.retarget = retarget
+
+
+def _executor_value_early():
+    """The command rule reading the cost-to-go one tick early (value[t] for value[t + 1])."""
+    from klwind_ros.core.control import executor
+    original = executor.LatentExecutor.command
+
+    def command(self):
+        value = self.policy.value
+        shifted = type(self.policy)(self.policy.transmat, self.policy.log_p,
+                                    self.policy.running_cost,
+                                    value[[0] + list(range(len(value) - 1))],
+                                    self.policy.terminal_cost, self.policy.settle)
+        policy, self.policy = self.policy, shifted
+        try:
+            return original(self)
+        finally:
+            self.policy = policy
+    executor.LatentExecutor.command = command
+
+
+def _recorder_header_log_time():
+    """The recorder in receive mode logging each message at its header stamp."""
+    import sys
+
+    from klwind_ros.data import bagio
+    write = bagio.BagWriter.write_raw
+
+    def write_raw(self, topic, log_time_ns, data, *args, **kwargs):
+        if sys._getframe(1).f_code.co_filename.endswith('recorder.py'):
+            log_time_ns = bagio.header_stamp_ns(data) or log_time_ns
+        return write(self, topic, log_time_ns, data, *args, **kwargs)
+    bagio.BagWriter.write_raw = write_raw
+
+
+def _filter_without_joints():
+    """The belief filter with the joints' likelihood taken out (a constant per state)."""
+    import numpy as np
+
+    from klwind_ros.core.control import executor
+    original = executor.LatentExecutor.__init__
+
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        if self._diag_model is not None:
+            mu, prec, const = self._diag_model
+            self._diag_model = (mu, np.zeros_like(prec), np.zeros_like(const))
+    executor.LatentExecutor.__init__ = init
+
+
+def _no_hand_cost():
+    """The re-solve with the hand-distance cost zeroed."""
+    from klwind_ros.core.control import controller
+    original = controller.quadratic_costs
+
+    def costs(hand, gli, hand_ref, w_ref, weight_hand, *rest):
+        return original(hand, gli, hand_ref, w_ref, 0.0, *rest)
+    controller.quadratic_costs = costs
+
+
 MUTANTS = {name[1:]: fn for name, fn in dict(globals()).items()
            if name.startswith('_') and callable(fn) and fn.__doc__}
 

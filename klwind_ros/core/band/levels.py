@@ -17,16 +17,22 @@ PLATEAU_RATE_PER_S = 0.05
 EDGE_SAMPLES = 20
 #: the levels lie about 1 apart (a winding adds about 1 to the GLI): a smaller rise is one
 ONE_WINDING_RISE = 1.5
+#: ... and a rise of less than half that spacing is no winding at all (a demonstration that
+#: never wound would otherwise give a "one winding" level a hair above the hooked one)
+NO_WINDING_RISE = 0.5
 
 
 def series_levels(t_s: np.ndarray, gli: np.ndarray,
                   plateau_rate: float = PLATEAU_RATE_PER_S) -> dict:
     """Levels of one series: ``hooked``, ``double`` and ``single`` (None where the series
     never rests between its start and its end); a series that winds once gives ``single``
-    its end and ``double`` None."""
+    its end and ``double`` None; one that never winds (its GLI rises by less than
+    ``NO_WINDING_RISE``) gives only ``hooked``."""
     g = np.asarray(gli, dtype=float)
     n = max(min(EDGE_SAMPLES, len(g) // 10), 1)
     start, end = float(np.median(g[:n])), float(np.median(g[-n:]))
+    if end - start < NO_WINDING_RISE:
+        return {'hooked': start, 'single': None, 'double': None}
     if end - start < ONE_WINDING_RISE:
         return {'hooked': start, 'single': end, 'double': None}
     rate = np.abs(np.gradient(g, np.asarray(t_s, dtype=float)))
@@ -43,7 +49,8 @@ def set_levels(series: list[tuple[np.ndarray, np.ndarray]],
     each = [series_levels(t, g, plateau_rate) for t, g in series]
     singles = [e['single'] for e in each if e['single'] is not None]
     if not singles:
-        raise ValueError('no demonstration rests between its first and its second winding: '
+        raise ValueError('no demonstration rests between its first and its second winding '
+                         f'or ends wound once (a rise of at least {NO_WINDING_RISE} in GLI): '
                          'the single-winding level cannot be measured')
     doubles = [e['double'] for e in each if e['double'] is not None]
     return {'hooked': float(np.median([e['hooked'] for e in each])),

@@ -558,6 +558,7 @@ class PhysicsWorld:
         q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)   # the short way
         if self.tug is not None:
             self._pull(right_pose)
+        t0 = d.time         # MuJoCo resets its clock on a divergence: name the time from here
         for j in range(steps):
             # positions linearly, orientations by normalised lerp: within one update (10 ms
             # at 100 Hz) the rotation is small and nlerp is slerp to well under a microradian
@@ -567,7 +568,7 @@ class PhysicsWorld:
             d.mocap_quat[ids] = q / np.linalg.norm(q, axis=1, keepdims=True)
             mujoco.mj_step(m, d)
             if j % 5 == 4 or j == steps - 1:
-                self._check_finite()
+                self._check_finite(t0 + (j + 1) * m.opt.timestep)
                 self._note_contacts(d.time)
         self._targets = goal
         self.t_s = max(self.t_s, float(t_s))
@@ -590,13 +591,16 @@ class PhysicsWorld:
         if len(self._tug_nodes):
             d.xfrc_applied[bodies[self._tug_nodes], :3] = tug.force_n / len(self._tug_nodes) * u
 
-    def _check_finite(self) -> None:
+    def _check_finite(self, t_s: float) -> None:
+        """PhysicsDiverged if MuJoCo met an unstable acceleration or a NaN; ``t_s`` is
+        MuJoCo's simulated time at this step (it resets its own on the divergence), so the
+        message names when it diverged, to within the 5 steps between checks."""
         import mujoco
         d = self.data
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or \
                 not np.all(np.isfinite(d.qpos)):
             raise PhysicsDiverged(
-                f'physics world: the simulation diverged at t = {d.time:.3f} s (NaN or '
+                f'physics world: the simulation diverged at t = {t_s:.3f} s (NaN or '
                 f'unstable acceleration); try a smaller timestep_s than '
                 f'{self.settings.timestep_s} s or a heavier band')
 

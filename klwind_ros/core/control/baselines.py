@@ -72,7 +72,6 @@ class ReplayController(Controller):
 
     def retarget(self, config: PlannerConfig) -> None:
         w_ref = self.check(config)
-        from .executor import CommandLimiter
         k = int(np.argmin([abs(d.winding_hand_m - config.H_ref) for d in self.demos]))
         self.demo_index_ = k
         track = self.demos[k]
@@ -80,7 +79,7 @@ class ReplayController(Controller):
                                                       (1 if self.levels['double'] is None
                                                        or w_ref < self.levels['double'] - 0.5
                                                        else 2)) + 1]
-        self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.rate_hz)
+        self.limiter = self._make_limiter(config, self.rate_hz)
         self.config, self.w_ref_, self.solve_seconds_ = config, w_ref, 0.0
         self._t = 0
 
@@ -97,8 +96,7 @@ class ReplayController(Controller):
         if joints is None:
             return None
         q, _ = joints
-        if self.limiter.last is None:
-            self.limiter.start(q)
+        self.limiter.follow(q)
         n = len(self.track_)
         target = self.track_[min(self._t + self.config.lookahead, n - 1)]
         if self.closed_loop:

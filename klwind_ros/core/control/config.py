@@ -76,6 +76,15 @@ class PlannerConfig:
                                       0.0, 10000.0)
     stale_timeout_s: float = _setting(0.2, 'No command while joint states are older than '
                                       'this, s.', 1e-3, 10.0)
+    servo_lag_s: float = _setting(0.15, 'How long the arm may lag its commands, s (servo '
+                                  'time constant + joint-state delay + a tick): a measured '
+                                  'pose further than velocity_scale x velocity limit x this + '
+                                  'servo_lag_margin_rad from the last command starts the '
+                                  'commands again from the measured pose.', 0.01, 2.0)
+    servo_lag_margin_rad: float = _setting(0.05, "Sensor noise and the arm's steady tracking "
+                                           'error allowed on top of servo_lag_s, rad (keep it '
+                                           'above the steady error, or the commands sag with '
+                                           'the arm).', 0.005, 0.5)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -12,7 +12,9 @@ object. What it does each tick:
    untrusted band polygon gives no GLI feedback for that tick;
 2. filter the latent belief and form the command (:class:`LatentExecutor`);
 3. limit it (:class:`CommandLimiter`): inside the URDF limits, no joint faster than
-   ``velocity_scale`` of its limit, the first command from the measured pose;
+   ``velocity_scale`` of its limit, the first command from the measured pose, and from it
+   again after a pause (:meth:`Controller.pause`) or when the arm is further from the last
+   command than it can lag (``servo_lag_s``, ``servo_lag_margin_rad``);
 4. after the horizon, hold the last command.
 """
 from __future__ import annotations
@@ -191,9 +193,25 @@ class Controller:
             config.observe_velocities, step_ticks, config.filter_sd_rad, shift,
             round(config.stall_push_s * self.rate_hz / step_ticks),
             max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
-        self.limiter = CommandLimiter(self.limits, config.velocity_scale, 1.0 / self.tick_hz)
+        self.limiter = self._make_limiter(config, self.tick_hz)
         self.config, self.w_ref_ = config, w_ref
         self._mismatch_ticks = 0
+
+    def _make_limiter(self, config: PlannerConfig, tick_hz: float) -> CommandLimiter:
+        """A new limiter: its first command starts from the next measured pose."""
+        return CommandLimiter(self.limits, config.velocity_scale, 1.0 / tick_hz,
+                              config.servo_lag_s, config.servo_lag_margin_rad)
+
+    def pause(self) -> None:
+        """The measurements stopped (stale joint states): the next command starts from the
+        measured pose, wherever the arm went meanwhile."""
+        self.limiter.pause()
+
+    @property
+    def lag_restarts_(self) -> int:
+        """Times the commands started again from the measured pose because the arm was
+        further from the last command than it can lag (see :class:`CommandLimiter`)."""
+        return self.limiter.restarts
 
     def hand_directions(self) -> np.ndarray:
         """The states' joint change per metre of hand distance (K, 7), made once."""
@@ -263,8 +281,7 @@ class Controller:
         q, qdot = joints
         if gli is not None and not np.isfinite(gli):
             gli = None
-        if self.limiter.last is None:
-            self.limiter.start(q)
+        self.limiter.follow(q)
         if gli is not None and self.config.gli_feedback and self.config.gli_restart_s:
             self._watch_windings(gli)
         if self.executor.t < self.policy_.horizon:

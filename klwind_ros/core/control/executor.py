@@ -24,7 +24,8 @@ velocities, 14):
    control; for position control the expected position under control is the direct
    analogue, and it is a convex combination of demonstrated poses.
 3. Make it safe (:class:`CommandLimiter`): inside the URDF limits, no joint faster than its
-   velocity limit times ``velocity_scale``, starting from the measured pose.
+   velocity limit times ``velocity_scale``, starting from the measured pose, and from it
+   again whenever the arm is further from the last command than a following servo can lag.
 
 4. Optionally, a stall's way out (``stall_push_ticks``): the command is an average over the
    states the policy may reach, and where those lie ahead of and behind the arm (a mesh of
@@ -56,17 +57,63 @@ from .klcontrol import KLPolicy
 @dataclass
 class CommandLimiter:
     """Clamp commands into the limits and to a per-tick step of velocity_scale * vmax * dt,
-    measured from the previous command (the first from the measured pose). A non-finite
-    target joint holds where it was; ``clamped`` counts the commands that were changed."""
+    measured from the previous command, or from the measured pose whenever the arm is not
+    where the commands left it (:meth:`follow`). A non-finite target joint holds where it
+    was; ``clamped`` counts the commands that were changed, ``restarts`` the times the
+    commands started again from the measured pose.
+
+    The lag bound. A position servo with time constant tau, following commands that move a
+    joint at most v = velocity_scale * vmax, lags them by at most v * tau (a first-order lag
+    following a ramp: de/dt = v - e / tau, so e <= v * tau); the measurement it reports is
+    older by its transport delay d, and the command it follows arrived a tick (dt) ago, so a
+    servo that follows lies within v * (tau + d + dt) of the last command, plus the sensor's
+    noise. ``lag_s`` is tau + d + dt, ``lag_margin_rad`` the noise and steady tracking
+    error. An arm further away than that was moved by something else (by hand in zero-g
+    mode, a push, a pause in the measurements while it drifted): continuing from the last
+    command would command a pose the arm is not near, so the commands start again from the
+    measured one. The margin must exceed the robot's steady tracking error (gravity on a
+    compliant arm): below it every tick would restart from a sagging pose.
+    """
 
     limits: JointLimits
     velocity_scale: float
     dt_s: float
+    lag_s: float = 0.15
+    lag_margin_rad: float = 0.05
     last: np.ndarray | None = None
     clamped: int = 0
+    restarts: int = 0
+
+    @property
+    def step_rad(self) -> np.ndarray:
+        """The largest change of each joint's command in one tick (7,), rad."""
+        return self.limits.velocity * self.velocity_scale * self.dt_s
+
+    @property
+    def lag_bound_rad(self) -> np.ndarray:
+        """How far (7,), rad, a servo following these commands can lie from the last one."""
+        return self.limits.velocity * self.velocity_scale * self.lag_s + self.lag_margin_rad
 
     def start(self, measured: np.ndarray) -> None:
         self.last = self.limits.clip(np.asarray(measured, dtype=float))
+
+    def pause(self) -> None:
+        """The measurements stopped: the next command starts from the measured pose."""
+        self.last = None
+
+    def follow(self, measured: np.ndarray) -> bool:
+        """Take the measured pose (7,): start from it if there is no last command (the first
+        tick, or after :meth:`pause`) or if it lies beyond :attr:`lag_bound_rad` of the last
+        one. Returns whether the commands started again after a lag (counted)."""
+        measured = self.limits.clip(np.asarray(measured, dtype=float))
+        if self.last is None:
+            self.last = measured
+            return False
+        if np.any(np.abs(measured - self.last) > self.lag_bound_rad):
+            self.last = measured
+            self.restarts += 1
+            return True
+        return False
 
     def __call__(self, target: np.ndarray) -> np.ndarray:
         if self.last is None:
@@ -74,7 +121,7 @@ class CommandLimiter:
         target = np.asarray(target, dtype=float)
         if not np.all(np.isfinite(target)):       # never pass a NaN on: hold that joint
             target = np.where(np.isfinite(target), target, self.last)
-        step = self.limits.velocity * self.velocity_scale * self.dt_s
+        step = self.step_rad
         cmd = self.limits.clip(np.clip(target, self.last - step, self.last + step))
         if not np.allclose(cmd, target, rtol=0, atol=1e-12):
             self.clamped += 1

@@ -43,16 +43,36 @@ class JointStateMerger:
         self.velocity: dict[str, float] = {}
 
     def update(self, names: Sequence[str], position: Sequence[float],
-               velocity: Sequence[float] = ()) -> None:
-        """Merge one message; velocities are optional, as in sensor_msgs/JointState."""
+               velocity: Sequence[float] = ()) -> tuple[str, ...]:
+        """Merge one message; velocities are optional, as in sensor_msgs/JointState.
+
+        Returns the names whose positions it updated (none for a message without
+        positions). A joint updated without a velocity loses its old one, so that
+        :meth:`velocities` never pairs a new position with a stale velocity.
+
+        Raises
+        ------
+        ValueError
+            For a name listed twice, or positions or velocities (when given) of another
+            length than the names; nothing is merged then.
+        """
+        names = list(names)
+        if len(set(names)) != len(names):
+            twice = sorted({n for n in names if names.count(n) > 1})
+            raise ValueError(f'joint state names {", ".join(twice)} more than once')
         if len(position) and len(position) != len(names):
             raise ValueError(f'joint state has {len(names)} names but {len(position)} positions')
-        has_velocity = len(velocity) == len(names)
+        if len(velocity) and len(velocity) != len(names):
+            raise ValueError(f'joint state has {len(names)} names but {len(velocity)} '
+                             'velocities')
         for i, name in enumerate(names):
             if len(position):
                 self.position[name] = float(position[i])
-            if has_velocity:
+            if len(velocity):
                 self.velocity[name] = float(velocity[i])
+            elif len(position):
+                self.velocity.pop(name, None)
+        return tuple(names) if len(position) else ()
 
     def has(self, wanted: Iterable[str]) -> bool:
         """Whether every one of ``wanted`` has a position."""
