@@ -13,7 +13,9 @@ only the message's deserialisation by rclpy.
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,6 +36,7 @@ def main() -> int:
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 30))
     log_dir = tempfile.mkdtemp(prefix='klwind_flood_')
+    atexit.register(shutil.rmtree, log_dir, ignore_errors=True)
     os.environ.setdefault('ROS_LOG_DIR', log_dir)
     import rclpy
     from geometry_msgs.msg import Point32, PolygonStamped

@@ -248,3 +248,20 @@ def test_a_cached_default_model_that_does_not_load_is_built_again(small_model, t
     lines.clear()
     dm.default_model(log=lines.append)                              # and now simply loaded
     assert trained == [1] and lines == []
+
+
+def test_a_planner_params_file_with_a_bad_value_is_one_line(small_model, tmp_path):
+    """A params file goes through the same checks as -p: a wrong type or a value out of range
+    is one line naming the parameter, status 2."""
+    import subprocess
+    import sys
+    for line, words in (('w_ref: high', 'parameter w_ref: expected a number'),
+                        ('velocity_scale: 3.0', 'parameter velocity_scale'),
+                        ('servo_lag_s: .nan', 'parameter servo_lag_s')):
+        params = tmp_path / 'p.yaml'
+        params.write_text(f'planner:\n  ros__parameters:\n    model: {small_model}\n'
+                          f'    {line}\n')
+        result = subprocess.run([sys.executable, '-m', 'klwind_ros.planner', '--ros-args',
+                                 '--params-file', str(params)], capture_output=True, text=True,
+                                cwd=tmp_path, timeout=60)
+        assert words in _one_error_line(result), result.stderr

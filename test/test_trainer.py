@@ -84,6 +84,23 @@ def test_an_unwritable_output_is_refused_before_training(tmp_path):
         assert 'reading' not in result.stdout, result.stdout
 
 
+def test_bags_of_two_worlds_are_refused_in_one_line(tmp_path):
+    """A kinematic and a physics demonstration in one training: one line naming both bags
+    and their worlds, no model; bags no manifest lists (a real robot's) are not compared."""
+    import shutil
+    physics = DEMOS[0].parent / 'physics' / 'demo_00'
+    out = tmp_path / 'm.npz'
+    result = run_trainer(DEMOS[0], physics, '-o', out, '--states', 20, '--iterations', 1)
+    assert result.returncode == 2 and not out.exists()
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(DEMOS[0]) in lines[0] and str(physics) in lines[0]
+    assert 'kinematic world' in lines[0] and 'physics world' in lines[0], lines[0]
+    alone = tmp_path / 'real' / 'run_1'
+    shutil.copytree(physics, alone)                          # no manifest beside it
+    result = run_trainer(DEMOS[0], alone, '-o', out, '--states', 20, '--iterations', 1)
+    assert 'two worlds' not in result.stderr
+
+
 def test_paper_scale_on_the_shipped_demos(tmp_path):
     """K = 2000, 14-dim, all ten demonstrations: finishes, every state reachable (or pruned),
     no NaN, and the per-state GLI spans the single and double winding levels."""

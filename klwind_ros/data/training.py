@@ -28,7 +28,7 @@ from ..core.robot.joints import RIGHT_ARM
 from ..core.robot.kinematics import BaxterKinematics
 from . import bagio, model_file
 from .config import config_path
-from .training_data import load_demo, winding_levels
+from .training_data import check_one_origin, load_demo, winding_levels
 
 
 @dataclass(frozen=True)
@@ -148,6 +148,7 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print,
         Naming the bag or setting that cannot be used.
     """
     bags = list(bags)
+    check_one_origin(bags)
     geom = load_scene(config.scene or config_path('scene.yaml'))
     kin = BaxterKinematics()
     t0 = time.monotonic()

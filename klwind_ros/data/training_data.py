@@ -11,6 +11,7 @@ object from FK and interpolated to the grid; the hand distance comes from FK at 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +53,48 @@ def bag_sha256(path: Path) -> str:
     for mcap in bagio.mcap_files(path):
         digest.update(mcap.read_bytes())
     return digest.hexdigest()
+
+
+def bag_origin(path: str | os.PathLike) -> dict | None:
+    """Where a bag was made, from the ``demos.json`` manifest beside it that lists it (what
+    ``demos`` writes): ``{'world', 'scene', 'manifest'}``, the world ``kinematic`` where
+    the manifest names none (the sets made before the physics world). None for a bag no
+    manifest lists (a recording of a real robot)."""
+    path = Path(path)
+    folder = path if path.is_dir() else path.parent
+    manifest = folder.parent / 'demos.json'
+    try:
+        data = json.loads(manifest.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not isinstance(data.get('demos'), list):
+        return None
+    if folder.name not in {d.get('name') for d in data['demos'] if isinstance(d, dict)}:
+        return None
+    return {'world': str(data.get('world', 'kinematic')), 'scene': data.get('scene'),
+            'manifest': str(manifest)}
+
+
+def check_one_origin(bags) -> None:
+    """ValueError naming two of ``bags`` that were made in different worlds or scenes (by
+    their manifests): trained together, their demonstrations blend into winding levels
+    neither reaches. Bags without a manifest are not compared."""
+    first = None
+    for bag in bags:
+        origin = bag_origin(bag)
+        if origin is None:
+            continue
+        if first is None:
+            first = (bag, origin)
+            continue
+        if origin['world'] != first[1]['world']:
+            raise ValueError(f'{first[0]} ({first[1]["world"]} world) and {bag} '
+                             f'({origin["world"]} world): demonstrations of two worlds in one '
+                             'training blend their winding levels; train them apart')
+        if origin['scene'] != first[1]['scene']:
+            raise ValueError(f'{first[0]} (scene of {first[1]["manifest"]}) and {bag} (scene '
+                             f'of {origin["manifest"]}): demonstrations of two scenes in one '
+                             'training; train them apart')
 
 
 def load_demo(path: str | os.PathLike, rate_hz: float, geom: SceneGeometry,

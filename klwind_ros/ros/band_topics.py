@@ -14,6 +14,8 @@ Topics (relative names, see :mod:`klwind_ros.topics`; frame ``base``, the robot 
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PolygonStamped
@@ -29,6 +31,8 @@ from ..data.bagio import VERTEX_QUANTUM_M, polygon_stamped_cdr
 from .nodeutil import StopNode
 
 FRAME_ID = 'base'
+#: simulated seconds over which the world's speed is measured
+REALTIME_WINDOW_S = 2.0
 
 
 def polygon_points(msg: PolygonStamped) -> np.ndarray:
@@ -81,16 +85,43 @@ class WorldTopics:
         self.publishers = [self._pub_band, self._pub_object, self._pub_gli, self._pub_hand,
                            self._pub_winding, self._pub_tension, self._pub_events,
                            self._pub_markers]
+        # how fast the world runs against the time it simulates (a jammed physics band can
+        # fall below real time, and the mock's joint states then come late)
+        self._last_t_s: float | None = None
+        self._compute_s = self._simulated_s = 0.0
+
+    def _watch_speed(self, t_s: float, spent_s: float) -> None:
+        """Say (throttled) when the world took longer to compute than the time it simulated,
+        over each REALTIME_WINDOW_S of simulated time."""
+        # the time the world simulated (a physics world's own clock: its updates are capped,
+        # so a late one simulates less than the stream's time went on), else the stream's
+        t_s = getattr(self.world, 'simulated_s', t_s)
+        if self._last_t_s is not None:
+            self._compute_s += spent_s
+            self._simulated_s += max(t_s - self._last_t_s, 0.0)
+        self._last_t_s = t_s
+        if self._simulated_s < REALTIME_WINDOW_S:
+            return
+        factor = self._simulated_s / max(self._compute_s, 1e-9)
+        if factor < 1.0:
+            self.node.get_logger().warning(
+                f'band world: {factor:.2f} times real time ({self._simulated_s:.1f} s simulated '
+                f'in {self._compute_s:.1f} s): slower than real time, so the joint states and '
+                'the band come late; a coarser physics resolution (nodes, timestep_s) runs '
+                'faster', throttle_duration_sec=10.0)
+        self._compute_s = self._simulated_s = 0.0
 
     def update(self, right: np.ndarray, left: np.ndarray, t_s: float,
                stamp: Time) -> BandState:
         """Advance the world to time ``t_s`` with the arm joints ``right``, ``left`` (7,),
         and publish its state stamped ``stamp``."""
+        start = time.perf_counter()
         try:
             state = advance(self.world, self.kin, right, left, t_s)
         except PhysicsDiverged as exc:           # never publish what a broken world says
             self.node.get_logger().error(str(exc))
             raise StopNode(1) from None
+        self._watch_speed(t_s, time.perf_counter() - start)
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # vertices on a 2^-13 m (0.12 mm) grid, finer than any contact measurement: the
         # float32 coordinates then compress well in recordings

@@ -43,11 +43,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .gli import gli
 from .scene import SceneGeometry, hand_distance, object_mount, rod_axis, rod_polyline
 from .world import BandState
+from ..yaml_map import read_mapping
+from ..yaml_map import section as mapping_section
 
 # offscreen rendering without a display: EGL, unless the user chose (read when mujoco loads)
 os.environ.setdefault('MUJOCO_GL', 'egl')
@@ -57,6 +58,8 @@ COLLISION_LINKS = ('lower_forearm', 'wrist', 'hand_link', 'gripper_base_link')
 FINGER_LINKS = ('gripper_l_finger', 'gripper_r_finger', 'gripper_l_finger_tip',
                 'gripper_r_finger_tip')
 MAX_GAP_S = 0.1           # a longer gap between updates is simulated as this
+MIN_TIMESTEP_S = 1e-4     # the shortest physics step accepted
+MAX_NODE_STEPS_PER_S = 6e5   # band nodes / timestep_s accepted (128 nodes at 0.25 ms: 5.1e5)
 
 
 class ObjectShape(str, enum.Enum):
@@ -146,19 +149,20 @@ class PhysicsSettings:
                     raise ValueError(f'physics setting object_shape: {value!r} is not one of '
                                      f'{[s.value for s in ObjectShape]}')
             elif f.name in ('head_size_m', 'collar_size_m', 'blade_size_m'):
-                size = np.asarray(value, dtype=float)
-                if size.shape != (3,) or not np.all(size > 0):
+                size = _floats(value)
+                if size is None or size.shape != (3,) or not np.all(size > 0):
                     raise ValueError(f'physics setting {f.name}: 3 sizes > 0, got {value}')
             elif f.name == 'peg_axis':
-                axis = np.asarray(value, dtype=float)
-                if axis.shape != (3,) or not np.isfinite(axis).all() or \
+                axis = _floats(value)
+                if axis is None or axis.shape != (3,) or not np.isfinite(axis).all() or \
                         np.linalg.norm(axis) < 1e-6:
                     raise ValueError(f'physics setting peg_axis: a 3-vector, got {value}')
             elif f.name == 'nodes':
                 if not isinstance(value, int) or not 8 <= value <= 400:
                     raise ValueError(f'physics setting nodes: an integer in [8, 400], got '
                                      f'{value!r}')
-            elif not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            elif isinstance(value, bool) or not (isinstance(value, (int, float))
+                                                 and math.isfinite(value) and value > 0):
                 if f.name in ('peg_offset_m', 'fork_width_m') and \
                         isinstance(value, (int, float)) and value == 0:
                     continue
@@ -167,24 +171,40 @@ class PhysicsSettings:
         if self.timestep_s > 0.005:
             raise ValueError(f'physics setting timestep_s: {self.timestep_s} s is too long '
                              'for a stiff band (at most 0.005 s; 0.001 s is stable)')
+        if self.timestep_s < MIN_TIMESTEP_S:
+            # a 10 ms update is then thousands of steps in one callback, which no SIGINT
+            # interrupts (1e-7 s hung mock_baxter)
+            raise ValueError(f'physics setting timestep_s: {self.timestep_s} s is too short '
+                             f'(at least {MIN_TIMESTEP_S} s; the finest studied is 0.00025 s)')
+        if self.nodes / self.timestep_s > MAX_NODE_STEPS_PER_S:
+            # the work of a simulated second: one update (at most MAX_GAP_S) must end within
+            # about a second, since no SIGINT reaches the node while it runs
+            raise ValueError(f'physics setting nodes, timestep_s: {self.nodes} nodes every '
+                             f'{self.timestep_s} s is too fine (nodes / timestep_s at most '
+                             f'{MAX_NODE_STEPS_PER_S:.0f} per s; 128 nodes at 0.00025 s is '
+                             'the finest studied)')
+
+
+def _floats(value) -> np.ndarray | None:
+    """``value`` as a float array, or None if it is not numbers (text, booleans)."""
+    if isinstance(value, (str, bool)) or any(isinstance(v, (str, bool))
+                                             for v in np.ravel(np.asarray(value, object))):
+        return None
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
 
 
 def _physics_section(path: str | Path) -> dict:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f'{path}: cannot read physics settings: '
-                         f'{" ".join(str(exc).split())}') from None
-    section = (data.get('physics') if isinstance(data, dict) else None) or {}
-    if not isinstance(section, dict):
-        raise ValueError(f'{path}: physics: is not a mapping of settings')
+    section = mapping_section(read_mapping(path, 'physics settings'), 'physics', path)
     known = {f.name for f in dataclasses.fields(PhysicsSettings)}
     unknown = sorted(set(section) - known)
     if unknown:
         raise ValueError(f'{path}: unknown physics settings {unknown}')
     for key in ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis'):
-        if key in section:
+        if isinstance(section.get(key), list):           # else the check names the setting
             section[key] = tuple(section[key])
     return section
 
@@ -367,6 +387,7 @@ class PhysicsWorld:
         self.link_frames = tuple(self._links)
         self.model = None
         self.t_s = None
+        self.simulated_s = 0.0          # physics time simulated so far, s (the steps taken)
         self.events_seen: list[tuple[float, str]] = []
 
     # model ------------------------------------------------------------------------------
@@ -572,6 +593,7 @@ class PhysicsWorld:
                 self._note_contacts(d.time)
         self._targets = goal
         self.t_s = max(self.t_s, float(t_s))
+        self.simulated_s += steps * m.opt.timestep
         return self._state(right_pose, left_pose)
 
     def _pull(self, right_pose: np.ndarray) -> None:
@@ -597,6 +619,12 @@ class PhysicsWorld:
         message names when it diverged, to within the 5 steps between checks."""
         import mujoco
         d = self.data
+        if d.warning[mujoco.mjtWarning.mjWARN_CNSTRFULL].number:
+            # MuJoCo then drops constraints and goes on: the band passes through what it
+            # touches, silently
+            raise PhysicsDiverged(
+                f'physics world: MuJoCo ran out of memory for the contacts at t = {t_s:.3f} s '
+                f'({self.settings.nodes} band nodes): use fewer nodes')
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or \
                 not np.all(np.isfinite(d.qpos)):
             raise PhysicsDiverged(

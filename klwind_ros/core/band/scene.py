@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..vec3 import cross
+from ..yaml_map import read_mapping, section
 
 SCENE_EVENTS = ('slack', 'contact_loss')
 
@@ -53,6 +54,7 @@ class SceneGeometry:
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        _check_types(self)
         problems = []
         for name in ('rod_length_m', 'rod_radius_m', 'winding_pitch_m', 'helix_step_deg',
                      'rest_length_m'):
@@ -90,15 +92,43 @@ class SceneGeometry:
         return d
 
 
+def _check_types(geom: SceneGeometry) -> None:
+    """ValueError naming the first field whose value is not of its kind: a finite number
+    (not a boolean) for the float fields, a whole number for the integer ones, finite
+    3-vectors for the vector ones (``tool_vertices_m``: one or more)."""
+    for f in dataclasses.fields(geom):
+        value, kind = getattr(geom, f.name), type(f.default)
+        if f.name == 'extra':
+            continue
+        if kind in (int, float):
+            whole = isinstance(value, int) and not isinstance(value, bool)
+            if kind is int and not whole:
+                raise ValueError(f'scene geometry: {f.name} must be a whole number, got '
+                                 f'{value!r}')
+            if not (whole or isinstance(value, float)) or not math.isfinite(value):
+                raise ValueError(f'scene geometry: {f.name} must be a finite number, got '
+                                 f'{value!r}')
+            continue
+        try:
+            vec = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            vec = None
+        ok = vec is not None and vec.size > 0 and vec.reshape(-1).size % 3 == 0 and \
+            np.all(np.isfinite(vec)) and (vec.shape == (3,) or (
+                f.name == 'tool_vertices_m' and vec.ndim == 2 and vec.shape[1] == 3))
+        if not ok or any(isinstance(v, bool) for v in np.ravel(np.asarray(value, object))):
+            shape = 'one or more [x, y, z]' if f.name == 'tool_vertices_m' else '[x, y, z]'
+            raise ValueError(f'scene geometry: {f.name} must be {shape} of finite numbers, '
+                             f'got {value!r}')
+
+
 def load_scene(path: str | Path) -> SceneGeometry:
-    """Read ``scene`` geometry from a YAML file (``config/scene.yaml``)."""
+    """Read ``scene`` geometry from a YAML file (``config/scene.yaml``): its ``scene:``
+    section, or the whole file where it has none."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f'{path}: cannot read scene geometry: '
-                         f'{" ".join(str(exc).split())}') from None
-    data = (data or {}).get('scene', data) or {}
+    data = read_mapping(path, 'scene geometry')
+    if 'scene' in data:
+        data = section(data, 'scene', path)
     try:
         return scene_from_dict(data)
     except (TypeError, ValueError) as exc:
@@ -113,7 +143,7 @@ def scene_from_dict(data: dict) -> SceneGeometry:
         raise ValueError(f'unknown scene keys {unknown}')
     data = dict(data)
     for key in ('tool_vertices_m', 'middle_offset_m', 'rod_direction'):
-        if key in data:
+        if isinstance(data.get(key), (list, tuple)):      # else the check names the field
             data[key] = tuple(tuple(v) if isinstance(v, list) else v for v in data[key])
     return SceneGeometry(**data)
 

@@ -62,7 +62,8 @@ def _check_numbers(settings, what: str) -> None:
     duration > 0."""
     for f in fields(settings):
         value = getattr(settings, f.name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value)):
             raise ValueError(f'{what} {f.name}: a finite number, got {value!r}')
         if f.name.endswith('_s') and value <= 0:
             raise ValueError(f'{what} {f.name}: a duration > 0 s, got {value}')
@@ -296,18 +297,14 @@ def _load(path, scene_path) -> tuple:
     :func:`load_plunge`)."""
     from pathlib import Path
 
-    import yaml
-
     from ..band.physics import load_physics
+    from ..yaml_map import read_mapping, section
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f'{path}: cannot read the plunge: {" ".join(str(exc).split())}'
-                         ) from None
+    data = read_mapping(path, 'the plunge')
     physics = load_physics(scene_path, path)
+    sections = {key: section(data, key, path) for key in ('plunge', 'valve', 'second')}
     try:
-        return physics, data, Plunge(**(data.get('plunge') or {}))
+        return physics, sections, Plunge(**sections['plunge'])
     except (TypeError, ValueError) as exc:
         raise ValueError(f'{path}: {exc}') from None
 
@@ -318,8 +315,8 @@ def load_winding(path, scene_path=None):
     ValueError naming the file."""
     physics, data, first = _load(path, scene_path)
     try:
-        return physics, Winding(first, Valve(**(data.get('valve') or {})),
-                                dataclasses.replace(first, **(data.get('second') or {})))
+        return physics, Winding(first, Valve(**data['valve']),
+                                dataclasses.replace(first, **data['second']))
     except (TypeError, ValueError) as exc:
         raise ValueError(f'{path}: {exc}') from None
 
