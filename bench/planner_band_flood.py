@@ -107,7 +107,7 @@ def main() -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     base = rows[0][1]
-    print(f'| band topic | commands/s | ratio to no band |\n|---|---|---|')
+    print('| band topic | commands/s | ratio to no band |\n|---|---|---|')
     for name, rate in rows:
         print(f'| {name} | {rate:.1f} | {rate / base:.3f} |')
     return 0

@@ -1,8 +1,9 @@
 # Parameters of the planner (ros2 run klwind_ros planner --ros-args --params-file ...).
-# The settings (all but the first and the last seven) are klwind_ros.core.control.config's
+# The settings (all but the first and the last eight) are klwind_ros.core.control.config's
 # PlannerConfig: its defaults, checked by test/test_controller.py. All of them but
-# control_rate_hz, servo_lag_s and servo_lag_margin_rad can be changed at run time (the policy
-# is solved again); those three, model, the interface, the topics and the band limits cannot.
+# control_rate_hz, velocity_scale, stale_timeout_s, servo_lag_s and servo_lag_margin_rad can be
+# changed at run time (the policy is solved again); those five (the arm's limits), model, the
+# interface, the topics and the band limits cannot.
 # docs/results.md has the figures these defaults give on the mock Baxter.
 planner:
   ros__parameters:
@@ -35,3 +36,4 @@ planner:
     band_topic: klwind/band          # relative: moves with the node's namespace
     band_frame_id: base              # band polygons in another frame are refused
     band_max_vertices: 500           # band polygons with more vertices are refused
+    autostart: true                  # configure and activate at start (false: lifecycle services)

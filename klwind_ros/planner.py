@@ -17,8 +17,14 @@ lack right-arm positions, or name a joint twice, do not count as fresh). After s
 and whenever the arm is further from the last command than it can lag behind it
 (``servo_lag_s``), the commands start again from the measured pose. Band polygons in another
 frame than ``band_frame_id`` or with more than ``band_max_vertices`` are refused. The node
-refuses to start without a loadable model. A setting changed at run time is checked like one given at start; a refused change
-names the parameter and the reason, and the node goes on with its previous settings.
+refuses to start without a loadable model. A setting changed at run time is checked like one
+given at start; a refused change names the parameter and the reason, and the node goes on
+with its previous settings. The arm's limits (``velocity_scale``, ``stale_timeout_s``, the lag
+bound), the interface, the topics and the model are fixed at start.
+
+A managed (lifecycle) node: ``configure``, ``activate`` (arm), ``deactivate`` (disarm),
+``cleanup``, through the standard lifecycle services; ``autostart`` (default true) configures
+and activates it at start.
 """
 from __future__ import annotations
 
@@ -27,7 +33,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import PolygonStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32, String
@@ -49,31 +55,35 @@ MARKER_RATE_HZ = 10.0
 #: A horizon shorter than this is warned about (the demonstrations wind in about 10 s), s.
 SHORT_HORIZON_S = 5.0
 #: Settings fixed at start (read-only parameters).
-FIXED_SETTINGS = ('control_rate_hz', 'servo_lag_s', 'servo_lag_margin_rad')
+FIXED_SETTINGS = ('control_rate_hz', 'velocity_scale', 'stale_timeout_s', 'servo_lag_s',
+                  'servo_lag_margin_rad')
 #: Band polygons with more vertices are refused: the GLI costs a segment pair per vertex and
 #: object segment each tick, and a contact polygon has a few dozen (the paper's has 7).
 BAND_MAX_VERTICES = 500
 SENSOR_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
-class Planner(Node):
-    """Publishes right-arm position commands from a latent KL control policy."""
+class Planner(LifecycleNode):
+    """Publishes right-arm position commands from a latent KL control policy, as a managed
+    (lifecycle) node: ``configure`` loads the model and solves the policy, ``activate``
+    starts commanding from the measured pose, ``deactivate`` stops at once and keeps the
+    policy, ``cleanup`` lets the model go. With ``autostart`` (the default) the node
+    configures and activates itself at start, and an error there ends it with one line."""
 
     def __init__(self, **node_options) -> None:
         super().__init__('planner', **node_options)
-        path = declare(self, 'model', '', 'Model file written by the trainer (.npz); empty: '
-                       'the default model, trained once from the shipped demonstrations.')
-        model, path = self._load_model(path)
-        # the control rate sets the timer: fixed for the node's life
-        values = {s.name: declare_spec(self, s, read_only=s.name in FIXED_SETTINGS)
-                  for s in parameter_specs()}
-        try:
-            self.controller = Controller(model, PlannerConfig(**values))
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
-        interface = declare(self, 'command_interface', 'joint_state',
-                            f'One of {list(INTERFACES)}.')
-        topic = declare(self, 'command_topic', '', 'Command topic (default per interface).')
+        self._model_param = declare(self, 'model', '', 'Model file written by the trainer '
+                                    '(.npz); empty: the default model, trained once from the '
+                                    'shipped demonstrations. Fixed at start.')
+        # the safety limits and the control rate (it sets the timer) are fixed at start
+        for spec in parameter_specs():
+            fixed = spec.name in FIXED_SETTINGS
+            declare_spec(self, spec, read_only=fixed,
+                         description=spec.description + (' Fixed at start.' if fixed else ''))
+        self._interface = declare(self, 'command_interface', 'joint_state',
+                                  f'One of {list(INTERFACES)}. Fixed at start.')
+        self._command_topic = declare(self, 'command_topic', '',
+                                      'Command topic (default per interface).')
         joint_topic = declare(self, 'joint_states_topic', topics.JOINT_STATES,
                               'Joint states of the robot.')
         band_topic = declare(self, 'band_topic', topics.BAND,
@@ -85,39 +95,116 @@ class Planner(Node):
                                  'Band polygons with more vertices are refused (the GLI '
                                  'feedback costs a tick time in proportion).',
                                  int_range=(3, 100000))
+        autostart = declare(self, 'autostart', True,
+                            'Configure and activate at start (false: wait for the lifecycle '
+                            'services, as an operator arms the robot).')
         if not self._band_frame:
             raise ConfigError('parameter band_frame_id: must name a frame, got \'\'')
-        self.commands = CommandPublisher(self, interface, topic, self.controller.tick_hz)
         self.merger = JointStateMerger()
         self._last_state = None          # monotonic time of the last trusted right-arm state
         self._band = None
         self._stale = False
         self._pending: PlannerConfig | None = None
-        # inputs subscribed BEST_EFFORT: both reliable and best-effort publishers are heard
+        self.controller: Controller | None = None
+        self.commands: CommandPublisher | None = None
+        self._outputs: list = []         # what configure made: publishers and the timer
+        self._active = False
+        self._configure_error = ''
+        self._starting = False
+        # inputs subscribed BEST_EFFORT: both reliable and best-effort publishers are heard;
+        # they are heard in every state, so that a freshly activated planner has the pose
         self.create_subscription(JointState, joint_topic, self._on_joint_state, SENSOR_QOS)
         # raw: the polygon's frame and size are checked before its vertices are read
         self.create_subscription(PolygonStamped, band_topic, self._on_band, SENSOR_QOS,
                                  raw=True)
-        self._pub_step = self.create_publisher(Int32, topics.PLANNER_STEP, 10)
-        self._pub_cost = self.create_publisher(Float64, topics.PLANNER_COST_TO_GO, 10)
-        self._pub_gli = self.create_publisher(Float64, topics.PLANNER_GLI, 10)
-        self._pub_gli_source = self.create_publisher(String, topics.PLANNER_GLI_SOURCE, 10)
-        self._pub_hand = self.create_publisher(Float64, topics.PLANNER_HAND_DISTANCE, 10)
-        self._pub_markers = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, 10)
-        self._marker_every = max(int(round(self.controller.tick_hz / MARKER_RATE_HZ)), 1)
-        self._ticks = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.create_timer(1.0 / self.controller.tick_hz, self._on_control_tick)
+        if autostart:           # an error ends the node with its one line (no log line too)
+            self._starting = True
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ConfigError(self._configure_error)
+            self._starting = False
+            self.trigger_activate()
+
+    # lifecycle ----------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load the model and solve the policy; on an error stay unconfigured, saying why."""
+        try:
+            self._configure()
+        except Exception as exc:             # noqa: BLE001 (the reason, never a traceback)
+            self._configure_error = str(exc) if isinstance(exc, ConfigError) else \
+                f'configure failed: {type(exc).__name__}: {exc}'
+            if not self._starting:
+                self.get_logger().error(f'not configured: {self._configure_error}')
+            self._release()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start commanding: the policy from its beginning, the commands from the measured
+        pose (wherever the arm was moved while the planner was inactive)."""
+        self.controller.restart()
+        self._active = True
+        self.get_logger().info('active: commanding from the measured pose')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop commanding at once (the robot holds after its command timeout); the policy is
+        kept for the next activation."""
+        self._active = False
+        self.get_logger().info('inactive: no commands (the robot holds by itself)')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        self.get_logger().info('unconfigured: the model and the policy are released')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _configure(self) -> None:
+        model, path = self._load_model(self._model_param)
+        values = {s.name: self.get_parameter(s.name).value for s in parameter_specs()}
+        try:
+            self.controller = Controller(model, PlannerConfig(**values))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         c = self.controller
-        levels = c.levels
+        self.commands = CommandPublisher(self, self._interface, self._command_topic, c.tick_hz)
+        pub = self.create_publisher
+        self._pub_step = pub(Int32, topics.PLANNER_STEP, 10)
+        self._pub_cost = pub(Float64, topics.PLANNER_COST_TO_GO, 10)
+        self._pub_gli = pub(Float64, topics.PLANNER_GLI, 10)
+        self._pub_gli_source = pub(String, topics.PLANNER_GLI_SOURCE, 10)
+        self._pub_hand = pub(Float64, topics.PLANNER_HAND_DISTANCE, 10)
+        self._pub_markers = pub(MarkerArray, topics.PLANNER_MARKERS, 10)
+        self._marker_every = max(int(round(c.tick_hz / MARKER_RATE_HZ)), 1)
+        self._ticks = 0
+        timer = self.create_timer(1.0 / c.tick_hz, self._on_control_tick)
+        self._outputs = [self.commands._pub, self._pub_step, self._pub_cost, self._pub_gli,
+                         self._pub_gli_source, self._pub_hand, self._pub_markers, timer]
         self.get_logger().info(
-            f'model {path}: {model.n_states} states, levels {levels_text(levels)}; '
+            f'model {path}: {model.n_states} states, levels {levels_text(c.levels)}; '
             f'w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
             f'T {c.config.horizon} ticks ({c.config.seconds(c.rate_hz):g} s) at {c.rate_hz:g} '
-            f'Hz, control at {c.tick_hz:g} Hz, {interface} on '
-            f'{self.commands.topic}')
+            f'Hz, control at {c.tick_hz:g} Hz, {self._interface} on {self.commands.topic}')
         self._log_solved()
+
+    def _release(self) -> None:
+        """Undo what configure made (nothing is published after this)."""
+        for entity in self._outputs:
+            if hasattr(entity, 'cancel'):
+                entity.cancel()
+                self.destroy_timer(entity)
+            else:
+                self.destroy_publisher(entity)
+        self._outputs, self.commands, self.controller = [], None, None
+
+    def _lifecycle_state(self) -> str:
+        return self._state_machine.current_state[1]
 
     def _load_model(self, path: str):
         if path:
@@ -154,11 +241,22 @@ class Planner(Node):
 
     # parameters ---------------------------------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
-        """Check a change as a start value would be; refuse it with the reason otherwise."""
+        """Check a change as a start value would be; refuse it with the reason otherwise.
+        Changes are taken while unconfigured (the next configure reads them), inactive or
+        active (the policy is solved again), never in the middle of a transition."""
         changes = {p.name: p.value for p in params if p.name in names()}
         if not changes:
             return SetParametersResult(successful=True)
+        state = self._lifecycle_state()
+        if state not in ('unconfigured', 'inactive', 'active'):
+            return SetParametersResult(successful=False, reason=(
+                f'parameter {next(iter(changes))}: the planner is {state}; settings change '
+                'while it is unconfigured, inactive or active'))
         try:
+            if self.controller is None:
+                current = {s.name: self.get_parameter(s.name).value for s in parameter_specs()}
+                PlannerConfig(**current).replace(**changes)
+                return SetParametersResult(successful=True)
             candidate = self.controller.config.replace(**changes)
             self.controller.check(candidate)
         except Exception as exc:             # noqa: BLE001 (a refusal, never a crash)
@@ -169,7 +267,7 @@ class Planner(Node):
     def _on_parameters_set(self, params) -> None:
         """A new setting re-solves the policy and restarts from the measured pose."""
         candidate, self._pending = self._pending, None
-        if candidate is None:
+        if candidate is None or self.controller is None:
             return
         try:
             self.controller.retarget(candidate)
@@ -226,6 +324,8 @@ class Planner(Node):
 
     # control ------------------------------------------------------------------------------
     def _on_control_tick(self) -> None:
+        if not self._active:
+            return
         if self._last_state is None:
             self.get_logger().info('waiting for joint states with all right-arm joints',
                                    throttle_duration_sec=5.0)

@@ -179,6 +179,38 @@ def test_a_duplicated_joint_name_is_refused_and_does_not_count_as_fresh(pause_mo
         node.destroy_node()
 
 
+class FollowingArm:
+    """A DDS test's arm: joint states out every tick from the test's robot node, following
+    the planner's last command as a servo of the mock's time constant does."""
+
+    def __init__(self, robot, q, left):
+        self.robot, self.q, self.left = robot, np.array(q, dtype=float), np.array(left)
+        self.limits = BaxterKinematics().arm_limits('right')
+
+    def move(self, offset) -> None:
+        """Moved by hand: the next joint states say so."""
+        self.q = self.limits.clip(self.q + np.asarray(offset, dtype=float))
+
+    def stream(self, seconds: float, follow: bool = True) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if follow and self.robot.commands:
+                self.q = self.limits.clip(self.q + FOLLOW * (self.robot.commands[-1][1] - self.q))
+            self.robot.publish(self.q, self.left)
+            self.robot.spin(TICK_S)
+
+    def first_command_after(self, t0: float, timeout: float = 20.0) -> np.ndarray:
+        """The first command received after ``t0``, the arm standing meanwhile."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            after = [c for t, c in self.robot.commands if t > t0]
+            if after:
+                return after[0]
+            self.robot.publish(self.q, self.left)
+            self.robot.spin(TICK_S)
+        raise AssertionError(f'no command within {timeout} s')
+
+
 def test_a_paused_and_hand_moved_arm_gets_its_first_command_next_to_it(pause_model, nodes,
                                                                        rclpy_context):
     """Over DDS: the arm follows the planner's commands, the joint states stop for 1 s, the
@@ -187,67 +219,38 @@ def test_a_paused_and_hand_moved_arm_gets_its_first_command_next_to_it(pause_mod
     before it. The same for a hand-moved arm while the joint states keep coming."""
     from test_planner import FakeRobot
     limits = BaxterKinematics().arm_limits('right')
-    config = PlannerConfig()
-    step = CommandLimiter(limits, config.velocity_scale, TICK_S).step_rad
+    step = CommandLimiter(limits, PlannerConfig().velocity_scale, TICK_S).step_rad
     poses = load_poses()
-    left = np.array(poses['left_hold'])
-    q = np.array(poses['start_right'], dtype=float)
     robot = FakeRobot()
+    arm = FollowingArm(robot, poses['start_right'], poses['left_hold'])
     planner = nodes('planner', {'model': str(pause_model), 'windings': 1, 'H_ref': 0.30})
     moved = np.array([0.5, 0.0, 0.0, -0.5, 0.0, 0.0, 0.5])
-
-    def follow(seconds):
-        nonlocal q
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            if robot.commands:
-                q = limits.clip(q + FOLLOW * (robot.commands[-1][1] - q))
-            robot.publish(q, left)
-            robot.spin(TICK_S)
-
-    def first_command_after(t0, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            after = [c for t, c in robot.commands if t > t0]
-            if after:
-                return after[0]
-            robot.publish(q, left)
-            robot.spin(TICK_S)
-        raise AssertionError('no command after the pause')
-
     try:
         assert planner.wait_for_output('policy solved', 30)
-        deadline = time.monotonic() + 30
-        while not robot.commands and time.monotonic() < deadline:      # discovery
-            robot.publish(q, left)
-            robot.spin(0.02)
-        assert robot.commands, 'the planner never commanded'
-        follow(1.0)
+        arm.first_command_after(0.0, 30)                             # discovery
+        arm.stream(1.0)
         before = robot.commands[-1][1]
         robot.spin(1.0)                                   # the joint states stop
         assert planner.wait_for_output('joint states are stale', 5)
-        q = limits.clip(q + moved)
-        resumed = time.monotonic()
-        first = first_command_after(resumed)
-        assert np.all(np.abs(first - q) <= step + 1e-6), np.abs(first - q)
+        arm.move(moved)
+        first = arm.first_command_after(time.monotonic())
+        assert np.all(np.abs(first - arm.q) <= step + 1e-6), np.abs(first - arm.q)
         assert np.abs(first - before).max() > 0.4           # not where it left off
-        follow(1.0)
+        arm.stream(1.0)
         last = robot.commands[-1][1]
-        q = limits.clip(q - moved)                        # moved by hand while streaming
+        arm.move(-moved)                                  # moved by hand while streaming
         jumped = time.monotonic()
-        robot.publish(q, left)
         # commands computed before the new joint state arrived continue from ``last`` one
         # step a tick; the first that leaves that path must start from the measured pose
         end = time.monotonic() + 10
         left_path = None
         while left_path is None and time.monotonic() < end:
-            robot.publish(q, left)
-            robot.spin(TICK_S)
+            arm.stream(TICK_S, follow=False)
             after = [c for t, c in robot.commands if t > jumped]
             left_path = next((c for k, c in enumerate(after)
                               if np.any(np.abs(c - last) > (k + 2) * step)), None)
         assert left_path is not None, 'the commands never left their path'
-        assert np.all(np.abs(left_path - q) <= step + 1e-6), np.abs(left_path - q)
+        assert np.all(np.abs(left_path - arm.q) <= step + 1e-6), np.abs(left_path - arm.q)
         assert planner.wait_for_output('further from the last command than it can lag', 5)
     finally:
         robot.close()

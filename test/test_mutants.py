@@ -37,6 +37,8 @@ MUTANTS = {
                                  'receive_time_not_the_old_stamps'],
     'filter_without_joints': [CTRL + 'test_the_belief_follows_the_measured_joints'],
     'no_hand_cost': [CTRL + 'test_the_hand_distance_target_moves_the_hand'],
+    'deactivate_keeps_commanding': ['test/test_planner_lifecycle.py::test_configured_not_'
+                                    'active_publishes_nothing_then_arms_and_disarms'],
 }
 
 

@@ -94,6 +94,23 @@ class Watcher:
                 raise RuntimeError(f'no {what} within {timeout_s:g} s')
             self.executor.spin_once(timeout_sec=0.05)
 
+    def transition(self, node: str, label: str, timeout_s: float, procs=()) -> None:
+        """Take the managed node ``node`` through the transition ``label`` ('configure',
+        'activate', ...) with the standard lifecycle service ``/<node>/change_state``, as an
+        operator does; RuntimeError if it refuses (its log says why)."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        client = self.node.create_client(ChangeState, f'/{node}/change_state')
+        try:
+            self.wait(client.service_is_ready, timeout_s, f'{node}/change_state service', procs)
+            future = client.call_async(ChangeState.Request(transition=Transition(label=label)))
+            self.wait(future.done, timeout_s, f'{node} {label} answer', procs)
+        finally:
+            self.node.destroy_client(client)
+        if not future.result().success:
+            logs = ', '.join(str(log) for name, (_, log) in dict(procs).items() if name == node)
+            raise RuntimeError(f'{node} refused to {label}, see {logs or "its log"}')
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -142,8 +159,12 @@ def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float
                               and watcher.subscribers(band) >= 1),
                      60, 'mock_baxter topics recorded by the recorder', procs)
         steps = watcher.messages(Int32, topics.absolute(topics.PLANNER_STEP))
-        procs['planner'] = (start_node('planner', {'model': str(model), **planner_params},
+        # the planner is brought up as an operator would: configured, then armed
+        procs['planner'] = (start_node('planner', {'model': str(model), **planner_params,
+                                                   'autostart': False},
                                        logs['planner'], env), logs['planner'])
+        watcher.transition('planner', 'configure', 180, procs)
+        watcher.transition('planner', 'activate', 30, procs)
         watcher.wait(lambda: bool(steps), 180, 'first planner command', procs)
         watcher.spin_for(seconds)
     finally:

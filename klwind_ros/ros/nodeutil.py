@@ -66,15 +66,16 @@ def declare(node: Node, name: str, default, description: str,
     return value
 
 
-def declare_spec(node: Node, spec, read_only: bool = True):
-    """Declare a parameter from a :class:`~klwind_ros.core.control.config.ParameterSpec`.
+def declare_spec(node: Node, spec, read_only: bool = True, description: str | None = None):
+    """Declare a parameter from a :class:`~klwind_ros.core.control.config.ParameterSpec`
+    (``description``: in place of the spec's).
 
     Its type is not fixed for rclpy: the owner's config checks it (at start and in the
     set-parameters callback), so that a value of the wrong type is refused with a reason that
     names the parameter, as every other bad value is."""
     rng = spec.range
     is_int = isinstance(spec.default, int) and not isinstance(spec.default, bool)
-    return declare(node, spec.name, spec.default, spec.description,
+    return declare(node, spec.name, spec.default, description or spec.description,
                    float_range=rng if isinstance(spec.default, float) else None,
                    int_range=rng if is_int else None, read_only=read_only,
                    dynamic_typing=True)

@@ -199,6 +199,20 @@ def _no_hand_cost():
     controller.quadratic_costs = costs
 
 
+def _deactivate_keeps_commanding():
+    """The planner's deactivate answering success while it goes on commanding (patched in
+    rclpy's lifecycle mixin: the planner node runs as __main__, not as klwind_ros.planner)."""
+    import lifecycle_msgs.msg
+    from rclpy.lifecycle import node as lifecycle
+    original = lifecycle.LifecycleNodeMixin.__init__
+
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        self._callbacks[lifecycle_msgs.msg.State.TRANSITION_STATE_DEACTIVATING] = \
+            lambda previous: lifecycle.TransitionCallbackReturn.SUCCESS
+    lifecycle.LifecycleNodeMixin.__init__ = init
+
+
 MUTANTS = {name[1:]: fn for name, fn in dict(globals()).items()
            if name.startswith('_') and callable(fn) and fn.__doc__}
 

@@ -176,17 +176,26 @@ class Controller:
                                config.weight_gli_running)
         self.policy_: KLPolicy = solve(self.model.hmm.transmat_, q, g, config.horizon,
                                        min(config.settle_ticks, config.horizon))
+        # where the policy leads from each state: the hand-distance shift's reference
+        self._expected_end_m = (self.policy_.expected_terminal(
+            self.model.state_hand_distance_m) if config.hand_shift_max_m else None)
+        self.solve_seconds_ = time.perf_counter() - t0
+        self.config, self.w_ref_ = config, w_ref
+        self.restart()
+
+    def restart(self) -> None:
+        """Start the solved policy again from its beginning (time index 0, a fresh belief)
+        and the commands from the next measured pose, without solving again."""
+        config = self.config
         step_ticks = self.step_ticks_for(config)
         shift = None
         if config.hand_shift_max_m:
             gate = None
             if config.hand_shift_when_wound:
-                gate = self._state_windings == windings_at(w_ref, self.levels)
-            shift = HandShift(self.hand_directions(),
-                              self.policy_.expected_terminal(self.model.state_hand_distance_m),
-                              config.H_ref, config.hand_shift_max_m,
-                              math.ceil(config.lookahead / step_ticks), gate)
-        self.solve_seconds_ = time.perf_counter() - t0
+                gate = self._state_windings == windings_at(self.w_ref_, self.levels)
+            shift = HandShift(self.hand_directions(), self._expected_end_m, config.H_ref,
+                              config.hand_shift_max_m, math.ceil(config.lookahead / step_ticks),
+                              gate)
         self.executor = LatentExecutor(
             self.model.hmm, self.policy_, config.lookahead,
             self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
@@ -194,7 +203,6 @@ class Controller:
             round(config.stall_push_s * self.rate_hz / step_ticks),
             max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
         self.limiter = self._make_limiter(config, self.tick_hz)
-        self.config, self.w_ref_ = config, w_ref
         self._mismatch_ticks = 0
 
     def _make_limiter(self, config: PlannerConfig, tick_hz: float) -> CommandLimiter:
