@@ -33,7 +33,7 @@ from .core.band.world import WorldKind, make_world
 from .core.robot.kinematics import BaxterKinematics
 from .data.config import config_path
 from .ros.band_topics import WorldTopics
-from .ros.nodeutil import ConfigError, declare, run
+from .ros.nodeutil import ConfigError, declare, node_help, run
 
 MODES = ('servo', 'replay')
 WORLDS = tuple(k.value for k in WorldKind) + ('none',)
@@ -109,7 +109,8 @@ class MockBaxter(Node):
 
 
 def main(args=None) -> int:
-    return run(MockBaxter, args)
+    return run(MockBaxter, args,
+               help_text=node_help('mock_baxter', __doc__))
 
 
 if __name__ == '__main__':

@@ -49,7 +49,7 @@ from .data.default_model import default_model
 from .data.polygon_cdr import read_polygon_stamped
 from .ros.band_topics import FRAME_ID, scene_markers
 from .ros.commands import INTERFACES, CommandPublisher
-from .ros.nodeutil import ConfigError, declare, declare_spec, run
+from .ros.nodeutil import ConfigError, declare, declare_spec, node_help, run
 
 MARKER_RATE_HZ = 10.0
 #: A horizon shorter than this is warned about (the demonstrations wind in about 10 s), s.
@@ -57,6 +57,8 @@ SHORT_HORIZON_S = 5.0
 #: Settings fixed at start (read-only parameters).
 FIXED_SETTINGS = ('control_rate_hz', 'velocity_scale', 'stale_timeout_s', 'servo_lag_s',
                   'servo_lag_margin_rad')
+#: The interfaces that drive real hardware: they need a model the user names.
+REAL_ROBOT_INTERFACES = ('baxter', 'float64_array', 'trajectory')
 #: Band polygons with more vertices are refused: the GLI costs a segment pair per vertex and
 #: object segment each tick, and a contact polygon has a few dozen (the paper's has 7).
 BAND_MAX_VERTICES = 500
@@ -207,6 +209,11 @@ class Planner(LifecycleNode):
         return self._state_machine.current_state[1]
 
     def _load_model(self, path: str):
+        if not path and self._interface in REAL_ROBOT_INTERFACES:
+            raise ConfigError(
+                f'parameter model: none given, and the default model (trained on the simulated '
+                f'demonstrations) does not command a real robot (command_interface '
+                f'{self._interface}): give -p model:=FILE.npz, trained on your demonstrations')
         if path:
             try:
                 return model_file.load(path), path
@@ -381,7 +388,8 @@ class Planner(LifecycleNode):
 
 
 def main(args=None) -> int:
-    return run(Planner, args)
+    return run(Planner, args,
+               help_text=node_help('planner', __doc__))
 
 
 if __name__ == '__main__':

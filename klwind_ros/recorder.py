@@ -31,7 +31,7 @@ from std_srvs.srv import Trigger
 
 from .data import bagio
 from .data.stamp_order import StampOrderWriter
-from .ros.nodeutil import ConfigError, StopNode, declare, run
+from .ros.nodeutil import ConfigError, StopNode, declare, node_help, run
 
 QOS_MODES = ('auto', 'reliable', 'best_effort')
 LOG_TIMES = ('receive', 'header')
@@ -315,7 +315,8 @@ class Recorder(Node):
 
 
 def main(args=None) -> int:
-    return run(Recorder, args, on_exit=lambda node: node.stop())
+    return run(Recorder, args, on_exit=lambda node: node.stop(),
+               help_text=node_help('recorder', __doc__))
 
 
 if __name__ == '__main__':

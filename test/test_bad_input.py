@@ -265,3 +265,11 @@ def test_a_planner_params_file_with_a_bad_value_is_one_line(small_model, tmp_pat
                                  '--params-file', str(params)], capture_output=True, text=True,
                                 cwd=tmp_path, timeout=60)
         assert words in _one_error_line(result), result.stderr
+
+
+@pytest.mark.parametrize('interface', ['float64_array', 'trajectory'])
+def test_the_default_model_does_not_command_a_real_robot(tmp_path, interface):
+    """The real-robot interfaces with no model named: one line saying why, status 2, before
+    any model is built or loaded (the joint_state interface, the mock's, keeps the default)."""
+    line = _one_error_line(run_node('planner', {'command_interface': interface}, tmp_path))
+    assert 'parameter model: none given' in line and f'command_interface {interface}' in line

@@ -99,13 +99,34 @@ def as_float(name: str, value) -> float:
     return float(value)
 
 
+def node_help(name: str, doc: str) -> str:
+    """What ``<node> --help`` prints: the module's docstring, how to set parameters, and the
+    parameters with their defaults and meaning from ``config/<name>.yaml``."""
+    from ..data.config import config_path
+    path = config_path(f'{name}.yaml')
+    lines = path.read_text().splitlines() if path.exists() else []
+    start = next((i + 1 for i, line in enumerate(lines) if 'ros__parameters:' in line), None)
+    params = [line[4:] for line in lines[start:]] if start is not None else []
+    return '\n'.join([
+        f'usage: ros2 run klwind_ros {name} [--ros-args -p NAME:=VALUE ... '
+        '--params-file FILE]', '', doc.strip(), '',
+        f'parameters (defaults from {path}):', *params])
+
+
 def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
-        on_exit: Callable[[Node], None] | None = None) -> int:
+        on_exit: Callable[[Node], None] | None = None, help_text: str | None = None) -> int:
     """Init rclpy, build the node, spin until shutdown or Ctrl-C, clean up; return exit code.
 
+    ``-h`` or ``--help`` before any ``--ros-args`` prints ``help_text`` (see
+    :func:`node_help`) and returns 0 before anything starts: no node, no bag, no model.
     A :class:`ConfigError` while building or running the node is printed as one line naming
     the parameter or file, and the process exits with status 2.
     """
+    argv = list(sys.argv[1:] if args is None else args)
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if help_text is not None and ('-h' in own or '--help' in own):
+        print(help_text)
+        return 0
     try:
         rclpy.init(args=args)
     except RCLError as exc:        # the command line's own errors: a missing --params-file
