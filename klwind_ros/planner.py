@@ -205,6 +205,14 @@ class Planner(LifecycleNode):
                 self.destroy_publisher(entity)
         self._outputs, self.commands, self.controller = [], None, None
 
+    def destroy_node(self) -> None:
+        # rclpy's lifecycle services belong to its C state machine, which destroy_node leaves
+        # alive until garbage collection: a destroyed planner in a process that goes on (a
+        # test's) kept answering nothing on /planner/change_state and took other planners'
+        # requests with it
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     def _lifecycle_state(self) -> str:
         return self._state_machine.current_state[1]
 
