@@ -1,5 +1,5 @@
 # Parameters of the planner (ros2 run klwind_ros planner --ros-args --params-file ...).
-# The settings (all but the first and the last eight) are klwind_ros.core.control.config's
+# The settings (all but the first and the last nine) are klwind_ros.core.control.config's
 # PlannerConfig: its defaults, checked by test/test_controller.py. All of them but
 # control_rate_hz, velocity_scale, stale_timeout_s, servo_lag_s and servo_lag_margin_rad can be
 # changed at run time (the policy is solved again); those five (the arm's limits), model, the
@@ -36,4 +36,5 @@ planner:
     band_topic: klwind/band          # relative: moves with the node's namespace
     band_frame_id: base              # band polygons in another frame are refused
     band_max_vertices: 500           # band polygons with more vertices are refused
+    band_timeout_s: 0.5              # s, a band polygon older than this is not used
     autostart: true                  # configure and activate at start (false: lifecycle services)

@@ -97,6 +97,10 @@ class Planner(LifecycleNode):
                                  'Band polygons with more vertices are refused (the GLI '
                                  'feedback costs a tick time in proportion).',
                                  int_range=(3, 100000))
+        self._band_timeout_s = declare(self, 'band_timeout_s', 0.5,
+                                       'A band polygon older than this, s, is no longer used '
+                                       'for the GLI feedback (the belief\'s GLI then).',
+                                       float_range=(0.01, 60.0))
         autostart = declare(self, 'autostart', True,
                             'Configure and activate at start (false: wait for the lifecycle '
                             'services, as an operator arms the robot).')
@@ -105,6 +109,7 @@ class Planner(LifecycleNode):
         self.merger = JointStateMerger()
         self._last_state = None          # monotonic time of the last trusted right-arm state
         self._band = None
+        self._band_s = 0.0               # monotonic time the band polygon came
         self._stale = False
         self._pending: PlannerConfig | None = None
         self.controller: Controller | None = None
@@ -331,7 +336,7 @@ class Planner(LifecycleNode):
         if raw.count < 3 or bad:
             self._refuse_band(f'{raw.count} vertices, {bad} non-finite')
             return
-        self._band = raw.points
+        self._band, self._band_s = raw.points, time.monotonic()
 
     def _refuse_band(self, why: str) -> None:
         self.get_logger().warning(f'band polygon dropped ({why})', throttle_duration_sec=1.0)
@@ -354,6 +359,11 @@ class Planner(LifecycleNode):
             return
         self._stale = False
         right = self.merger.positions(RIGHT_ARM)
+        if self._band is not None and time.monotonic() - self._band_s > self._band_timeout_s:
+            self.get_logger().warning(
+                f'band polygon older than band_timeout_s {self._band_timeout_s:g} s: the GLI '
+                'feedback comes from the belief until a new one comes')
+            self._band = None
         gli = self.controller.measure_gli(self._band, right)
         c = self.controller
         restarts, pushes, lags = c.restarts_, c.pushes_, c.lag_restarts_

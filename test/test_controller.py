@@ -21,7 +21,8 @@ def test_planner_yaml_agrees_with_the_config():
     params = yaml.safe_load((REPO / 'config' / 'planner.yaml').read_text())
     params = params['planner']['ros__parameters']
     node_only = {'model', 'command_interface', 'command_topic', 'joint_states_topic',
-                 'band_topic', 'band_frame_id', 'band_max_vertices', 'autostart'}
+                 'band_topic', 'band_frame_id', 'band_max_vertices', 'band_timeout_s',
+                 'autostart'}
     for spec in parameter_specs():
         assert spec.name in params, spec.name
         assert params[spec.name] == spec.default and type(params[spec.name]) is \

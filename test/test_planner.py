@@ -403,3 +403,49 @@ def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, n
     for name in ('camera', 'huge'):
         count, source = phases[name]
         assert count > 50 and source == {'belief'}, (name, phases[name])
+
+
+def test_a_band_polygon_that_stops_coming_is_not_used_after_band_timeout_s(small_models, nodes,
+                                                                          rclpy_context):
+    """Over DDS: band polygons for a while (GLI source: band), then none while the joint
+    states go on: after band_timeout_s the planner says so and its GLI comes from the belief;
+    polygons again: the band again."""
+    from geometry_msgs.msg import Point32, PolygonStamped
+    from std_msgs.msg import String
+    left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
+    q = np.array(bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0])
+    robot = FakeRobot()
+    band_pub = robot.node.create_publisher(PolygonStamped, '/klwind/band', 10)
+    sources = []
+    robot.node.create_subscription(String, '/klwind/planner/gli_source',
+                                   lambda m: sources.append((time.monotonic(), m.data)), 10)
+    band = PolygonStamped()
+    band.header.frame_id = 'base'
+    band.polygon.points = [Point32(x=0.7, y=0.1, z=0.1), Point32(x=0.8, y=0.0, z=0.1),
+                           Point32(x=0.7, y=-0.1, z=0.1)]
+    planner = nodes('planner', {'model': str(small_models[1]), 'windings': 1,
+                                'band_timeout_s': 0.3})
+
+    def run(seconds, with_band):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if with_band:
+                band_pub.publish(band)
+            robot.publish(q, left)
+            robot.spin(0.01)
+
+    try:
+        deadline = time.monotonic() + 30
+        while not any(s == 'band' for _, s in sources) and time.monotonic() < deadline:
+            run(0.1, True)                                     # discovery
+        assert any(s == 'band' for _, s in sources), 'the band was never used'
+        stopped = time.monotonic()
+        run(1.0, False)
+        assert planner.wait_for_output('band polygon older than band_timeout_s 0.3 s', 5)
+        after = [s for t, s in sources if t > stopped + 0.6]
+        assert after and set(after) == {'belief'}, after
+        again = time.monotonic()
+        run(1.0, True)
+        assert [s for t, s in sources if t > again + 0.5][-5:] == ['band'] * 5
+    finally:
+        robot.close()

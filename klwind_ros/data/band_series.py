@@ -1,8 +1,9 @@
 """A bag's band polygons as a time series of GLI, hand distance and events (no ROS).
 
-Each band polygon is paired with the joint state whose header stamp it carries (mock_baxter
-stamps the band with the joint state it was computed from; on a real robot, with the
-measurement time). The object polyline comes from the right arm's pose through FK.
+Each band polygon is paired with the joint state whose header stamp is nearest its own,
+within ``STAMP_TOLERANCE_NS`` (mock_baxter stamps the band with the joint state it was
+computed from, so the two are equal; a real sensor stamps its own measurement time, which no
+joint state shares). The object polyline comes from the right arm's pose through FK.
 """
 from __future__ import annotations
 
@@ -19,6 +20,29 @@ from . import bagio
 from .bagio import BAND_TOPIC
 
 
+#: the largest gap between a band polygon's stamp and its joint state's: half a 100 Hz
+#: joint-state period, so a polygon is paired with the sample it lies nearest
+STAMP_TOLERANCE_NS = 5_000_000
+
+
+def nearest_rows(joint_stamps_ns: np.ndarray, stamps_ns: np.ndarray,
+                 tolerance_ns: int = STAMP_TOLERANCE_NS) -> np.ndarray:
+    """For each of ``stamps_ns`` (M,) the row of the joint state with the nearest stamp, or
+    -1 where none lies within ``tolerance_ns``; ties go to the earlier joint state."""
+    joint_stamps_ns = np.asarray(joint_stamps_ns, dtype=np.int64)
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    order = np.argsort(joint_stamps_ns, kind='stable')
+    sorted_ns = joint_stamps_ns[order]
+    if not len(sorted_ns):
+        return np.full(len(stamps_ns), -1)
+    right = np.clip(np.searchsorted(sorted_ns, stamps_ns), 0, len(sorted_ns) - 1)
+    left = np.clip(right - 1, 0, len(sorted_ns) - 1)
+    pick = np.where(np.abs(stamps_ns - sorted_ns[left]) <= np.abs(sorted_ns[right] - stamps_ns),
+                    left, right)
+    rows = order[pick]
+    return np.where(np.abs(sorted_ns[pick] - stamps_ns) <= tolerance_ns, rows, -1)
+
+
 @dataclass
 class BandSeries:
     """Per band sample: stamp, time from the first sample, GLI, hand distance, events."""
@@ -31,7 +55,7 @@ class BandSeries:
     joints: bagio.JointStateSeries
     events: list                  # (sample, event)
     bands: list                   # (M,) arrays (n_k, 3)
-    unpaired: int = 0             # polygons left out: no joint state with their stamp
+    unpaired: int = 0             # polygons left out: no joint state near their stamp
 
 
 def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
@@ -54,20 +78,24 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
     kin = kin or BaxterKinematics()
     if joints is None:
         joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
-    rows_by_stamp = {int(s): i for i, s in enumerate(joints.stamp_ns)}
+    all_stamps, all_bands = [], []
+    for m in bagio.iter_messages(path, [BAND_TOPIC]):
+        all_stamps.append(m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec)
+        all_bands.append(np.array([[p.x, p.y, p.z] for p in m.msg.polygon.points],
+                                  dtype=float))
+    paired = nearest_rows(joints.stamp_ns, np.array(all_stamps, dtype=np.int64))
     stamps, rows, bands = [], [], []
     unpaired = 0
-    for m in bagio.iter_messages(path, [BAND_TOPIC]):
-        stamp = m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec
-        if stamp not in rows_by_stamp:
+    for stamp, row, band in zip(all_stamps, paired, all_bands):
+        if row < 0:
             if skip_unpaired:
                 unpaired += 1
                 continue
             raise bagio.BagError(f'{path}: band polygon at {stamp} ns has no joint state '
-                                 'with that stamp')
+                                 f'within {STAMP_TOLERANCE_NS / 1e6:g} ms of its stamp')
         stamps.append(stamp)
-        rows.append(rows_by_stamp[stamp])
-        bands.append(np.array([[p.x, p.y, p.z] for p in m.msg.polygon.points], dtype=float))
+        rows.append(int(row))
+        bands.append(band)
     if not bands:
         raise bagio.BagError(f'{path}: no {BAND_TOPIC} messages')
     g, h, events = np.empty(len(bands)), np.empty(len(bands)), []

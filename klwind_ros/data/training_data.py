@@ -40,7 +40,7 @@ class Demo:
     hand_distance_m: np.ndarray   # (N,)
     gli: np.ndarray | None        # (N,), None without band polygons
     velocity_source: str          # 'messages' or 'differences'
-    unpaired_polygons: int = 0    # band polygons left out: no joint state with their stamp
+    unpaired_polygons: int = 0    # band polygons left out: no joint state near their stamp
 
     @property
     def observations(self) -> np.ndarray:
