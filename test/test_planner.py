@@ -352,11 +352,9 @@ def test_parameter_changes_are_validated_with_a_reason(small_models, nodes, rclp
         node.destroy_node()
 
 
-def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, nodes,
-                                                                 rclpy_context):
-    """Over DDS: a band polygon in another frame (camera_link) and one of 10,000 vertices are
-    refused with a line naming why; the GLI feedback then comes from the belief, and the
-    commands go on. A polygon in the base frame is used (the GLI source says band)."""
+def _band_rig():
+    """A robot at the demonstrations' start with a band publisher, and the planner's GLI
+    source as heard: (robot, band publisher, [(time, source)], polygon(n, frame), q, left)."""
     from geometry_msgs.msg import Point32, PolygonStamped
     from std_msgs.msg import String
     left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
@@ -365,16 +363,24 @@ def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, n
     band_pub = robot.node.create_publisher(PolygonStamped, '/klwind/band', 10)
     sources = []
     robot.node.create_subscription(String, '/klwind/planner/gli_source',
-                                   lambda m: sources.append(m.data), 10)
+                                   lambda m: sources.append((time.monotonic(), m.data)), 10)
 
-    def polygon(n, frame):
+    def polygon(n, frame='base'):
         msg = PolygonStamped()
         msg.header.frame_id = frame
         a = np.linspace(0, 2 * np.pi, n, endpoint=False)
         msg.polygon.points = [Point32(x=float(0.7 + 0.1 * np.cos(t)), y=float(0.1 * np.sin(t)),
                                       z=0.1) for t in a]
         return msg
+    return robot, band_pub, sources, polygon, q, left
 
+
+def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, nodes,
+                                                                 rclpy_context):
+    """Over DDS: a band polygon in another frame (camera_link) and one of 10,000 vertices are
+    refused with a line naming why; the GLI feedback then comes from the belief, and the
+    commands go on. A polygon in the base frame is used (the GLI source says band)."""
+    robot, band_pub, sources, polygon, q, left = _band_rig()
     planner = nodes('planner', {'model': str(small_models[1]), 'windings': 1})
     try:
         assert planner.wait_for_output('policy solved', 30)
@@ -394,7 +400,7 @@ def test_band_polygons_in_another_frame_or_oversized_are_refused(small_models, n
                 for _ in range(10):
                     robot.publish(q, left)
                     robot.spin(0.01)
-            phases[name] = (len(robot.commands) - n0, set(sources[s0 + 20:]))
+            phases[name] = (len(robot.commands) - n0, {s for _, s in sources[s0 + 20:]})
             if expect:
                 assert planner.wait_for_output(expect, 5), name
     finally:
@@ -410,19 +416,8 @@ def test_a_band_polygon_that_stops_coming_is_not_used_after_band_timeout_s(small
     """Over DDS: band polygons for a while (GLI source: band), then none while the joint
     states go on: after band_timeout_s the planner says so and its GLI comes from the belief;
     polygons again: the band again."""
-    from geometry_msgs.msg import Point32, PolygonStamped
-    from std_msgs.msg import String
-    left = np.array(bagio.read_joint_states(DEMOS[0], LEFT_ARM).position[0])
-    q = np.array(bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0])
-    robot = FakeRobot()
-    band_pub = robot.node.create_publisher(PolygonStamped, '/klwind/band', 10)
-    sources = []
-    robot.node.create_subscription(String, '/klwind/planner/gli_source',
-                                   lambda m: sources.append((time.monotonic(), m.data)), 10)
-    band = PolygonStamped()
-    band.header.frame_id = 'base'
-    band.polygon.points = [Point32(x=0.7, y=0.1, z=0.1), Point32(x=0.8, y=0.0, z=0.1),
-                           Point32(x=0.7, y=-0.1, z=0.1)]
+    robot, band_pub, sources, polygon, q, left = _band_rig()
+    band = polygon(3)
     planner = nodes('planner', {'model': str(small_models[1]), 'windings': 1,
                                 'band_timeout_s': 0.3})
 

@@ -226,7 +226,7 @@ def test_a_torn_bag_says_recover_and_unpaired_polygons_are_counted(tmp_path):
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.data.training_data import load_demo
     bag = tmp_path / 'unpaired'
-    from klwind_ros.data.band_series import read_band_series
+    from klwind_ros.data.band_series import STAMP_TOLERANCE_NS, read_band_series
     geom = load_scene(REPO / 'config' / 'scene.yaml')
     lost = int(read_band_series(DEMOS[0], geom).stamp_ns[50])     # a band sample's stamp
     with bagio.BagWriter(bag) as out:
@@ -235,9 +235,12 @@ def test_a_torn_bag_says_recover_and_unpaired_polygons_are_counted(tmp_path):
         for m in bagio.iter_messages(DEMOS[0], [bagio.JOINT_STATES_TOPIC, bagio.BAND_TOPIC]):
             if m.topic == bagio.BAND_TOPIC:
                 out.write_raw(m.topic, m.log_time_ns, m.raw)
-            elif m.msg.header.stamp.sec * 10 ** 9 + m.msg.header.stamp.nanosec != lost:
+            elif abs(m.msg.header.stamp.sec * 10 ** 9 + m.msg.header.stamp.nanosec - lost) \
+                    > STAMP_TOLERANCE_NS:
                 out.write_raw(m.topic, m.log_time_ns, m.raw)
-    demo = load_demo(bag, 100.0, geom)            # one joint state lost, its polygon left out
+    # the joint states within the pairing tolerance of one polygon lost (11 at 1 kHz): that
+    # polygon is left out, its neighbours 10 ms away keep theirs
+    demo = load_demo(bag, 100.0, geom)
     assert demo.unpaired_polygons == 1 and demo.gli is not None
 
 
