@@ -191,7 +191,7 @@ class Planner(LifecycleNode):
         self._marker_every = max(int(round(c.tick_hz / MARKER_RATE_HZ)), 1)
         self._ticks = 0
         timer = self.create_timer(1.0 / c.tick_hz, self._on_control_tick)
-        self._outputs = [self.commands._pub, self._pub_step, self._pub_cost, self._pub_gli,
+        self._outputs = [self.commands.publisher, self._pub_step, self._pub_cost, self._pub_gli,
                          self._pub_gli_source, self._pub_hand, self._pub_markers, timer]
         self.get_logger().info(
             f'model {path}: {model.n_states} states, levels {levels_text(c.levels)}; '

@@ -62,6 +62,11 @@ class CommandPublisher:
         self._pub = node.create_publisher(self.msg_type, self.topic, COMMAND_QOS)
         self.published = 0
 
+    @property
+    def publisher(self):
+        """The rclpy publisher (for its owner to destroy, or to count subscribers)."""
+        return self._pub
+
     def message(self, command: np.ndarray, stamp: Time):
         values = [float(v) for v in command]
         if self.interface == 'float64_array':

@@ -113,7 +113,7 @@ def _check_types(geom: SceneGeometry) -> None:
             vec = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             vec = None
-        ok = vec is not None and vec.size > 0 and vec.reshape(-1).size % 3 == 0 and \
+        ok = vec is not None and vec.size > 0 and \
             np.all(np.isfinite(vec)) and (vec.shape == (3,) or (
                 f.name == 'tool_vertices_m' and vec.ndim == 2 and vec.shape[1] == 3))
         if not ok or any(isinstance(v, bool) for v in np.ravel(np.asarray(value, object))):
