@@ -91,6 +91,28 @@ def test_bag_tool_errors(tmp_path):
     assert result.stderr.strip() == f'error: {tmp_path / "nope"}: no such bag'
 
 
+def test_bag_tool_score_names_what_it_cannot_score(tmp_path):
+    """A missing bag, a file that is no model: one line each, exit 2 (1 is a run that missed
+    its targets)."""
+    import subprocess
+    import sys
+
+    from conftest import make_source_bag
+
+    def score(bag, *extra):
+        return subprocess.run([sys.executable, '-m', 'klwind_ros.bag_tool', 'score', str(bag),
+                               '--windings', '1', '--H-ref', '0.30', *extra],
+                              capture_output=True, text=True, timeout=120)
+    result = score(tmp_path / 'nope', '--model', str(tmp_path / 'model.npz'))
+    assert result.returncode == 2 and result.stderr.strip().count('\n') == 0
+    assert 'no such model file' in result.stderr or 'no such bag' in result.stderr
+    bag = tmp_path / 'states'
+    make_source_bag(bag, n=50)
+    (tmp_path / 'model.npz').write_bytes(b'not a model')
+    result = score(bag, '--model', str(tmp_path / 'model.npz'))
+    assert result.returncode == 2 and 'not a klwind_ros model file' in result.stderr
+
+
 @pytest.mark.parametrize('name', ['../escaped', 'a/b', '..', '/tmp/abs'])
 def test_recorder_bag_name_cannot_escape_output_dir(tmp_path, name):
     line = _one_error_line(run_node('recorder', {'output_dir': str(tmp_path / 'out'),

@@ -37,6 +37,43 @@ def test_reduced_pipeline_end_to_end(tmp_path):
     for name in ('model.npz', 'results.json', 'fig6_gli_hand_distance.png',
                  'fig7_band_and_object.png', 'closed_loop_w2_H0.20'):
         assert (out / name).exists(), name
+    check_bag_tool_score(out, row, tmp_path)
+
+
+def score(out, *args):
+    return subprocess.run(
+        [sys.executable, '-m', 'klwind_ros.bag_tool', 'score', str(out / 'closed_loop_w2_H0.20'),
+         '--model', str(out / 'model.npz'), *args], capture_output=True, text=True,
+        timeout=300, cwd=REPO)
+
+
+def check_bag_tool_score(out, row, tmp_path):
+    """``bag_tool score`` on the job's own case bag gives the job's own figures (issue 37,
+    item 7); from the band polygons and joint states alone (a real robot's bag, without the
+    world's topics) the same to within what the world's sensor-free measure and the
+    polygon's can differ; asked for a count the run did not reach, it says so and exits 1."""
+    scored = tmp_path / 'score.json'
+    result = score(out, '--windings', '2', '--H-ref', '0.20', '--json', str(scored))
+    assert result.returncode == 0, result.stdout + result.stderr
+    got = json.loads(scored.read_text())
+    for key in ('windings_reached', 'commands', 'clamped', 'events', 'outside_limits'):
+        assert got[key] == row[key], key
+    for key in ('gli_final', 'gli_error', 'hand_rmse_m', 'w_ref'):
+        assert abs(got[key] - row[key]) < 1e-9, key
+    assert got['measured_by'] == 'world' and 'meets the targets' in result.stdout
+    band = tmp_path / 'band.json'
+    result = score(out, '--windings', '2', '--H-ref', '0.20', '--source', 'band',
+                   '--json', str(band))
+    assert result.returncode == 0, result.stdout + result.stderr
+    got = json.loads(band.read_text())
+    assert got['measured_by'] == 'band' and got['windings_reached'] == 2
+    assert abs(got['gli_final'] - row['gli_final']) < 0.01
+    assert abs(got['hand_rmse_m'] - row['hand_rmse_m']) < 0.002
+    result = score(out, '--windings', '1', '--H-ref', '0.20', '--json', str(band))
+    assert result.returncode == 2 and 'exists' in result.stderr     # never overwritten
+    result = score(out, '--windings', '1', '--H-ref', '0.35')
+    assert result.returncode == 1 and 'short: 2 windings' in result.stdout
+    assert 'RMSE' in result.stdout.split('short:')[1]
 
 
 def test_a_case_that_misses_its_targets_fails_the_job(tmp_path):

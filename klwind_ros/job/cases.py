@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,6 +71,7 @@ class CaseResult:
     outside_limits: int
     short: list = field(default_factory=list)      # the targets missed, in words
     tension_final_n: float | None = None           # where the world models tension
+    measured_by: str = 'world'                     # Source: the world's topics or the band
     event_names: list = field(default_factory=list)  # the world's events, in order
     series: CaseSeries | None = field(default=None, repr=False)
 
@@ -99,9 +101,24 @@ def refused_case(name: str, condition: str, windings: int, hand_ref: float,
                       outside_limits=0, short=[reason])
 
 
+class Source(str, enum.Enum):
+    """Where a case's GLI, hand distance and events come from."""
+
+    AUTO = 'auto'            # the world's topics where the bag has them, else the band
+    WORLD = 'world'          # the simulated world's own klwind/gli, hand_distance, events
+    BAND = 'band'            # the recorded band polygons and joint states (a real robot's)
+
+
 def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref: float,
-                  model, velocity_scale: float, geom, kin) -> CaseResult:
-    """The measures of one case, from its bag, from the planner's first command."""
+                  model, velocity_scale: float, geom, kin, source: Source = Source.AUTO
+                  ) -> CaseResult:
+    """The measures of one case, from its bag, from the planner's first command.
+
+    With ``source`` WORLD (AUTO where the bag has them) the world's own topics: the recorded
+    joint states carry the sensor noise of the noise row, and a GLI recomputed from them
+    would too. With BAND (AUTO without them: a real run) the GLI of each recorded band
+    polygon and the hand distance of the joint state paired with it; no events then
+    (nothing on a real robot reports slack or contact loss)."""
     levels = model.levels
     w_ref = levels['single' if windings == 1 else 'double']
     commands = list(bagio.iter_messages(bag, [topics.RIGHT_JOINT_COMMAND]))
@@ -116,17 +133,28 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         first = min(first, min(s.log_time_ns - int((s.msg.data - 1) * 1e9 / rate_hz)
                                for s in steps[:50]))
     series = read_band_series(bag, geom, kin, skip_unpaired=True)
-    truth = {topic: [m for m in bagio.iter_messages(bag, [topic]) if m.log_time_ns >= first]
-             for topic in WORLD_TOPICS}
+    source = Source(source)
+    recorded = bagio.summarize(bag)['topics']
+    if source is Source.AUTO:
+        source = Source.WORLD if all(t in recorded for t in WORLD_TOPICS[:2]) else Source.BAND
     gli_topic, hand_topic, events_topic = WORLD_TOPICS
-    if not (truth[gli_topic] and truth[hand_topic]):
-        raise RuntimeError(f'{bag}: the world published no GLI or hand distance')
-    # The world's own measures: the recorded joint states carry the sensor noise of the
-    # noise row, and a GLI recomputed from them would too.
-    gli = np.array([m.msg.data for m in truth[gli_topic]])
-    t_s = np.array([m.log_time_ns for m in truth[gli_topic]]) * 1e-9
-    hand = np.array([m.msg.data for m in truth[hand_topic]])
-    hand_t_s = np.array([m.log_time_ns for m in truth[hand_topic]]) * 1e-9
+    if source is Source.WORLD:
+        truth = {topic: [m for m in bagio.iter_messages(bag, [topic])
+                         if m.log_time_ns >= first] for topic in WORLD_TOPICS}
+        if not (truth[gli_topic] and truth[hand_topic]):
+            raise RuntimeError(f'{bag}: the world published no GLI or hand distance')
+        gli = np.array([m.msg.data for m in truth[gli_topic]])
+        t_s = np.array([m.log_time_ns for m in truth[gli_topic]]) * 1e-9
+        hand = np.array([m.msg.data for m in truth[hand_topic]])
+        hand_t_s = np.array([m.log_time_ns for m in truth[hand_topic]]) * 1e-9
+    else:
+        # stamps, not log times: a real sensor's polygon is stamped with its measurement
+        keep = series.stamp_ns >= first
+        if not np.any(keep):
+            raise RuntimeError(f'{bag}: no band polygon after the planner\'s first command')
+        gli, hand = series.gli[keep], series.hand_distance_m[keep]
+        t_s = hand_t_s = series.stamp_ns[keep] * 1e-9
+        truth = {events_topic: []}
     cmd = np.array([c.msg.position for c in commands])
     limits = kin.arm_limits('right')
     step = limits.velocity * velocity_scale / rate_hz
@@ -155,7 +183,7 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         gli_error=float(abs(gli[-1] - w_ref)), hand_rmse_m=rmse,
         events=len(truth[events_topic]), commands=len(cmd), clamped=clamped,
         outside_limits=outside, short=short,
-        tension_final_n=float(tension[-1]) if tension else None,
+        tension_final_n=float(tension[-1]) if tension else None, measured_by=source.value,
         event_names=[m.msg.data for m in truth[events_topic]],
         series=CaseSeries(t_s - t_s[0], gli, hand_t_s - t_s[0], hand, series.bands[-1],
                           q[:7], q[7:]))

@@ -331,6 +331,22 @@ def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndar
     return _resample_closed(np.vstack([wrap, around]), samples)
 
 
+def rest_loop_m(geom: SceneGeometry, settings: PhysicsSettings) -> float:
+    """The band's rest length, m: slack once the hands are closer than the scene's
+    ``rest_length_m`` (twice that, the fork's spread, and the half wraps round peg and
+    object)."""
+    return (2 * geom.rest_length_m + settings.fork_width_m
+            + np.pi * (geom.rod_radius_m + settings.peg_radius_m + 2 * settings.band_radius_m))
+
+
+def edge_strain(band: np.ndarray, rest_loop: float) -> np.ndarray:
+    """Strain of each edge of closed bands (..., nodes, 3): length over the rest edge length
+    (``rest_loop`` / nodes), less 1; shape (..., nodes)."""
+    band = np.asarray(band, dtype=float)
+    edges = np.linalg.norm(np.roll(band, -1, axis=-2) - band, axis=-1)
+    return edges / (rest_loop / band.shape[-2]) - 1.0
+
+
 @dataclass(frozen=True)
 class BandTug:
     """A pull on the band's outer turn, as a finger hooking it off over the object's free end
@@ -507,9 +523,7 @@ class PhysicsWorld:
         except ValueError as exc:
             raise ValueError(f'physics world: MuJoCo refused the model: {exc}') from None
         m = self.model
-        # the band's rest length: slack once the hands are closer than the scene's rest length
-        rest_loop = (2 * g.rest_length_m + s.fork_width_m
-                     + np.pi * (g.rod_radius_m + s.peg_radius_m + 2 * s.band_radius_m))
+        rest_loop = rest_loop_m(g, s)
         rest_edge = rest_loop / s.nodes
         m.flexedge_length0[:] = rest_edge
         m.flex_edgestiffness[:] = s.band_ea_n / rest_edge

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..band.physics import PhysicsSettings, PhysicsWorld
+from ..band.physics import PhysicsSettings, PhysicsWorld, Start
 from ..band.scene import SceneGeometry
 from ..band.world import BandClock, advance
 from ..robot.kinematics import BaxterKinematics
@@ -127,11 +127,12 @@ def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.nda
 
 def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: Winding,
              kin: BaxterKinematics, left: np.ndarray, home: np.ndarray, hand_part: tuple,
-             setup: PhysicsTeacherSetup = PhysicsTeacherSetup(), turns: int = 1
-             ) -> Demonstration:
+             setup: PhysicsTeacherSetup = PhysicsTeacherSetup(), turns: int = 1,
+             band_start: Start | str = Start.HOOKED) -> Demonstration:
     """One demonstration from ``seed`` winding ``turns`` times (see the module docstring),
     its physics band along it (GLI and hand distance at every sample, from the band updates
-    between)."""
+    between); the band starts as ``band_start`` (hooked for every demonstration; wound once for
+    the convergence study's question whether a plunge adds a winding to a wound band)."""
     p = draw(seed, winding, hand_part, setup)
     start = home + np.asarray(p['start_noise_rad'])
     times, path, worst, at_stop = winding_path(kin, start, left, geom, physics.peg_offset_m,
@@ -149,8 +150,8 @@ def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: 
     right = np.column_stack([np.interp(t, times, path[:, j]) for j in range(7)])
     right = quantise(right)
     velocity = quantise(np.gradient(right, t, axis=0))
-    idx, gli, hand, bands, events = physics_rollout(PhysicsWorld(geom, physics), kin, t, right,
-                                                left)
+    idx, gli, hand, bands, events = physics_rollout(PhysicsWorld(geom, physics, band_start), kin, t,
+                                                    right, left)
     used = p['winding'] if turns == 2 else dataclasses.replace(
         p['winding'], valve=None, second=None)
     params = {'turns': turns, 'start_noise_rad': p['start_noise_rad'],
