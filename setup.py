@@ -35,6 +35,7 @@ setup(
             'bag_tool = klwind_ros.bag_tool:main',
             'trainer = klwind_ros.trainer:main',
             'planner = klwind_ros.planner:main',
+            'preflight = klwind_ros.preflight:main',
         ],
     },
 )

@@ -15,7 +15,7 @@ import pytest
 
 from conftest import REPO, command_listener, ros_args
 
-EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner')
+EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner', 'preflight')
 
 
 @pytest.fixture(scope='module')

@@ -29,6 +29,13 @@ INTERFACES = {
     'float64_array': topics.FORWARD_POSITION_COMMANDS,
     'trajectory': topics.JOINT_TRAJECTORY,
 }
+#: each interface's message type, as the ROS graph names it
+INTERFACE_TYPES = {
+    'joint_state': 'sensor_msgs/msg/JointState',
+    'baxter': 'baxter_core_msgs/msg/JointCommand',
+    'float64_array': 'std_msgs/msg/Float64MultiArray',
+    'trajectory': 'trajectory_msgs/msg/JointTrajectory',
+}
 POSITION_MODE = 1
 #: the Baxter bridge subscribes RELIABLE, depth 10
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
