@@ -8,7 +8,15 @@ the same simulated arm as mock_baxter's servo mode and a band world, in simulate
 (deterministic; about 6 times faster than real time at K = 2000). It prints the windings
 reached, the final GLI and abs(w_T - w_ref), the hand-distance RMSE and final hand distance,
 the events and the commands the limiter clamped; ``--json`` prints one JSON object instead.
-The run starts at ``--start`` (default: the demonstrations' start, ``config/poses.yaml``).
+The run starts at the demonstrations' start (``config/poses.yaml``), or with ``--start-bag``
+at the right arm's first recorded pose in a bag (the user's own robot, before arming it).
+
+A dry run of the planner's own settings: ``--params-file`` takes the planner's ROS parameter
+files (``ros__parameters`` of ``planner``, later files winning, as ``--params-file`` does for
+the node); the explicit flags here win over them, and the node-only parameters (interface,
+topics, autostart) have no meaning here and are named on stderr:
+
+  python -m klwind_ros.simulate --params-file my_planner.yaml --start-bag bags/my_run
 """
 from __future__ import annotations
 
@@ -64,12 +72,17 @@ def parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--model', help='model file from the trainer (.npz); default: the default '
                    'model, trained once from the shipped demonstrations and cached')
-    target = p.add_mutually_exclusive_group(required=True)
+    target = p.add_mutually_exclusive_group()
     target.add_argument('--windings', type=int, choices=(1, 2),
-                        help="windings to reach (w_ref from the model's measured level)")
+                        help="windings to reach (w_ref from the model's measured level); "
+                        'this or --w-ref, here or in a --params-file')
     target.add_argument('--w-ref', type=_finite(float), help='target GLI')
-    p.add_argument('--H-ref', dest='H_ref', type=_finite(float, 0.0, 2.0), required=True,
-                   help='target hand distance, m')
+    p.add_argument('--H-ref', dest='H_ref', type=_finite(float, 0.0, 2.0),
+                   help='target hand distance, m (here or in a --params-file)')
+    p.add_argument('--params-file', nargs='+', default=[], metavar='FILE',
+                   help="the planner's ROS parameter files (its settings and model)")
+    p.add_argument('--start-bag', metavar='BAG',
+                   help="start at the right arm's first pose recorded in this bag")
     p.add_argument('--seconds', type=_finite(float, 0.01, 600.0), default=13.0,
                    help='length of the run, s (default 13; the horizon is 10 s at 100 Hz)')
     p.add_argument('--noise-rad', type=_finite(float, 0.0, 0.1), default=0.0,
@@ -97,11 +110,76 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+#: planner node parameters that are not settings of the controller: no meaning in simulate
+NODE_ONLY = ('command_interface', 'command_topic', 'joint_states_topic', 'band_topic',
+             'band_frame_id', 'band_max_vertices', 'band_timeout_s', 'autostart',
+             'use_sim_time')
+
+
+def planner_settings(paths) -> tuple[dict, str | None]:
+    """The controller settings and the model of the planner's parameter files (later files
+    win); the node-only parameters are named on stderr; ValueError naming the file for a
+    name the planner does not have."""
+    from .core.control.config import names
+    from .data.config import load_node_params
+    settings: dict = {}
+    model = None
+    for path in paths:
+        params = load_node_params(path)
+        unknown = sorted(set(params) - set(names()) - set(NODE_ONLY) - {'model'})
+        if unknown:
+            raise ValueError(f'{path}: not planner parameters: {unknown}')
+        ignored = sorted(set(params) & set(NODE_ONLY))
+        if ignored:
+            print(f'{path}: node parameters without meaning here: {", ".join(ignored)}',
+                  file=sys.stderr)
+        model = params.get('model') or model
+        settings.update({k: v for k, v in params.items() if k in names()})
+    return settings, model
+
+
+def bag_start(bag) -> np.ndarray:
+    """The right arm's first recorded pose (7,) in ``bag``, rad."""
+    from .core.robot.joints import RIGHT_ARM
+    from .data import bagio
+    series = bagio.read_joint_states(bag, RIGHT_ARM)
+    q = np.asarray(series.position[0], dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f'{bag}: the first right-arm pose is not finite')
+    return q
+
+
 def main(argv=None) -> int:
     p = parser()
     args = p.parse_args(argv)
     if (args.push_at_s is None) != (args.push_rad is None):
         p.error('--push-at-s and --push-rad go together')
+    try:
+        settings, file_model = planner_settings(args.params_file)
+    except ValueError as exc:
+        print(f'error: --params-file: {exc}', file=sys.stderr)
+        return 2
+    args.model = args.model or file_model
+    if args.H_ref is not None:
+        settings['H_ref'] = args.H_ref
+    if args.windings or args.w_ref is not None:
+        settings.pop('windings', None)
+        settings.pop('w_ref', None)
+        settings.update({'windings': args.windings} if args.windings else {'w_ref': args.w_ref})
+    if args.no_gli_feedback:
+        settings['gli_feedback'] = False
+    # the planner node falls back to its defaults; without its files a target is asked for
+    if not args.params_file and ('H_ref' not in settings
+                                 or not ({'windings', 'w_ref'} & set(settings))):
+        p.error('a target is needed: --windings or --w-ref, and --H-ref (or the planner\'s '
+                '--params-file)')
+    try:
+        start = np.array(load_poses()['start_right'])
+        if args.start_bag:
+            start = bag_start(args.start_bag)
+    except (ValueError, OSError) as exc:
+        print(f'error: --start-bag: {exc}', file=sys.stderr)
+        return 2
     try:
         if args.model:
             model = model_file.load(args.model)
@@ -111,14 +189,11 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f'error: --model: {exc}', file=sys.stderr)
         return 2
-    settings = {'windings': args.windings} if args.windings else {'w_ref': args.w_ref}
     try:
         # the tick defaults are 100 Hz durations: kept in seconds for a model at another rate
-        config = PlannerConfig(H_ref=args.H_ref, gli_feedback=not args.no_gli_feedback,
-                               **settings).scaled_to(float(model.header['rate_hz']))
+        config = PlannerConfig(**settings).scaled_to(float(model.header['rate_hz']))
         disturbance = Disturbance(args.noise_rad, args.noise_seed, args.latency_s,
                                   args.push_at_s, args.push_rad or (0.0,) * 7)
-        start = np.array(load_poses()['start_right'])
         if args.start_offset_rad:
             start = start + np.array(args.start_offset_rad)
         demos = None
@@ -135,16 +210,17 @@ def main(argv=None) -> int:
     except PhysicsDiverged as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         print(f'error: {str(exc).replace("parameter H_ref", "--H-ref")}', file=sys.stderr)
         return 2
     result = {
         'model': str(args.model), 'world': args.world, 'controller': args.controller,
         'seconds': args.seconds,
-        'windings_wanted': args.windings, 'w_ref': controller.w_ref_, 'H_ref_m': args.H_ref,
+        'windings_wanted': settings.get('windings'), 'w_ref': controller.w_ref_,
+        'H_ref_m': config.H_ref, 'start_right': [float(v) for v in start],
         'windings_reached': run.windings(model.levels), 'gli_final': float(run.gli[-1]),
         'gli_error': float(abs(run.gli[-1] - controller.w_ref_)),
-        'hand_rmse_m': run.hand_rmse_m(args.H_ref), 'hand_final_m': float(run.hand_m[-1]),
+        'hand_rmse_m': run.hand_rmse_m(config.H_ref), 'hand_final_m': float(run.hand_m[-1]),
         'events': [{'t_s': (tick + 1) / controller.rate_hz, 'event': e}
                    for tick, e in run.events],
         'commands': int(np.isfinite(run.commands).all(axis=1).sum()),
@@ -154,7 +230,7 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f'{args.model}: w_ref {controller.w_ref_:.3f}, H_ref {args.H_ref:.3f} m, '
+    print(f'{args.model}: w_ref {controller.w_ref_:.3f}, H_ref {config.H_ref:.3f} m, '
           f'{args.seconds:g} s in the {args.world} world')
     print(f'  ({describe_target(controller.w_ref_, model.levels)[0]})')
     print(f'  windings reached  {result["windings_reached"]}')
