@@ -44,13 +44,14 @@ def test_the_mock_at_its_start_passes_every_check(nodes, small_model, tmp_path):
 
 def test_arms_away_from_their_poses_a_wrong_interface_and_another_scene_fail(
         nodes, small_model, tmp_path):
-    """The right arm 0.3 rad off the start on s0, the left 0.1 rad off left_hold on w1, the
-    planner configured for ros2_control's Float64MultiArray (nobody subscribes that topic
-    here), and a scene whose object is 2 cm longer than the model's: those four rows fail,
-    the rest pass."""
+    """Joint states at 20 Hz, the right arm 0.3 rad off the start on s0, the left 0.1 rad off
+    left_hold on w1, the planner configured for ros2_control's Float64MultiArray (nobody
+    subscribes that topic here), and a scene whose object is 2 cm longer than the model's:
+    those five rows fail, the rest pass."""
     right = list(np.array(POSES['start_right']) + [0.3, 0, 0, 0, 0, 0, 0])
     left = list(np.array(POSES['left_hold']) + [0, 0, 0, 0, 0, 0.1, 0])
-    mock = nodes('mock_baxter', {'initial_right': right, 'initial_left': left})
+    mock = nodes('mock_baxter', {'initial_right': right, 'initial_left': left,
+                                 'publish_rate_hz': 20.0})
     started(mock)
     scene = tmp_path / 'scene.yaml'
     text = config_path('scene.yaml').read_text()
@@ -60,7 +61,7 @@ def test_arms_away_from_their_poses_a_wrong_interface_and_another_scene_fail(
                               'command_interface': 'float64_array'}, tmp_path)
     assert result.returncode == 1, result.stdout + result.stderr
     failed = {k for k, v in rows.items() if v == 'FAIL'}
-    assert failed == {'right arm near the start', 'left arm at left_hold',
+    assert failed == {'joint states: rate', 'right arm near the start', 'left arm at left_hold',
                       'command topic: subscriber and QoS',
                       "model's scene against the scene file"}, result.stdout
     assert 'differ in rod_length_m' in result.stdout
