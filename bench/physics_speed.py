@@ -3,7 +3,8 @@
   .venv/bin/python bench/physics_speed.py
 
 The path is the holding check's (hand distance 0.30 -> 0.20 -> 0.45 -> 0.30 m, 7 s at 100 Hz,
-through the IK). Each row is one band start and setting; the reference, measured in the same
+through the IK). Each row is one world (the scene's plain rod, and config/plunge.yaml's bladed
+object and fork), band start and resolution; the reference, measured in the same
 run on the same world, is MuJoCo's own stepping with no klwind_ros work around it
 (mj_step for as many steps): the ratio says what the interface (forward kinematics,
 interpolation, contacts, events, GLI) costs.
@@ -34,18 +35,23 @@ def main() -> int:
     poses = load_poses()
     left = np.array(poses['left_hold'])
     geom = load_scene(config_path('scene.yaml'))
-    chosen = load_physics(config_path('scene.yaml'))
+    worlds = {'scene (rod)': load_physics(config_path('scene.yaml')),
+              'plunge (bladed, fork)': load_physics(config_path('scene.yaml'),
+                                                    config_path('plunge.yaml'))}
     times, path = hand_distance_path(kin, (0.30, 0.20, 0.45, 0.30), left,
                                      np.array(poses['start_right']))
     simulated = times[-1]
     print(f'physics world speed, {os.cpu_count()} cores (one used), mujoco '
           f'{mujoco.__version__}, {simulated:.1f} s simulated')
-    print('| start | nodes, time step | world.update (real-time factor) | mj_step alone '
-          '(real-time factor) | interface overhead |')
-    print('|---|---|---|---|---|')
+    print('| world | start | nodes, time step | world.update (real-time factor) | mj_step '
+          'alone (real-time factor) | interface overhead |')
+    print('|---|---|---|---|---|---|')
     from dataclasses import replace
-    for start, settings in (('hooked', chosen), ('wound2', chosen),
-                            ('wound2', replace(chosen, nodes=80, timestep_s=0.0005))):
+    rows = [(name, start, replace(chosen, nodes=n, timestep_s=dt))
+            for name, chosen in worlds.items()
+            for start, n, dt in (('hooked', 48, 0.001), ('wound2', 48, 0.001),
+                                 ('wound2', 80, 0.0005), ('wound2', 96, 0.0005))]
+    for name, start, settings in rows:
         world = PhysicsWorld(geom, settings, start)
         t0 = time.perf_counter()
         for t, q in zip(times, path):
@@ -57,7 +63,7 @@ def main() -> int:
         for _ in range(steps):
             mujoco.mj_step(m, d)
         bare = time.perf_counter() - t0
-        print(f'| {start} | {settings.nodes}, {settings.timestep_s * 1e3:g} ms | '
+        print(f'| {name} | {start} | {settings.nodes}, {settings.timestep_s * 1e3:g} ms | '
               f'{simulated / wall:.1f} | {simulated / bare:.1f} | {wall / bare:.2f}x |',
               flush=True)
     return 0

@@ -58,6 +58,7 @@ def hold(out: Path) -> int:
     print('|---|---|---|---|---|')
     for start in ('hooked', 'wound1', 'wound2'):
         world = make_world('physics', geom, start=start)
+        world.report_contact_polygon = True
         states = [advance(world, kin, q, left, t) for t, q in zip(times, path)]
         gli = np.array([s.gli for s in states])
         hand = np.array([s.hand_distance_m for s in states])

@@ -81,7 +81,9 @@ def test_deterministic():
 
 
 def test_contact_polygon_has_the_papers_seven_vertices(schedule_path):
-    state = run(make_world('physics', GEOM), schedule_path[0][:50], schedule_path[1][:50])[-1]
+    world = make_world('physics', GEOM)
+    world.report_contact_polygon = True            # off by default: no consumer at run time
+    state = run(world, schedule_path[0][:50], schedule_path[1][:50])[-1]
     assert state.contact_polygon.shape == (7, 3)
     assert abs(state.contact_gli - state.gli) < 0.15      # hooked: the polygon says as much
 
@@ -368,3 +370,83 @@ def test_the_plunge_winds_from_a_start_off_its_home_pose():
     assert worst[0] < 1e-3 and worst[1] < 1e-3
     states = run(PhysicsWorld(GEOM, physics), times, path)
     assert states[-1].gli > 1.7 and {e for s in states for e in s.events} <= {'slip'}
+
+
+class ReferenceWorld(PhysicsWorld):
+    """The physics world as it was before its interface was made faster (issue 30): targets
+    interpolated step by step, every right/left geometry pair asked of MuJoCo, the contact
+    scan by set membership. Kept here only to check the fast path against."""
+
+    def update(self, right_pose, left_pose, t_s, links=None):
+        import mujoco
+        links = links or {}
+        if self.model is None:
+            self._build(right_pose, left_pose, links)
+            self.t_s = float(t_s)
+            return self._state(right_pose, left_pose)
+        m, d = self.model, self.data
+        steps = int(round(min(max(float(t_s) - self.t_s, 0.0), 0.1) / m.opt.timestep))
+        goal = self._poses(right_pose, left_pose, links)
+        ids = np.array([self._mocap[n] for n in goal])
+        p0 = np.array([self._targets[n][0] for n in goal])
+        p1 = np.array([goal[n][0] for n in goal])
+        q0 = np.array([self._targets[n][1] for n in goal])
+        q1 = np.array([goal[n][1] for n in goal])
+        q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)
+        t0 = d.time
+        for j in range(steps):
+            a = (j + 1) / steps
+            q = q0 + a * (q1 - q0)
+            d.mocap_pos[ids] = p0 + a * (p1 - p0)
+            d.mocap_quat[ids] = q / np.linalg.norm(q, axis=1, keepdims=True)
+            mujoco.mj_step(m, d)
+            if j % 5 == 4 or j == steps - 1:
+                self._check_finite(t0 + (j + 1) * m.opt.timestep)
+                on_object, on_tool = self._contacts()
+                if len(on_object):
+                    self._last_contact['object'] = d.time
+                if len(on_tool):
+                    self._last_contact['tool'] = d.time
+        self._targets = goal
+        self.t_s = max(self.t_s, float(t_s))
+        return self._state(right_pose, left_pose)
+
+    def _contacts(self):
+        c = self.data.contact
+        if not len(c.geom):
+            return np.zeros(0, int), np.zeros(0, int)
+        flex, geom, elem = np.asarray(c.flex), np.asarray(c.geom), np.asarray(c.elem)
+        first = flex[:, 0] >= 0
+        band = first | (flex[:, 1] >= 0)
+        other = np.where(first, geom[:, 1], geom[:, 0])
+        which = np.where(first, elem[:, 0], elem[:, 1])
+        return (which[band & np.isin(other, list(self._object_geoms))],
+                which[band & np.isin(other, list(self._tool_geoms))])
+
+    def _arms_overlap(self):
+        import mujoco
+        for a in self._side_geoms['right']:
+            for b in self._side_geoms['left'] + sorted(self._tool_geoms):
+                if mujoco.mj_geomDistance(self.model, self.data, a, b, 0.01, None) < 0:
+                    return True
+        return False
+
+
+@pytest.mark.parametrize('start', ['hooked', 'wound2'])
+def test_the_fast_world_gives_the_reference_series(schedule_path, start):
+    """On the holding check (the plunge's bladed object and fork, whose arms come closest)
+    and on a push of the right arm into the left gripper's reach: the same GLI and tension
+    at every update, to the bit, and the same events at the same times."""
+    physics = load_physics(config_path('scene.yaml'), config_path('plunge.yaml'))
+    times, path = schedule_path
+    # the push: the right hand 25 cm toward the left one over 0.5 s and back
+    poke_t, poke = hand_distance_path(KIN, (0.30, 0.05, 0.30), LEFT, SEED, seconds_per_leg=0.5,
+                                      hold_s=0.2)
+    times = np.concatenate([times, times[-1] + 0.01 + poke_t])
+    path = np.vstack([path, poke])
+    fast, ref = PhysicsWorld(GEOM, physics, start), ReferenceWorld(GEOM, physics, start)
+    a, b = run(fast, times, path), run(ref, times, path)
+    assert [s.gli for s in a] == [s.gli for s in b]
+    assert [s.tension_n for s in a] == [s.tension_n for s in b]
+    assert fast.events_seen == ref.events_seen
+    assert {e for _, e in ref.events_seen} & {'collision', 'slack'}   # the checks were met

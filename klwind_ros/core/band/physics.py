@@ -60,6 +60,7 @@ FINGER_LINKS = ('gripper_l_finger', 'gripper_r_finger', 'gripper_l_finger_tip',
 MAX_GAP_S = 0.1           # a longer gap between updates is simulated as this
 MIN_TIMESTEP_S = 1e-4     # the shortest physics step accepted
 MAX_NODE_STEPS_PER_S = 6e5   # band nodes / timestep_s accepted (128 nodes at 0.25 ms: 5.1e5)
+OWNER_OBJECT, OWNER_TOOL = 1, 2     # geoms of the object and the tool, in the contact scan
 
 
 class ObjectShape(str, enum.Enum):
@@ -382,12 +383,16 @@ class PhysicsWorld:
     start : how the band starts: hooked, wound once or twice.
     urdf : the URDF whose collision primitives the arms get (default: the kinematics').
     tug : a pull on the band's outer turn (:class:`BandTug`), or None.
+    contact_polygon : whether each state carries the paper's contact polygon and its GLI
+        (:meth:`contact_polygon`; no consumer at run time needs it, and its GLI is a second
+        one per update).
     """
 
     def __init__(self, geom: SceneGeometry, settings: PhysicsSettings = PhysicsSettings(),
                  start: Start | str = Start.HOOKED, urdf: Path | None = None,
-                 tug: BandTug | None = None) -> None:
+                 tug: BandTug | None = None, contact_polygon: bool = False) -> None:
         self.geom, self.settings = geom, settings
+        self.report_contact_polygon = contact_polygon
         self.tug = tug
         self._tug_nodes: np.ndarray | None = None
         self.start = Start(start) if isinstance(start, str) else start
@@ -541,6 +546,16 @@ class PhysicsWorld:
                                    for n, (sd, prims) in self._links.items() if sd == side
                                    for j in range(len(prims))]
                             for side in ('right', 'left')}
+        # which body a geom belongs to, by lookup (the contact scan runs every 5 steps)
+        self._geom_owner = np.zeros(m.ngeom, dtype=np.int8)
+        self._geom_owner[sorted(self._object_geoms)] = OWNER_OBJECT
+        self._geom_owner[sorted(self._tool_geoms)] = OWNER_TOOL
+        # the arm-overlap pairs, in the order they were always checked
+        pairs = [(a, b) for a in self._side_geoms['right']
+                 for b in self._side_geoms['left'] + sorted(self._tool_geoms)]
+        self._overlap_a = np.array([a for a, _ in pairs], dtype=int)
+        self._overlap_b = np.array([b for _, b in pairs], dtype=int)
+        self._overlap_reach = m.geom_rbound[self._overlap_a] + m.geom_rbound[self._overlap_b]
         self._set_targets(right_pose, left_pose, links)
         d = self.data
         for body, pose in (('object', right_pose), ('tool', left_pose)):
@@ -594,13 +609,23 @@ class PhysicsWorld:
         if self.tug is not None:
             self._pull(right_pose)
         t0 = d.time         # MuJoCo resets its clock on a divergence: name the time from here
+        # positions linearly, orientations by normalised lerp: within one update (10 ms at
+        # 100 Hz) the rotation is small and nlerp is slerp to well under a microradian. Every
+        # step's targets at once (the same arithmetic as step by step, to the bit)
+        a = ((np.arange(steps) + 1) / steps)[:, None, None]
+        pos = p0 + a * (p1 - p0)
+        quat = q0 + a * (q1 - q0)
+        quat = quat / np.linalg.norm(quat, axis=2, keepdims=True)
+        # every mocap body is a target, in body order: whole-array copies, not fancy indexing
+        whole = len(ids) == m.nmocap and np.array_equal(ids, np.arange(m.nmocap))
+        mocap_pos, mocap_quat = d.mocap_pos, d.mocap_quat
         for j in range(steps):
-            # positions linearly, orientations by normalised lerp: within one update (10 ms
-            # at 100 Hz) the rotation is small and nlerp is slerp to well under a microradian
-            a = (j + 1) / steps
-            q = q0 + a * (q1 - q0)
-            d.mocap_pos[ids] = p0 + a * (p1 - p0)
-            d.mocap_quat[ids] = q / np.linalg.norm(q, axis=1, keepdims=True)
+            if whole:
+                mocap_pos[:] = pos[j]
+                mocap_quat[:] = quat[j]
+            else:
+                mocap_pos[ids] = pos[j]
+                mocap_quat[ids] = quat[j]
             mujoco.mj_step(m, d)
             if j % 5 == 4 or j == steps - 1:
                 self._check_finite(t0 + (j + 1) * m.opt.timestep)
@@ -657,15 +682,22 @@ class PhysicsWorld:
         band = first | (flex[:, 1] >= 0)
         other = np.where(first, geom[:, 1], geom[:, 0])
         which = np.where(first, elem[:, 0], elem[:, 1])
-        on_object = which[band & np.isin(other, list(self._object_geoms))]
-        on_tool = which[band & np.isin(other, list(self._tool_geoms))]
-        return on_object, on_tool
+        # a flex-flex contact (self-collision) has no geom: -1, owned by nobody
+        owner = np.where(other >= 0, self._geom_owner[other], 0)
+        return which[band & (owner == OWNER_OBJECT)], which[band & (owner == OWNER_TOOL)]
 
     def _note_contacts(self, t: float) -> None:
-        on_object, on_tool = self._contacts()
-        if len(on_object):
+        c = self.data.contact
+        if not len(c.geom):
+            return
+        flex, geom = np.asarray(c.flex), np.asarray(c.geom)
+        first = flex[:, 0] >= 0
+        other = np.where(first, geom[:, 1], geom[:, 0])
+        band = (first | (flex[:, 1] >= 0)) & (other >= 0)
+        owners = self._geom_owner[other[band]]
+        if np.any(owners == OWNER_OBJECT):
             self._last_contact['object'] = t
-        if len(on_tool):
+        if np.any(owners == OWNER_TOOL):
             self._last_contact['tool'] = t
 
     def band(self) -> np.ndarray:
@@ -692,12 +724,18 @@ class PhysicsWorld:
         return worst_p, worst_a
 
     def _arms_overlap(self) -> bool:
+        """Whether a right-arm geom penetrates a left-arm or tool geom. Only the pairs whose
+        bounding spheres overlap are asked of MuJoCo: the others cannot touch, so the answer
+        is the same as asking all of them (180 distances an update, most of its cost)."""
         import mujoco
         m, d = self.model, self.data
-        for a in self._side_geoms['right']:
-            for b in self._side_geoms['left'] + sorted(self._tool_geoms):
-                if mujoco.mj_geomDistance(m, d, a, b, 0.01, None) < 0:
-                    return True
+        xpos = d.geom_xpos
+        gap = np.linalg.norm(xpos[self._overlap_a] - xpos[self._overlap_b], axis=1) \
+            - self._overlap_reach
+        for k in np.flatnonzero(gap < 0.0):
+            if mujoco.mj_geomDistance(m, d, int(self._overlap_a[k]), int(self._overlap_b[k]),
+                                      0.01, None) < 0:
+                return True
         return False
 
     def contact_polygon(self, contacts=None, band=None) -> np.ndarray | None:
@@ -790,7 +828,7 @@ class PhysicsWorld:
                 self._active.add(name)
             else:
                 self._active.discard(name)
-        poly = self.contact_polygon(contacts, band)
+        poly = self.contact_polygon(contacts, band) if self.report_contact_polygon else None
         return BandState(band=band, rod=rod, gli=value,
                          hand_distance_m=hand_distance(right_pose, left_pose), events=events,
                          tension_n=tension,

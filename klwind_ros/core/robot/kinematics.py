@@ -72,6 +72,7 @@ class BaxterKinematics:
         self._q = pin.neutral(self.model)
         self._arm_idx = {side: np.array([self._q_index(n) for n in arm_names(side)])
                          for side in ('right', 'left')}
+        self._frame_ids: dict[str, int] = {}     # frame name -> id (looked up once)
 
     def _q_index(self, joint: str) -> int:
         if not self.model.existJointName(joint):
@@ -111,9 +112,12 @@ class BaxterKinematics:
         pin.framesForwardKinematics(self.model, self.data, q)
         out = []
         for name in frames:
-            if not self.model.existFrame(name):
-                raise KeyError(f'{self.urdf_path} has no frame {name!r}')
-            out.append(self.data.oMf[self.model.getFrameId(name)].homogeneous.copy())
+            fid = self._frame_ids.get(name)
+            if fid is None:
+                if not self.model.existFrame(name):
+                    raise KeyError(f'{self.urdf_path} has no frame {name!r}')
+                fid = self._frame_ids[name] = self.model.getFrameId(name)
+            out.append(self.data.oMf[fid].homogeneous.copy())
         return out
 
     def gripper_poses(self, right: Sequence[float], left: Sequence[float]
