@@ -39,6 +39,10 @@ MUTANTS = {
     'no_hand_cost': [CTRL + 'test_the_hand_distance_target_moves_the_hand'],
     'deactivate_keeps_commanding': ['test/test_planner_lifecycle.py::test_configured_not_'
                                     'active_publishes_nothing_then_arms_and_disarms'],
+    'overlap_culled_wrong': ['test/test_physics_world.py::test_the_fast_world_gives_the_'
+                             'reference_series'],
+    'preflight_left_against_itself': ['test/test_preflight.py::test_arms_away_from_their_'
+                                      'poses_a_wrong_interface_and_another_scene_fail'],
 }
 
 

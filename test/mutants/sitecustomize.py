@@ -213,6 +213,43 @@ def _deactivate_keeps_commanding():
     lifecycle.LifecycleNodeMixin.__init__ = init
 
 
+def _overlap_culled_wrong():
+    """The arm-overlap check's bounding-sphere culling turned round: MuJoCo asked only for
+    the pairs that cannot touch, so the arms pass through each other unseen."""
+    import mujoco
+    import numpy as np
+
+    from klwind_ros.core.band import physics
+
+    def overlap(self):
+        d = self.data
+        gap = np.linalg.norm(d.geom_xpos[self._overlap_a] - d.geom_xpos[self._overlap_b],
+                             axis=1) - self._overlap_reach
+        return any(mujoco.mj_geomDistance(self.model, d, int(self._overlap_a[k]),
+                                          int(self._overlap_b[k]), 0.01, None) < 0
+                   for k in np.flatnonzero(gap > 0.0))
+    physics.PhysicsWorld._arms_overlap = overlap
+
+
+def _preflight_left_against_itself():
+    """The preflight's left-arm row comparing the heard left arm with itself, not with
+    left_hold: it always passes."""
+    import dataclasses
+
+    import numpy as np
+
+    from klwind_ros.core.robot.joints import LEFT_ARM
+    from klwind_ros.data import preflight
+    original = preflight.run_checks
+
+    def run_checks(heard, wanted):
+        if all(n in heard.positions for n in LEFT_ARM):
+            left = np.array([heard.positions[n] for n in LEFT_ARM])
+            wanted = dataclasses.replace(wanted, left_hold=left)
+        return original(heard, wanted)
+    preflight.run_checks = run_checks
+
+
 MUTANTS = {name[1:]: fn for name, fn in dict(globals()).items()
            if name.startswith('_') and callable(fn) and fn.__doc__}
 
