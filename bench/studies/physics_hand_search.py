@@ -1,0 +1,95 @@
+"""A cross-entropy search for a plunge that winds the physics band once from a home at hand
+distance H (issue 29, deliver 2; session 16: docs/physics_world.md, "Convergence").
+
+  .venv/bin/python bench/studies/physics_hand_search.py H [--res 80@0.5] [--iterations 6]
+      [--population 12] [--seed 0] [--out out/hand_search_H.jsonl]
+
+Varies the first plunge's roll, roll position, push, roll back, lean and hand height (their
+ranges in PARAMS) from config/plunge.yaml's, one rollout per candidate on one core
+(:func:`physics_sequences.run`); the score is minus the distance of the GLI's rise from one
+winding's (0.96), less 1 for an event other than slip, an IK error over 1 mm or the wrist
+roll within 0.1 rad of its limit. Every rollout goes to --out as a JSON line; one line per
+iteration is printed. A study tool: verify a find at other resolutions with
+physics_sequences.py.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from physics_sequences import run  # noqa: E402
+
+#: (plunge parameter, low, high)
+PARAMS = (('roll_deg', 150.0, 230.0), ('roll_at_deg', 90.0, 210.0), ('push_m', 0.0, 0.10),
+          ('roll2_deg', -130.0, -30.0), ('lean_deg', -20.0, 20.0), ('hand_m', 0.20, 0.45))
+
+
+def values(x) -> dict:
+    return {n: float(lo + (c + 1) * 0.5 * (hi - lo))
+            for (n, lo, hi), c in zip(PARAMS, np.clip(x, -1, 1))}
+
+
+def score(row: dict) -> tuple[float, float]:
+    """(score, GLI at the end) of one rollout."""
+    steps = row['steps']
+    last = steps[-1]
+    end = last[1] if isinstance(last[1], float) else 0.0
+    bad = set(row['events']) - {'slip'}
+    ik_mm = last[3] if len(last) > 3 else 99.0
+    return (-abs(end - steps[0][1] - 0.96) - float(bool(bad)) - float(ik_mm > 1.0)
+            - float(row['w2max'] > 2.95)), end
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p.add_argument('hand_m', type=float)
+    p.add_argument('--res', default='80@0.5')
+    p.add_argument('--iterations', type=int, default=6)
+    p.add_argument('--population', type=int, default=12)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', type=Path)
+    args = p.parse_args(argv)
+    out = args.out or Path('out') / f'hand_search_{args.hand_m:.2f}.jsonl'
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(args.seed)
+    nominal = {'roll_deg': 190.0, 'roll_at_deg': 147.0, 'push_m': 0.05, 'roll2_deg': -90.0,
+               'lean_deg': 0.0, 'hand_m': args.hand_m}
+    mean = np.array([2 * (nominal[n] - lo) / (hi - lo) - 1 for n, lo, hi in PARAMS])
+    std = np.full(len(PARAMS), 0.5)
+    best, t0 = None, time.monotonic()
+    with out.open('a') as log:
+        for it in range(args.iterations):
+            pop = np.clip(mean + std * rng.standard_normal((args.population, len(PARAMS))),
+                          -1, 1)
+            if it == 0:
+                pop[0] = mean                      # config/plunge.yaml's, at this home
+            scores = []
+            for x in pop:
+                v = values(x)
+                row = run({'res': args.res, 'home_m': args.hand_m, 'steps': [['plunge', v]]})
+                sc, end = score(row)
+                scores.append(sc)
+                line = {'iteration': it, 'score': round(sc, 3), 'values': v, 'gli_end': end,
+                        'events': row['events'], 'w2max': row['w2max'],
+                        'where': row['steps'][-1][2] if len(row['steps'][-1]) > 2 else ''}
+                log.write(json.dumps(line) + '\n')
+                log.flush()
+                if best is None or sc > best['score']:
+                    best = line
+            order = np.argsort(scores)[::-1][:4]
+            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
+            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
+            print(f'H {args.hand_m} iteration {it + 1}: best {max(scores):.3f}, overall '
+                  f'{best["score"]:.3f} (GLI {best["gli_end"]:.3f}) {best["values"]}, '
+                  f'{time.monotonic() - t0:.0f} s', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
