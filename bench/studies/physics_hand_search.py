@@ -2,7 +2,7 @@
 distance H (issue 29, deliver 2; session 16: docs/physics_world.md, "Convergence").
 
   .venv/bin/python bench/studies/physics_hand_search.py H [--res 80@0.5] [--iterations 6]
-      [--population 12] [--seed 0] [--out out/hand_search_H.jsonl]
+      [--population 12] [--seed 0] [--within-m 0.02] [--out out/hand_search_H.jsonl]
 
 Varies the first plunge's roll, roll position, push, roll back, lean and hand height (their
 ranges in PARAMS) from config/plunge.yaml's, one rollout per candidate on one core
@@ -35,15 +35,20 @@ def values(x) -> dict:
             for (n, lo, hi), c in zip(PARAMS, np.clip(x, -1, 1))}
 
 
-def score(row: dict) -> tuple[float, float]:
-    """(score, GLI at the end) of one rollout."""
+def score(row: dict, hand_m: float, band_m: float | None) -> tuple[float, float]:
+    """(score, GLI at the end) of one rollout; with ``band_m``, less the hand distance's
+    excursion beyond ``band_m`` from ``hand_m`` over the run (in cm)."""
     steps = row['steps']
     last = steps[-1]
     end = last[1] if isinstance(last[1], float) else 0.0
     bad = set(row['events']) - {'slip'}
     ik_mm = last[3] if len(last) > 3 else 99.0
-    return (-abs(end - steps[0][1] - 0.96) - float(bool(bad)) - float(ik_mm > 1.0)
-            - float(row['w2max'] > 2.95)), end
+    out = (-abs(end - steps[0][1] - 0.96) - float(bool(bad)) - float(ik_mm > 1.0)
+           - float(row['w2max'] > 2.95))
+    if band_m is not None:
+        lo, hi = row['hand_m']
+        out -= 100.0 * max(hand_m - band_m - lo, hi - hand_m - band_m, 0.0)
+    return out, end
 
 
 def main(argv=None) -> int:
@@ -54,6 +59,8 @@ def main(argv=None) -> int:
     p.add_argument('--population', type=int, default=12)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--out', type=Path)
+    p.add_argument('--within-m', type=float, help='penalise a hand distance further than this '
+                   'from H at any time of the run (issue 29: 0.02)')
     args = p.parse_args(argv)
     out = args.out or Path('out') / f'hand_search_{args.hand_m:.2f}.jsonl'
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -73,10 +80,11 @@ def main(argv=None) -> int:
             for x in pop:
                 v = values(x)
                 row = run({'res': args.res, 'home_m': args.hand_m, 'steps': [['plunge', v]]})
-                sc, end = score(row)
+                sc, end = score(row, args.hand_m, args.within_m)
                 scores.append(sc)
                 line = {'iteration': it, 'score': round(sc, 3), 'values': v, 'gli_end': end,
                         'events': row['events'], 'w2max': row['w2max'],
+                        'hand_range_m': row['hand_m'],
                         'where': row['steps'][-1][2] if len(row['steps'][-1]) > 2 else ''}
                 log.write(json.dumps(line) + '\n')
                 log.flush()

@@ -14,7 +14,8 @@ held turned in the grip), ``w2cap`` (the wrist roll capped at this angle, rad, t
 smoothed over 110 ms: the IK's clamp, or the same motion held away from it) and ``name``.
 Prints one JSON line per case: the GLI after each step and where the band lies along the
 object (band nodes within 3 cm of its axis, per cm from the held end), the IK's worst position
-error (mm) per step, the events, the wrist roll's highest value, wall and simulated seconds.
+error (mm) per step, the events, the wrist roll's highest value, the hand distance's range over
+the run (m), wall and simulated seconds.
 A study tool, not a product path: its cases are the searches' scratch.
 """
 from __future__ import annotations
@@ -100,7 +101,7 @@ def run(case: dict) -> dict:
     peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
     state = advance(world, kin, home, left, 0.0)
     out = [('start', round(state.gli, 3), where(state))]
-    q, t0, events, end, w2 = home, 0.0, set(), grip, -np.inf
+    q, t0, events, end, w2, hands = home, 0.0, set(), grip, -np.inf, [state.hand_distance_m]
     wall = time.perf_counter()
     try:
         for kind, over in case['steps']:
@@ -120,6 +121,7 @@ def run(case: dict) -> dict:
             for t, qq in zip(times, path):
                 state = advance(world, kin, qq, left, t0 + 1e-3 + t)
                 events |= set(state.events)
+                hands.append(state.hand_distance_m)
             w2 = max(w2, float(path[:, 6].max()))
             q, t0 = path[-1], t0 + 1e-3 + times[-1]
             end = np.eye(4)
@@ -129,6 +131,7 @@ def run(case: dict) -> dict:
         out.append(('diverged', str(exc)))
     return {'name': case.get('name', ''), 'res': case['res'], 'steps': out,
             'events': sorted(events), 'w2max': round(w2, 3),
+            'hand_m': [round(min(hands), 4), round(max(hands), 4)],
             'wall_s': round(time.perf_counter() - wall, 1), 'simulated_s': round(t0, 1)}
 
 
