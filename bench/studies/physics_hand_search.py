@@ -30,9 +30,9 @@ PARAMS = (('roll_deg', 150.0, 230.0), ('roll_at_deg', 90.0, 210.0), ('push_m', 0
           ('roll2_deg', -130.0, -30.0), ('lean_deg', -20.0, 20.0), ('hand_m', 0.20, 0.45))
 
 
-def values(x) -> dict:
+def values(x, params=PARAMS) -> dict:
     return {n: float(lo + (c + 1) * 0.5 * (hi - lo))
-            for (n, lo, hi), c in zip(PARAMS, np.clip(x, -1, 1))}
+            for (n, lo, hi), c in zip(params, np.clip(x, -1, 1))}
 
 
 def score(row: dict, hand_m: float, band_m: float | None) -> tuple[float, float]:
@@ -59,26 +59,30 @@ def main(argv=None) -> int:
     p.add_argument('--population', type=int, default=12)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--out', type=Path)
+    p.add_argument('--plunge-hand-m', type=float, nargs=2, default=PARAMS[-1][1:],
+                   metavar=('LO', 'HI'), help='the range of the plunge\'s hand height above the '
+                   'fork, m (default %(default)s)')
     p.add_argument('--within-m', type=float, help='penalise a hand distance further than this '
                    'from H at any time of the run (issue 29: 0.02)')
     args = p.parse_args(argv)
+    params = PARAMS[:-1] + (('hand_m', *args.plunge_hand_m),)
     out = args.out or Path('out') / f'hand_search_{args.hand_m:.2f}.jsonl'
     out.parent.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     nominal = {'roll_deg': 190.0, 'roll_at_deg': 147.0, 'push_m': 0.05, 'roll2_deg': -90.0,
                'lean_deg': 0.0, 'hand_m': args.hand_m}
-    mean = np.array([2 * (nominal[n] - lo) / (hi - lo) - 1 for n, lo, hi in PARAMS])
-    std = np.full(len(PARAMS), 0.5)
+    mean = np.clip([2 * (nominal[n] - lo) / (hi - lo) - 1 for n, lo, hi in params], -1, 1)
+    std = np.full(len(params), 0.5)
     best, t0 = None, time.monotonic()
     with out.open('a') as log:
         for it in range(args.iterations):
-            pop = np.clip(mean + std * rng.standard_normal((args.population, len(PARAMS))),
+            pop = np.clip(mean + std * rng.standard_normal((args.population, len(params))),
                           -1, 1)
             if it == 0:
                 pop[0] = mean                      # config/plunge.yaml's, at this home
             scores = []
             for x in pop:
-                v = values(x)
+                v = values(x, params)
                 row = run({'res': args.res, 'home_m': args.hand_m, 'steps': [['plunge', v]]})
                 sc, end = score(row, args.hand_m, args.within_m)
                 scores.append(sc)
