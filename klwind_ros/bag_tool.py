@@ -55,11 +55,14 @@ def _score(args) -> int:
     from .data.config import config_path
     from .job.cases import Source, evaluate_case
     from .job.report import table
+    out = Path(args.json) if args.json else None
+    if out is not None and out.exists() and not args.force:
+        raise OSError(f'{out}: exists (--force to overwrite)')       # before the work
     if args.model:
         model = model_file.load(args.model)
     else:
         from .data.default_model import default_model
-        model = default_model(log=lambda line: print(line, file=sys.stderr))
+        model, _ = default_model(log=lambda line: print(line, file=sys.stderr))
     geom = load_scene(args.scene or config_path('scene.yaml'))
     bag = Path(args.bag)
     result = evaluate_case(bag, bag.name, 'recorded run', args.windings, args.hand_ref, model,
@@ -69,10 +72,7 @@ def _score(args) -> int:
           + ('the simulated world\'s klwind/gli, hand_distance and events)'
              if result.measured_by == 'world' else
              'the recorded band polygons and joint states; no events are measured)'))
-    if args.json:
-        out = Path(args.json)
-        if out.exists() and not args.force:
-            raise OSError(f'{out}: exists (--force to overwrite)')
+    if out is not None:
         tmp = out.with_name(out.name + '.tmp')
         tmp.write_text(json.dumps(result.to_dict(), indent=1) + '\n')
         tmp.replace(out)
