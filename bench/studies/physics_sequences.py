@@ -4,9 +4,10 @@
   .venv/bin/python bench/studies/physics_sequences.py CASES.json [--workers 2]
 
 CASES.json is a list of cases, each a mapping: ``res`` ('80@0.5': nodes @ time step in ms),
-``steps`` (a list of ['plunge', {Plunge overrides}] or ['valve', {Valve overrides}], run from
-the plunge's home in turn, each from where the last left the object; the plunge's overrides
-are of config/plunge.yaml's first plunge), and optionally ``physics`` (PhysicsSettings
+``steps`` (a list of ['plunge', {Plunge overrides}], ['valve', {Valve overrides}] or
+['home', {'hand_m': H}] (the plunges after it settle at and return to the holding pose at H),
+run from the plunge's home in turn, each from where the last left the object; the plunge's
+overrides are of config/plunge.yaml's first plunge), and optionally ``physics`` (PhysicsSettings
 overrides, e.g. a plate collar: {"object_shape": "collared", "collar_size_m": [0.08, 0.015,
 0.012]}), ``start`` (hooked, wound1, wound2), ``home_m`` (the home's hand distance, m; default
 the plunge's 0.30), ``part_twist_deg`` (the object's boxes turned about its axis: the object
@@ -105,6 +106,10 @@ def run(case: dict) -> dict:
     wall = time.perf_counter()
     try:
         for kind, over in case['steps']:
+            if kind == 'home':          # the next plunges settle at, and return to, this home
+                home = holding_pose(kin, over['hand_m'], left, q)
+                grip = kin.gripper_poses(home, left)[0]
+                continue
             if kind == 'plunge':
                 poses = pl.plunge_poses(dataclasses.replace(s['winding'].first, **over), end,
                                         peg, axis, geom, grip)
