@@ -113,6 +113,21 @@ def test_bag_tool_score_names_what_it_cannot_score(tmp_path):
     assert result.returncode == 2 and 'not a klwind_ros model file' in result.stderr
 
 
+def test_bag_tool_score_of_a_recording_without_commands(small_model, tmp_path):
+    """A bag the planner did not run in (a demonstration): one line, exit 2, not a score."""
+    import subprocess
+    import sys
+
+    from conftest import make_source_bag
+    bag = tmp_path / 'states'
+    make_source_bag(bag, n=50)
+    result = subprocess.run([sys.executable, '-m', 'klwind_ros.bag_tool', 'score', str(bag),
+                             '--windings', '1', '--H-ref', '0.30', '--model', str(small_model)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f'error: {bag}: the planner published no command'
+
+
 @pytest.mark.parametrize('name', ['../escaped', 'a/b', '..', '/tmp/abs'])
 def test_recorder_bag_name_cannot_escape_output_dir(tmp_path, name):
     line = _one_error_line(run_node('recorder', {'output_dir': str(tmp_path / 'out'),
