@@ -8,6 +8,6 @@ recorder:
     qos_reliability: auto            # auto | reliable | best_effort
     queue_depth: 5000                # messages
     flush_period_s: 1.0              # s; a SIGKILL loses at most this much
-    duration_s: 0.0                  # s; 0 records until stopped
+    duration_s: 0.0                  # s from the first message; 0 records until stopped
     status_period_s: 5.0             # s between count reports
     recording: true                  # set false to start paused; toggle to start/stop

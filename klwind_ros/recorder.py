@@ -78,7 +78,8 @@ class Recorder(Node):
                                       'Flush to disk at this period, s; bounds the loss on a '
                                       'kill.', float_range=(0.01, 60.0))
         self.duration_s = declare(self, 'duration_s', 0.0,
-                                  'Stop and exit after recording this long, s (0: no limit).',
+                                  'Stop and exit after recording this long, s, counted from '
+                                  'the first message recorded (0: no limit).',
                                   float_range=(0.0, 1e6))
         poll_period_s = declare(self, 'poll_period_s', 0.01,
                                 'Take queued messages at this period, s (batching them costs '
@@ -114,7 +115,7 @@ class Recorder(Node):
         self.bags: list[Path] = []
         self._subs: dict[str, object] = {}
         self._types: dict[str, str] = {}
-        self._started_at = 0.0
+        self._first_at: float | None = None
         self._last_counts: dict[str, int] = {}
         self._ordered = StampOrderWriter(self.reorder_window_ns,
                                          int(self.flush_period_s * 1e9))
@@ -154,7 +155,7 @@ class Recorder(Node):
         for topic, msgtype in self._types.items():
             self.bag.add_topic(topic, msgtype)
         self.bags.append(path)
-        self._started_at = time.monotonic()
+        self._first_at: float | None = None       # when this bag's first message came
         self._last_counts = {}
         self.get_logger().info(f'recording {", ".join(self.topics)} into {path}')
         return True
@@ -215,10 +216,15 @@ class Recorder(Node):
                           reliability=reliability, durability=DurabilityPolicy.VOLATILE)
 
     def _on_discovery_tick(self) -> None:
-        if (self.bag is not None and self.duration_s > 0
-                and time.monotonic() - self._started_at >= self.duration_s):
-            self.stop()
-            raise StopNode(0)
+        if self.bag is not None and self.duration_s > 0:
+            # from the first message, not from the bag's opening: on a loaded host discovery
+            # takes seconds, and a short recording would otherwise close empty
+            if self._first_at is None and any(self.bag.counts.values()):
+                self._first_at = time.monotonic()
+            if self._first_at is not None and \
+                    time.monotonic() - self._first_at >= self.duration_s:
+                self.stop()
+                raise StopNode(0)
         missing = [t for t in self.topics if t not in self._subs]
         if not missing:
             return

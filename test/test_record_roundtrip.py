@@ -212,3 +212,20 @@ def test_a_full_disk_ends_the_recording_with_one_line(nodes, tmp_path):
         assert report.counts[bagio.JOINT_STATES_TOPIC] > 100
     finally:
         subprocess.run(['umount', str(small)], capture_output=True)
+
+
+def test_a_timed_recording_counts_from_its_first_message(nodes, tmp_path):
+    """``duration_s`` started before any publisher (the robot still coming up, or discovery
+    slow on a loaded host): the recorder waits for the first message, then records that long,
+    and exits 0 by itself. It once counted from the bag's opening and closed an empty bag
+    when discovery took longer than the duration (the guide's rehearsal met that in CI)."""
+    import time
+    recorder = nodes('recorder', {'output_dir': str(tmp_path / 'out'), 'bag_name': 'timed',
+                                  'duration_s': 1.0})
+    assert recorder.wait_for_output('recording')
+    time.sleep(2.0)                               # longer than the duration, nothing heard
+    assert recorder.proc.poll() is None, recorder.output
+    mock = nodes('mock_baxter', {})               # servo mode: joint states at 100 Hz
+    assert recorder.wait(60) == 0, recorder.output + mock.output
+    n = len(read_joint_states_mcap(tmp_path / 'out' / 'timed'))
+    assert 50 <= n <= 250, n                      # about 1 s of 100 Hz
