@@ -10,7 +10,7 @@ preflight:
     joint_states_topic: /robot/joint_states
     band_topic: /klwind/band
     listen_s: 3.0                    # s of listening after the first joint state
-    wait_s: 20.0                     # s to wait for the first joint state
+    wait_s: 20.0                     # s to wait in all (the first joint state, the band)
     min_joint_rate_hz: 50.0          # Hz (the Baxter publishes 100 Hz)
     start_tolerance_rad: 0.15        # rad, right arm to the model's nearest start state
     left_tolerance_rad: 0.05         # rad, left arm to left_hold (config/poses.yaml)

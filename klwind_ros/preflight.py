@@ -2,7 +2,8 @@
 
   ros2 run klwind_ros preflight --ros-args -p model:=model.npz [-p command_interface:=baxter]
 
-Listens for ``listen_s`` after the first joint state (or gives up after ``wait_s``) and checks:
+Listens for ``listen_s`` after the first joint state, and until the band's first polygons
+where it checks the band, or gives up after ``wait_s`` in all, and checks:
 the joint states' rate, names and publishers' QoS; a subscriber on the command topic of the
 interface's message type that can hear the planner (reliable, volatile); the right arm near
 a state the model's demonstrations start in and the left arm at ``left_hold``
@@ -55,8 +56,8 @@ class Preflight(Node):
                              'The band polygons the planner would use.')
         self._listen_s = declare(self, 'listen_s', 3.0, 'How long to listen after the first '
                                  'joint state, s.', float_range=(0.5, 600.0))
-        self._wait_s = declare(self, 'wait_s', 20.0, 'How long to wait for the first joint '
-                               'state, s.', float_range=(0.5, 600.0))
+        self._wait_s = declare(self, 'wait_s', 20.0, 'How long to wait in all for the first '
+                               'joint state and the band, s.', float_range=(0.5, 600.0))
         kw = {}
         for name, default, text in (
                 ('min_joint_rate_hz', 50.0, 'Lowest joint-state rate accepted, Hz.'),
@@ -126,9 +127,15 @@ class Preflight(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        waiting = self._first is None and now - self._started < self._wait_s
-        if waiting or (self._first is not None and now - self._first < self._listen_s):
-            return
+        if now - self._started < self._wait_s:
+            # wait for conditions, not for a window: the first joint state, then listen_s,
+            # and the band's first polygons too where it is checked (discovery of a second
+            # topic can take seconds on a loaded host); wait_s bounds it all
+            if self._first is None or now - self._first < self._listen_s:
+                return
+            band = self._wanted.band
+            if band and len(self.heard.band_receive_ns) < 2:
+                return
         h = self.heard
         h.joint_publishers = [(p.node_name, *_qos_names(p.qos_profile))
                               for p in self.get_publishers_info_by_topic(self._joint_topic)]

@@ -72,7 +72,8 @@ def test_no_band_fails_the_band_rows_unless_told_there_is_no_sensor(
         nodes, small_model, tmp_path):
     mock = nodes('mock_baxter', {'world': 'none'})
     started(mock)
-    result, rows = preflight({'model': str(small_model)}, tmp_path)
+    # it waits for the band up to wait_s (in all) before it says there is none
+    result, rows = preflight({'model': str(small_model), 'wait_s': 6.0}, tmp_path)
     assert result.returncode == 1
     assert {k for k, v in rows.items() if v == 'FAIL'} == {
         'band: rate', 'band: stamps against the joint states', 'band: frame'}, result.stdout
