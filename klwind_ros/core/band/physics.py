@@ -687,17 +687,10 @@ class PhysicsWorld:
         return which[band & (owner == OWNER_OBJECT)], which[band & (owner == OWNER_TOOL)]
 
     def _note_contacts(self, t: float) -> None:
-        c = self.data.contact
-        if not len(c.geom):
-            return
-        flex, geom = np.asarray(c.flex), np.asarray(c.geom)
-        first = flex[:, 0] >= 0
-        other = np.where(first, geom[:, 1], geom[:, 0])
-        band = (first | (flex[:, 1] >= 0)) & (other >= 0)
-        owners = self._geom_owner[other[band]]
-        if np.any(owners == OWNER_OBJECT):
+        on_object, on_tool = self._contacts()
+        if len(on_object):
             self._last_contact['object'] = t
-        if np.any(owners == OWNER_TOOL):
+        if len(on_tool):
             self._last_contact['tool'] = t
 
     def band(self) -> np.ndarray:
