@@ -79,14 +79,15 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import config_path, physics_planner_settings
+    from klwind_ros.data.config import config_path
+    from klwind_ros.data.profiles import world_profile
     from klwind_ros.data.training_data import demo_tracks
     bags, model, physics = physics_setup(args.bags, args.model)
     geom = load_scene(config_path('scene.yaml'))
     demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
     start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]
     levels = model.levels
-    settings = {**physics_planner_settings(), **overrides}
+    settings = {**world_profile('physics').planner_settings(), **overrides}
     print(f'levels {levels}; start {bags[args.start].name}; settings {settings}', flush=True)
     print('\n| H_ref (m) | controller | windings | final GLI | abs(w_T - w_ref) | RMSE (cm) | '
           'final hand distance (m) | arm moves at (s) | wound at (s) | events |')

@@ -58,12 +58,12 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import physics_planner_settings
+    from klwind_ros.data.profiles import world_profile
 
     from physics_closed_loop import parse_set, physics_setup
     bags, model, physics = physics_setup(args.bags, args.model)
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
-    settings = {**physics_planner_settings(), **parse_set(args.set)}
+    settings = {**world_profile('physics').planner_settings(), **parse_set(args.set)}
     conditions = {
         'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
                                        'hooked'),

@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     from klwind_ros.core.band.scene import scene_from_dict
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import physics_planner_settings
+    from klwind_ros.data.profiles import world_profile
     from klwind_ros.data.training_data import demo_tracks
     from klwind_ros.job.baselines import KINDS, PHYSICS_CONDITIONS, compare
 
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
                         scene_from_dict(model.header['scene']))
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
     rows = compare(model, demos, start, conditions, 20.0, world='physics', physics=physics,
-                   settings={**physics_planner_settings(), **changes},
+                   settings={**world_profile('physics').planner_settings(), **changes},
                    workers=args.workers, kinds=tuple(args.controllers),
                    progress=lambda r: print(f'  {r.condition}: ' + ', '.join(
                        f'{k} {v[0]} windings' for k, v in r.results.items()), flush=True))

@@ -33,7 +33,7 @@ def _run(job):
     from klwind_ros.core.band.scene import scene_from_dict
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import physics_planner_settings
+    from klwind_ros.data.profiles import world_profile
     from klwind_ros.data.training_data import demo_tracks
     from klwind_ros.job.baselines import compare
 
@@ -46,7 +46,8 @@ def _run(job):
     noisy = dataclasses.replace(condition, disturbance=dataclasses.replace(
         d, noise_rad=d.noise_rad or NOISE_RAD, noise_seed=seed))
     row = compare(model, demos, start, (noisy,), seconds=20.0, world='physics',
-                  physics=physics, settings={**physics_planner_settings(), **changes},
+                  physics=physics,
+                  settings={**world_profile('physics').planner_settings(), **changes},
                   workers=1)[0]     # this bench's own pool shares the runs
     return condition.name, seed, row.results, row.events
 

@@ -39,12 +39,13 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import simulate
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import load_poses, physics_planner_settings
+    from klwind_ros.data.config import load_poses
+    from klwind_ros.data.profiles import world_profile
 
     from physics_closed_loop import physics_setup
     bags, model, physics = physics_setup(REPO / 'bags' / 'physics', args.model)
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
-    settings = physics_planner_settings()
+    settings = world_profile('physics').planner_settings()
     config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=0.35, gli_feedback=False,
                                  **settings)
     ctrl = Controller(model, config)

@@ -1,7 +1,10 @@
 # The planner's settings for a model of the physics demonstrations (bags/physics, issue 16):
-#   ros2 run klwind_ros planner --ros-args --params-file config/planner.yaml \
-#       --params-file config/planner_physics.yaml -p model:=model.npz -p windings:=1
-# Only what differs from config/planner.yaml; the main job's --world physics uses these.
+# the physics world profile's (config/profiles.yaml). The trainer writes them into the header of
+# a model of those demonstrations, and the planner, simulate and the main job read them from
+# there: `ros2 run klwind_ros planner --ros-args -p model:=model.npz -p windings:=1` runs a
+# physics model with them, no params file needed (an explicit parameter still wins). As a
+# params file, this gives them to another model.
+# Only what differs from config/planner.yaml.
 # Why (figures: docs/results.md, "The planner on the physics demonstrations"):
 planner:
   ros__parameters:

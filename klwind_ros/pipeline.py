@@ -27,10 +27,11 @@
 
 With ``--world physics`` (issue 16) the same stages run on the physics demonstrations
 (``bags/physics``: five wind once with the plunge, five twice with the valve and a second
-plunge) against the MuJoCo band of config/plunge.yaml, with config/planner_physics.yaml's
-planner settings, a model of PHYSICS_STATES states and 20 s a case (two-winding cases
-TWO_WINDING_PHYSICS_S, 25 s), the robustness rows ask for one winding (to keep the job's
-time), the seed-100 row is replaced by the cross-world row
+plunge) against the MuJoCo band of config/plunge.yaml, by the physics world profile
+(config/profiles.yaml: a model of 6000 states, 20 s a case, 25 s for two windings, the
+robustness rows ask for one winding, to keep the job's time; the planner reads
+config/planner_physics.yaml's settings from the model's header, where the trainer wrote the
+profile), the seed-100 row is replaced by the cross-world row
 (the model of the kinematic demonstrations against the physics band), and the baselines run
 against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
@@ -61,16 +62,19 @@ from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
 from .data.band_series import BandSeries, read_band_series
 from .data.cli import OneLineParser
-from .data.config import config_path, physics_planner_settings
+from .data.config import config_path
+from .data.profiles import load_profiles, world_profile
 from .data.training import TrainerConfig, train
 from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case, refused_case
 from .job.processes import Watcher, closed_loop, node_env, record_replay
 from .job.report import invariants, plot_cases, table, write_json
 
 REPO = Path(__file__).resolve().parents[1]
-DEMOS = sorted((REPO / 'bags').glob('demo_*'))
-#: the physics demonstrations (issue 16): one winding each, with the plunge
-PHYSICS_DEMOS = sorted((REPO / 'bags' / 'physics').glob('demo_*'))
+#: the world profiles (config/profiles.yaml): what belongs to each world's demonstrations
+PROFILES = load_profiles()
+DEMOS = PROFILES['kinematic'].demo_bags(REPO)
+#: the physics demonstrations (issue 16): five wind once with the plunge, five twice
+PHYSICS_DEMOS = PROFILES['physics'].demo_bags(REPO)
 GRID = ('1:0.20', '2:0.20', '1:0.35', '2:0.35', '1:0.45', '2:0.45')
 PUSH_RAD = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
 #: Robustness rows (condition, case, mock_baxter parameters); the row with a demonstration
@@ -84,24 +88,14 @@ ROBUSTNESS = (
 )
 OTHER_SEED = 100
 #: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
-CASE_SECONDS = {'kinematic': 13.0, 'physics': 20.0}
-#: --world physics, two windings: a case runs this long. The planner's own settings (horizon
-#: 17 s) wind twice by 14 to 16 s in the core closed loop (it runs the demonstrations' holds
-#: short: they take 31 s to wind twice), and the hand then still has to reach H_ref
-TWO_WINDING_PHYSICS_S = 25.0
-#: --world physics: latent states. The set is three times the one-winding set's 8,700 samples
-#: (26,000: the two-winding demonstrations are twice as long), and at the trainer's 2000 the
-#: plunge is too coarse to follow: in the core closed loop one winding at H_ref 0.35 and 0.40 m
-#: did not wind (the arm ran through a smeared plunge, three tries with the restarts), both
-#: did at 4000; the model of the five one-winding demonstrations alone winds both at 2000.
-#: Session 13's set (the same length) stalled at 4000 (1:0.20 and 1:0.35: the arm held the
-#: bottom of the plunge for 10 s) and winds the whole grid at 6000 (docs/results.md, "Two
-#: windings in physics"). Not a plateau: over ten models of 3000 to 8000 states and seeds 0
-#: to 2, 4 wind every grid case in the core loop, this one among them; the others miss 1 to 5
-#: (docs/results.md, "How much the physics grid rests on its one model")
-PHYSICS_STATES = 6000
-#: --world physics: the robustness rows ask for one winding (to keep the job's time)
-PHYSICS_ROBUSTNESS = tuple((c, '1:' + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
+CASE_SECONDS = {name: p.case_s for name, p in PROFILES.items()}
+#: --world physics, two windings: a case runs this long (config/profiles.yaml says why)
+TWO_WINDING_PHYSICS_S = PROFILES['physics'].two_winding_case_s
+#: --world physics: latent states (config/profiles.yaml says why 6000)
+PHYSICS_STATES = PROFILES['physics'].states
+#: --world physics: the robustness rows ask for the profile's count (one, to keep the time)
+PHYSICS_ROBUSTNESS = tuple((c, f'{PROFILES["physics"].robustness_windings}:'
+                            + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
                  'one-winding plateau for one winding; replay-closed-loop: the same, tracked')
@@ -150,12 +144,14 @@ class Job:
                       {**{name: getattr(self.config, name) for name in TICK_SETTINGS},
                        'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
         self.watcher: Watcher | None = None
-        self.physics = world == 'physics'
-        # the physics world of the physics demonstrations (bladed object, fork), and the
-        # planner settings for them (config/planner_physics.yaml: why, in that file)
-        self.world_params = ({'world': 'physics', 'physics_file': str(config_path('plunge.yaml'))}
-                             if self.physics else {'world': world})
-        self.planner_params = physics_planner_settings() if self.physics else {}
+        self.profile = world_profile(world)
+        self.physics = self.profile.world == 'physics'
+        # mock_baxter's world: the profile's (for physics the bladed object and the fork);
+        # the planner's settings come with the model (its header's profile), as they do for
+        # `planner -p model:=M`
+        self.world_params = {'world': self.profile.world}
+        if self.profile.physics_file:
+            self.world_params['physics_file'] = str(config_path(self.profile.physics_file))
 
     def train(self, bags, path: Path, states: int | None = None) -> model_file.TrainedModel:
         # the bags read over the cores (training.load_demos; the model is the same)
@@ -192,11 +188,13 @@ class Job:
                   'the demonstrations wind once (the planner refuses two)', flush=True)
             return refused_case(name, condition, windings, hand_ref,
                                 'not demonstrated: no two-winding level')
-        planner = self.planner_params if planner_params is None else planner_params
+        planner = planner_params or {}
         seconds = self.seconds
-        # the physics demonstrations' own case (not the cross-world row's kinematic model)
-        if self.physics and windings == 2 and planner_params is None:
-            seconds = max(seconds, TWO_WINDING_PHYSICS_S)
+        # a two-winding case runs longer where the model's profile says so (the physics
+        # demonstrations take twice as long to wind twice; not the cross-world row's model)
+        profile = model.profile
+        if windings == 2 and profile.two_winding_case_s > profile.case_s:
+            seconds = max(seconds, profile.two_winding_case_s)
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
               '...', flush=True)
         bag = closed_loop(model_path, self.out, name, self.env, seconds, start_right,
@@ -215,20 +213,18 @@ class Job:
 
         from .data.training_data import demo_tracks
         from .job.baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table
-        demos = demo_tracks(PHYSICS_DEMOS if self.physics else DEMOS,
-                            float(model.header['rate_hz']), self.geom, self.kin)
-        physics = None
-        if self.physics:
-            from .core.band.physics import load_physics
-            physics = load_physics(config_path('scene.yaml'), self.world_params['physics_file'])
-        rows = compare(model, demos, start, PHYSICS_CONDITIONS if self.physics else CONDITIONS,
+        demos = demo_tracks(self.profile.demo_bags(REPO), float(model.header['rate_hz']),
+                            self.geom, self.kin)
+        physics = self.profile.physics()
+        conditions = PHYSICS_CONDITIONS if self.profile.baselines == 'physics' else CONDITIONS
+        rows = compare(model, demos, start, conditions,
                        CASE_SECONDS[self.world], kin=self.kin,
                        progress=lambda r: print(
                            f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: '
                            + ', '.join(f'{k} {v[0]} windings, {100 * v[2]:.1f} cm'
                                        for k, v in r.results.items()), flush=True),
                        world=self.world_params['world'], physics=physics,
-                       settings=self.planner_params)
+                       settings=model.profile.planner)
         (self.out / 'baselines.json').write_text(json.dumps(
             [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
               'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],
@@ -273,7 +269,7 @@ class Job:
         start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
         return self.case(f'robust_{len(PHYSICS_ROBUSTNESS)}',
                          'cross-world: the model of the kinematic demonstrations',
-                         CROSS_WORLD_CASE, path, model, start, planner_params={})
+                         CROSS_WORLD_CASE, path, model, start)
 
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set (taught and recorded in the
@@ -349,11 +345,11 @@ def main(argv=None) -> int:
         return 2
     physics = args.world == 'physics'
     if args.demo is None:
-        args.demo = [(PHYSICS_DEMOS if physics else DEMOS)[0]]
+        args.demo = [PROFILES[args.world].demo_bags(REPO)[0]]
     if args.seconds is None:
-        args.seconds = CASE_SECONDS[args.world]
+        args.seconds = PROFILES[args.world].case_s
     if args.states is None:
-        args.states = PHYSICS_STATES if physics else TrainerConfig.states
+        args.states = PROFILES[args.world].states
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)
@@ -392,7 +388,7 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
               f'{s.gli[0]:.2f} -> {s.gli[-1]:.2f} | {turns} | {s.hand_distance_m.min():.2f}-'
               f'{s.hand_distance_m.max():.2f} | {len(s.events)} |')
     path = out / 'model.npz'
-    demos = PHYSICS_DEMOS if job.physics else DEMOS
+    demos = job.profile.demo_bags(REPO)
     print(f'\n[2/{stages}] train: {len(demos)} shipped {args.world} demonstrations -> {path} '
           f'({args.states} states)', flush=True)
     try:

@@ -28,6 +28,7 @@ and activates it at start.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -46,6 +47,7 @@ from .core.control.controller import Controller, describe_target
 from .core.robot.joints import LEFT_ARM, RIGHT_ARM, JointStateMerger
 from .data import model_file
 from .data.default_model import default_model
+from .data.profiles import read_model_profile
 from .data.polygon_cdr import read_polygon_stamped
 from .ros.band_topics import FRAME_ID, scene_markers
 from .ros.commands import INTERFACES, CommandPublisher
@@ -77,9 +79,14 @@ class Planner(LifecycleNode):
         self._model_param = declare(self, 'model', '', 'Model file written by the trainer '
                                     '(.npz); empty: the default model, trained once from the '
                                     'shipped demonstrations. Fixed at start.')
+        # the model's world profile gives the settings' defaults (a physics model runs with
+        # the physics settings without a params file); an explicit parameter still wins
+        self._profile_defaults = self._read_profile(self._model_param)
         # the safety limits and the control rate (it sets the timer) are fixed at start
         for spec in parameter_specs():
             fixed = spec.name in FIXED_SETTINGS
+            if spec.name in self._profile_defaults:
+                spec = dataclasses.replace(spec, default=self._profile_defaults[spec.name])
             declare_spec(self, spec, read_only=fixed,
                          description=spec.description + (' Fixed at start.' if fixed else ''))
         self._interface = declare(self, 'command_interface', 'joint_state',
@@ -193,6 +200,8 @@ class Planner(LifecycleNode):
         timer = self.create_timer(1.0 / c.tick_hz, self._on_control_tick)
         self._outputs = [self.commands.publisher, self._pub_step, self._pub_cost, self._pub_gli,
                          self._pub_gli_source, self._pub_hand, self._pub_markers, timer]
+        if self._profile_text:         # once configured: a refused start has its one line
+            self.get_logger().info(self._profile_text)
         self.get_logger().info(
             f'model {path}: {model.n_states} states, levels {levels_text(c.levels)}; '
             f'w_ref {c.w_ref_:.2f}, H_ref {c.config.H_ref:.2f} m, '
@@ -220,6 +229,33 @@ class Planner(LifecycleNode):
 
     def _lifecycle_state(self) -> str:
         return self._state_machine.current_state[1]
+
+    def _read_profile(self, path: str) -> dict:
+        """The planner settings of the model's world profile (read from its header alone, before
+        the settings are declared); {} for the default model, whose profile is the defaults.
+        A file that cannot be read is left to configure, which names what is wrong."""
+        self._profile_text = ''
+        if not path:
+            return {}
+        try:
+            profile = read_model_profile(path)
+        except ValueError:
+            return {}
+        # said once configured: a broken file or a refused setting gets its one line only
+        given = ', '.join(f'{k} {v}' for k, v in sorted(profile.planner.items()))
+        self._profile_text = profile.note or (
+            f'model {path}: the {profile.name} world profile\'s settings: {given} (explicit '
+            'parameters win)' if given else '')
+        defaults = {}
+        for spec in parameter_specs():
+            if spec.name in profile.planner:
+                value = profile.planner[spec.name]
+                # a float setting written as an integer (1 for 1.0) keeps the float type
+                if isinstance(spec.default, float) and isinstance(value, int) \
+                        and not isinstance(value, bool):
+                    value = float(value)
+                defaults[spec.name] = value
+        return defaults
 
     def _load_model(self, path: str):
         if not path and self._interface in REAL_ROBOT_INTERFACES:

@@ -3,7 +3,8 @@
   python -m klwind_ros.simulate --model model.npz --windings 2 --H-ref 0.35 [--json]
   python -m klwind_ros.simulate --model model.npz --w-ref 2.2 --H-ref 0.30 --noise-rad 0.005
 
-The same controller as the planner node, with the same defaults (``PlannerConfig``), against
+The same controller as the planner node, with the same defaults (``PlannerConfig`` under the
+model's world profile: a physics model runs in its physics world with its settings), against
 the same simulated arm as mock_baxter's servo mode and a band world, in simulated time
 (deterministic; about 6 times faster than real time at K = 2000). It prints the windings
 reached, the final GLI and abs(w_T - w_ref), the hand-distance RMSE and final hand distance,
@@ -21,6 +22,7 @@ topics, autostart) have no meaning here and are named on stderr:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -83,8 +85,10 @@ def parser() -> argparse.ArgumentParser:
                    help="the planner's ROS parameter files (its settings and model)")
     p.add_argument('--start-bag', metavar='BAG',
                    help="start at the right arm's first pose recorded in this bag")
-    p.add_argument('--seconds', type=_finite(float, 0.01, 600.0), default=13.0,
-                   help='length of the run, s (default 13; the horizon is 10 s at 100 Hz)')
+    p.add_argument('--seconds', type=_finite(float, 0.01, 600.0),
+                   help='length of the run, s (default: the model\'s world profile\'s case '
+                   'length, config/profiles.yaml: 13 s for a kinematic model, 20 s for a '
+                   'physics one, 25 s for two windings)')
     p.add_argument('--noise-rad', type=_finite(float, 0.0, 0.1), default=0.0,
                    help='std of the noise on the reported joint positions, rad')
     p.add_argument('--noise-seed', type=int, default=0, help='seed of that noise')
@@ -97,7 +101,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--start-offset-rad', type=_angles,
                    help='start this far from the start pose: a,...,g rad')
     p.add_argument('--world', choices=[k.value for k in WorldKind],
-                   default=WorldKind.KINEMATIC.value, help='band world (default kinematic)')
+                   help='band world (default: the world the model was trained in, from its '
+                   'profile, with that world\'s physics)')
     p.add_argument('--band-start', choices=('hooked', 'wound1', 'wound2'), default='hooked',
                    help='how the band starts (physics and kinematic worlds)')
     p.add_argument('--controller', choices=[k.value for k in ControllerKind],
@@ -190,6 +195,32 @@ def main(argv=None) -> int:
         print(f'error: --model: {exc}', file=sys.stderr)
         return 2
     try:
+        profile = model.profile
+    except ValueError as exc:
+        print(f'error: --model: {exc}', file=sys.stderr)
+        return 2
+    if profile.note:
+        print(profile.note, file=sys.stderr)
+    # the model's world and its settings unless asked otherwise (flags and files win)
+    physics = profile.physics
+    if args.world is None:
+        args.world = profile.world
+    elif args.world != profile.world:
+        physics = None          # another world than the model's: that world's own physics
+    if args.world == WorldKind.PHYSICS.value and physics is None:
+        from .core.band.physics import load_physics
+        from .data.config import config_path
+        physics = load_physics(config_path('scene.yaml'))      # the plain scene's
+    if args.seconds is None:
+        args.seconds = profile.case_seconds(settings.get('windings') or 1)
+    if not args.start_bag and profile.world == WorldKind.PHYSICS.value:
+        # the physics demonstrations start at the plunge's home, not at the kinematic ones'
+        # start: the first pose of the first training bag still here (the main job's start)
+        bags = [Path(d['bag']) for d in model.header['data'] if Path(d['bag']).exists()]
+        if bags:
+            start = bag_start(bags[0])
+    settings = {**profile.planner, **settings}
+    try:
         # the tick defaults are 100 Hz durations: kept in seconds for a model at another rate
         config = PlannerConfig(**settings).scaled_to(float(model.header['rate_hz']))
         disturbance = Disturbance(args.noise_rad, args.noise_seed, args.latency_s,
@@ -205,7 +236,7 @@ def main(argv=None) -> int:
             demos = demo_tracks(bags, float(model.header['rate_hz']),
                                 scene_from_dict(model.header['scene']))
         run, controller = run_model(model, config, args.seconds, args.world, disturbance,
-                                    start, band_start=args.band_start,
+                                    start, band_start=args.band_start, physics=physics,
                                     controller=args.controller, demos=demos)
     except PhysicsDiverged as exc:
         print(f'error: {exc}', file=sys.stderr)
@@ -214,7 +245,9 @@ def main(argv=None) -> int:
         print(f'error: {str(exc).replace("parameter H_ref", "--H-ref")}', file=sys.stderr)
         return 2
     result = {
-        'model': str(args.model), 'world': args.world, 'controller': args.controller,
+        'model': str(args.model), 'world': args.world, 'profile': profile.name,
+        'object_shape': physics.object_shape if physics else None,
+        'controller': args.controller,
         'seconds': args.seconds,
         'windings_wanted': settings.get('windings'), 'w_ref': controller.w_ref_,
         'H_ref_m': config.H_ref, 'start_right': [float(v) for v in start],
@@ -226,6 +259,7 @@ def main(argv=None) -> int:
         'commands': int(np.isfinite(run.commands).all(axis=1).sum()),
         'commands_clamped': run.clamped,
         'tension_final_n': None if np.isnan(run.tension_n[-1]) else float(run.tension_n[-1]),
+        'planner': dataclasses.asdict(config),         # the settings the controller ran with
     }
     if args.json:
         print(json.dumps(result))

@@ -39,6 +39,11 @@ def inspect(path: Path, plot: Path | None) -> None:
     print(f'  per-state GLI {model.state_gli.min():.3f} .. {model.state_gli.max():.3f}, hand '
           f'distance {model.state_hand_distance_m.min():.3f} .. '
           f'{model.state_hand_distance_m.max():.3f} m')
+    profile = model.profile
+    print(f'  world profile: {profile.note or profile.name} (world {profile.world}'
+          + (f', object {profile.physics.object_shape}, {profile.physics.nodes} band nodes'
+             if profile.physics else '') + '); planner settings: '
+          + (', '.join(f'{k} {v}' for k, v in sorted(profile.planner.items())) or 'the defaults'))
     print(f'  trained on {len(h["data"])} bags, {sum(d["samples"] for d in h["data"])} samples, '
           f'in {h["training"]["seconds"]:.1f} s; versions {h["versions"]}')
     if plot is not None:
@@ -81,7 +86,10 @@ def main(argv=None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bags', nargs='*', type=Path, help='demonstration bags (dirs or .mcap)')
     parser.add_argument('-o', '--output', type=Path, help='model file to write (.npz)')
-    parser.add_argument('--states', type=int, default=2000, help='latent states (paper: 2000)')
+    parser.add_argument('--states', type=int, default=None,
+                        help='latent states (default: the world profile\'s, config/'
+                        'profiles.yaml: the paper\'s 2000 for the kinematic demonstrations and '
+                        'a real robot\'s, 6000 for the physics ones)')
     parser.add_argument('--rate-hz', type=float, default=100.0, help='model rate, Hz')
     parser.add_argument('--iterations', type=int, default=20, help='most EM iterations')
     parser.add_argument('--tol', type=float, default=10.0,
@@ -114,6 +122,12 @@ def main(argv=None) -> int:
         if not args.bags or args.output is None:
             parser.error('give demonstration bags and -o MODEL.npz (or --inspect MODEL)')
         model_file.check_writable(args.output, args.force)      # before, not after, training
+        if args.states is None:
+            from .data.profiles import profile_for_bags
+            profile = profile_for_bags(args.bags)[0]
+            args.states = profile.states
+            print(f'      {profile.name} demonstrations: {args.states} states (their world '
+                  'profile\'s; --states gives another)', flush=True)
         config = TrainerConfig(states=args.states, rate_hz=args.rate_hz,
                                iterations=args.iterations, tol=args.tol,
                                covariance=args.covariance, seed=args.seed,

@@ -196,8 +196,9 @@ def physics_paper_model(tmp_path_factory):
 
 def physics_config(**changes):
     from klwind_ros.core.control.config import PlannerConfig
-    from klwind_ros.data.config import physics_planner_settings
-    return dataclasses.replace(PlannerConfig(), **{**physics_planner_settings(), **changes})
+    from klwind_ros.data.profiles import world_profile
+    settings = world_profile('physics').planner_settings()
+    return dataclasses.replace(PlannerConfig(), **{**settings, **changes})
 
 
 def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_model):

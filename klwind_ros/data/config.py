@@ -55,17 +55,3 @@ def load_node_params(path: str | Path, node: str = 'planner') -> dict:
     if not isinstance(params, dict):
         raise ValueError(f'{path}: {node}: ros__parameters is not a mapping')
     return dict(params)
-
-
-def physics_planner_settings() -> dict:
-    """config/planner_physics.yaml's planner settings: what differs from the defaults for a
-    model of the physics demonstrations (why, in that file). One reader for the main job's
-    ``--world physics``, the tests and the benches; ValueError naming the file for a name that
-    is not a planner setting."""
-    from ..core.control.config import names
-    path = config_path('planner_physics.yaml')
-    settings = load_node_params(path)
-    unknown = sorted(set(settings) - set(names()))
-    if unknown:
-        raise ValueError(f'{path}: not planner settings: {unknown}')
-    return settings

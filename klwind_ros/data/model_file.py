@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from ..core.band.scene import scene_from_dict
 from ..core.learning.hmm import SparseGaussianHMM
 from ..core.robot.joints import RIGHT_ARM
+from .profiles import ModelProfile, model_profile
 
 FORMAT = 'klwind_ros.model'
 VERSION = 1
@@ -46,6 +47,13 @@ class TrainedModel:
     @property
     def levels(self) -> dict:
         return self.header['gli_levels']
+
+    @property
+    def profile(self) -> ModelProfile:
+        """The world profile the trainer wrote (:mod:`klwind_ros.data.profiles`): the world,
+        physics and planner settings this model belongs to; the default one, with a note,
+        for a file written before profiles."""
+        return model_profile(self.header)
 
 
 def check_writable(path: str | os.PathLike, force: bool = False) -> None:
@@ -185,3 +193,4 @@ def _check_header(path: Path, header: dict) -> None:
         raise ValueError(f'{path}: header scene: {exc}') from None
     if not isinstance(header.get('data'), list):
         raise ValueError(f'{path}: header data (the training bags) missing')
+    model_profile(header, str(path))          # a profile the planner cannot run is refused

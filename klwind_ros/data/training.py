@@ -28,7 +28,9 @@ from ..core.robot.joints import RIGHT_ARM
 from ..core.robot.kinematics import BaxterKinematics
 from . import bagio, model_file
 from .config import config_path
-from .training_data import check_one_origin, load_demo, winding_levels
+from .profiles import HEADER_KEY as PROFILE_KEY
+from .profiles import DEFAULT_PROFILE, profile_for_bags, world_profile
+from .training_data import load_demo, winding_levels
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,8 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print,
         Naming the bag or setting that cannot be used.
     """
     bags = list(bags)
-    check_one_origin(bags)
+    # the world the bags were made in (refusing two), whose profile the model carries
+    profile, physics, source = profile_for_bags(bags)
     geom = load_scene(config.scene or config_path('scene.yaml'))
     kin = BaxterKinematics()
     t0 = time.monotonic()
@@ -175,14 +178,16 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print,
         kept = [b.demo for b in blends if b.demo is not None]
         log(f'  {len(kept)} of {len(blends)} interpolated demonstrations kept')
         demos = demos + kept
-    return train_demos(demos, config, geom, kin, log, t0, levels)
+    return train_demos(demos, config, geom, kin, log, t0, levels,
+                       profile.header(physics, source))
 
 
 def train_demos(demos: list, config: TrainerConfig, geom, kin: BaxterKinematics, log=print,
-                t0: float | None = None, levels: dict | None = None
-                ) -> model_file.TrainedModel:
+                t0: float | None = None, levels: dict | None = None,
+                profile: dict | None = None) -> model_file.TrainedModel:
     """:func:`train` on demonstrations already read (:class:`Demo`, each with its GLI);
-    ``levels``: the winding levels (default: measured on ``demos``)."""
+    ``levels``: the winding levels (default: measured on ``demos``); ``profile``: the world
+    profile for the header (:meth:`WorldProfile.header`; default: the default profile's)."""
     t0 = time.monotonic() if t0 is None else t0
     X = np.vstack([d.observations for d in demos])
     lengths = [len(d.t_s) for d in demos]
@@ -233,6 +238,7 @@ def train_demos(demos: list, config: TrainerConfig, geom, kin: BaxterKinematics,
         'training': {'log_likelihood': history, 'iteration_seconds': seconds,
                      'seconds': time.monotonic() - t0, 'states_pruned': pruned},
         'hand_distance_range_m': [float(hand.min()), float(hand.max())],
+        PROFILE_KEY: profile or world_profile(DEFAULT_PROFILE).header(source='not given'),
     }
     return model_file.TrainedModel(hmm, state_gli, state_hand, occupancy, header)
 

@@ -197,17 +197,39 @@ def _floats(value) -> np.ndarray | None:
         return None
 
 
-def _physics_section(path: str | Path) -> dict:
-    path = Path(path)
-    section = mapping_section(read_mapping(path, 'physics settings'), 'physics', path)
+_VECTOR_SETTINGS = ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis')
+
+
+def _settings_mapping(section: dict, source) -> dict:
+    """``section`` with its names checked and its lists as tuples (YAML and JSON give lists;
+    the settings are frozen); ValueError naming ``source`` for a name that is no setting."""
     known = {f.name for f in dataclasses.fields(PhysicsSettings)}
     unknown = sorted(set(section) - known)
     if unknown:
-        raise ValueError(f'{path}: unknown physics settings {unknown}')
-    for key in ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis'):
+        raise ValueError(f'{source}: unknown physics settings {unknown}')
+    section = dict(section)
+    for key in _VECTOR_SETTINGS:
         if isinstance(section.get(key), list):           # else the check names the setting
             section[key] = tuple(section[key])
     return section
+
+
+def physics_from_dict(data, source) -> PhysicsSettings:
+    """Physics settings from a mapping (``dataclasses.asdict`` of them, as a demonstration
+    set's manifest and a model file's header keep them); ValueError naming ``source``."""
+    if not isinstance(data, dict):
+        raise ValueError(f'{source}: physics settings must be a mapping, got '
+                         f'{type(data).__name__}')
+    try:
+        return PhysicsSettings(**_settings_mapping(data, source))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{source}: {exc}') from None
+
+
+def _physics_section(path: str | Path) -> dict:
+    path = Path(path)
+    section = mapping_section(read_mapping(path, 'physics settings'), 'physics', path)
+    return _settings_mapping(section, path)
 
 
 def load_physics(path: str | Path | None, overrides: str | Path | None = None
