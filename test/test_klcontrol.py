@@ -99,6 +99,24 @@ def test_quadratic_costs():
     q, g = quadratic_costs([0.2, 0.35], [2.0, 3.0], 0.35, 2.9, 10.0, 2.0, 0.5)
     np.testing.assert_allclose(q, [10 * 0.15 ** 2 + 0.5 * 0.81, 0.5 * 0.01])
     np.testing.assert_allclose(g, [2 * 0.81, 2 * 0.01])
+    # a tolerance: every state within 0.5 of w_ref costs nothing, the rest 0.25 less
+    q, g = quadratic_costs([0.2, 0.35], [2.0, 3.0], 0.35, 2.9, 10.0, 2.0, 0.5, 0.5)
+    np.testing.assert_allclose(q, [10 * 0.15 ** 2 + 0.5 * 0.56, 0.0])
+    np.testing.assert_allclose(g, [2 * 0.56, 0.0])
+
+
+def test_the_gli_tolerance_is_how_near_the_states_at_h_ref_come_to_w_ref():
+    """States at 0.45 m hold only the levels 1.84 and 2.81 (the physics demonstrations after
+    their winding); states partway through a winding (2.2) lie at 0.23 m only. For w_ref 2.2
+    the tolerance at 0.45 m is the distance to the nearer level; at 0.23 m, or for a target
+    at a level, nothing; where no state lies within the window, the nearest states count."""
+    from klwind_ros.core.control.controller import gli_tolerance
+    gli = np.array([0.84, 1.84, 2.81, 2.2, 1.84, 2.81])
+    hand = np.array([0.30, 0.45, 0.45, 0.23, 0.20, 0.20])
+    assert gli_tolerance(gli, hand, 2.2, 0.45) == pytest.approx(0.36)
+    assert gli_tolerance(gli, hand, 2.2, 0.24) == 0.0
+    assert gli_tolerance(gli, hand, 1.84, 0.45) == 0.0
+    assert gli_tolerance(gli, hand, 2.5, 0.60) == pytest.approx(0.31)   # nearest: 0.45 m
 
 
 def test_a_running_gli_cost_moves_the_winding_early():

@@ -235,6 +235,29 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     assert abs(np.median(run.hand_m[-300:]) - 0.30) < 0.01, np.median(run.hand_m[-300:])
 
 
+def test_a_target_between_the_levels_ends_at_a_level_with_the_hand_at_h_ref(
+        physics_paper_model):
+    """w_ref 2.2, between the physics levels 1.84 and 2.81 (the design card's), H_ref 0.45 m:
+    no settled band has that GLI, and with the paper's GLI cost the cheapest end was a state
+    partway through the plunge, at the plunge's hand distance: the run ended at GLI 2.09 with
+    the hand at 0.23 m. With the cost's tolerance (the distance to the nearest level) the band
+    ends wound once, nothing but slip, and the hand within 2 cm of H_ref."""
+    from klwind_ros.core.simulation import run_model
+    physics = world_profile_physics()
+    start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
+    config = physics_config(w_ref=2.2, H_ref=0.45)
+    run, _ = run_model(physics_paper_model, config, 20.0, 'physics', start_right=start,
+                       physics=physics)
+    assert abs(run.gli[-1] - physics_paper_model.levels['single']) < 0.15, run.gli[-1]
+    assert not {e for _, e in run.events} - {'slip'}
+    assert abs(np.median(run.hand_m[-100:]) - 0.45) < 0.02, np.median(run.hand_m[-100:])
+
+
+def world_profile_physics():
+    from klwind_ros.data.profiles import world_profile
+    return world_profile('physics').physics()
+
+
 def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_model):
     """Two windings in the reduced physics closed loop: the planner (config/planner_physics.
     yaml as it is: its 17-s horizon) on the physics demonstrations' model against the physics

@@ -62,9 +62,30 @@ def windings_at(gli: float, levels: dict) -> int:
     return int(np.argmin([abs(gli - levels[n]) for n in LEVEL_NAMES]))
 
 
+#: the states whose expected hand distance lies this near H_ref say which GLI the
+#: demonstrations hold there (:func:`gli_tolerance`), m
+HAND_WINDOW_M = 0.02
+
+
+def gli_tolerance(state_gli: np.ndarray, state_hand_distance_m: np.ndarray, w_ref: float,
+                  hand_ref_m: float, window_m: float = HAND_WINDOW_M) -> float:
+    """How near a target between the levels the GLI of the demonstrations comes at the hand
+    distance asked: the
+    smallest abs(gli - w_ref) over the states within ``window_m`` of H_ref (or over the
+    states nearest it, if none is that near). The GLI cost's tolerance
+    (:func:`~.klcontrol.quadratic_costs`): 0 (the paper's costs, to rounding) where the
+    demonstrations hold w_ref at H_ref, as the kinematic ones do for any GLI; for a target
+    between the physics levels (no settled band holds 2.2 at 0.45 m) the distance to the
+    level the band can hold there, so that the hand cost, not a state partway through a
+    plunge at another hand distance, decides the end."""
+    hand_off = np.abs(np.asarray(state_hand_distance_m, dtype=float) - hand_ref_m)
+    near = hand_off <= max(window_m, float(hand_off.min()))
+    return float(np.abs(np.asarray(state_gli, dtype=float)[near] - w_ref).min())
+
+
 def describe_target(w_ref: float, levels: dict) -> tuple[str, bool]:
     """Which measured level ``w_ref`` is nearest, and whether it lies between levels (more
-    than 0.15 from each: the band would be left partway through a winding)."""
+    than 0.15 from each: no settled band is there)."""
     k = windings_at(w_ref, levels)
     level = levels[LEVEL_NAMES[k]]
     if level is None:
@@ -74,8 +95,11 @@ def describe_target(w_ref: float, levels: dict) -> tuple[str, bool]:
     text = (f'w_ref {w_ref:.2f} is nearest the {("hooked", "one-winding", "two-winding")[k]} '
             f'level {level:.2f} ({w_ref - level:+.2f})')
     if between:
-        text += (f'; it lies between the measured levels ({levels_text(levels)}): the '
-                 'band would be left partway through a winding')
+        text += (f'; it lies between the measured levels ({levels_text(levels)}), where no '
+                 'settled band is: the planner counts every GLI as near w_ref as the '
+                 'demonstrations come at H_ref as the target, so the hand holds H_ref and the '
+                 'band ends at what they hold there (a level, or partway through a winding '
+                 'where they pass w_ref at that hand distance)')
     return text, between
 
 
@@ -161,6 +185,15 @@ class Controller:
                              f'not divide the model rate {self.rate_hz:g} Hz')
         return int(round(steps))
 
+    def _gli_tolerance(self, w_ref: float, config: PlannerConfig) -> float:
+        """The GLI cost's tolerance: for a target between the measured levels, how near the
+        demonstrations come to it at H_ref (:func:`gli_tolerance`); 0 for a target at a
+        level (the paper's costs, unchanged)."""
+        if not describe_target(w_ref, self.levels)[1]:
+            return 0.0
+        return gli_tolerance(self.model.state_gli, self.model.state_hand_distance_m, w_ref,
+                             config.H_ref)
+
     @property
     def tick_hz(self) -> float:
         """Control ticks per second (the model rate unless control_rate_hz says less)."""
@@ -173,7 +206,7 @@ class Controller:
         t0 = time.perf_counter()
         q, g = quadratic_costs(self.model.state_hand_distance_m, self.model.state_gli,
                                config.H_ref, w_ref, config.weight_hand, config.weight_gli,
-                               config.weight_gli_running)
+                               config.weight_gli_running, self._gli_tolerance(w_ref, config))
         self.policy_: KLPolicy = solve(self.model.hmm.transmat_, q, g, config.horizon,
                                        min(config.settle_ticks, config.horizon))
         # where the policy leads from each state: the hand-distance shift's reference

@@ -24,12 +24,22 @@ from . import kernels
 
 def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, hand_ref_m: float,
                     gli_ref: float, weight_hand: float, weight_gli: float,
-                    weight_gli_running: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                    weight_gli_running: float = 0.0,
+                    gli_tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The paper's Eq. (6)-(7) per latent state: q = w_H (H_ref - H)^2, g = w_w (w_ref - w)^2,
     from the states' expected hand distance (m) and GLI; ``weight_gli_running`` > 0 adds
     w_r (w_ref - w)^2 to q, so every tick spent short of the target costs and the policy
-    no longer leaves the winding to the end of the horizon (docs/results.md, "The late plunge")."""
+    no longer leaves the winding to the end of the horizon (docs/results.md, "The late plunge").
+
+    ``gli_tolerance`` d > 0 takes max((w_ref - w)^2 - d^2, 0) for (w_ref - w)^2: every state
+    within d of w_ref is as good as the target. The controller sets d to how near w_ref the
+    demonstrations' GLI comes at H_ref (:func:`.controller.gli_tolerance`; 0 where they hold
+    w_ref there: the paper's costs), so a target between the physics levels, which no settled
+    band at H_ref reaches, no longer makes states partway through a plunge at the plunge's own
+    hand distance the cheapest ends: the band ends at a level and the hand at H_ref."""
     gli_error2 = (gli_ref - np.asarray(state_gli, dtype=float)) ** 2
+    if gli_tolerance:
+        gli_error2 = np.maximum(gli_error2 - float(gli_tolerance) ** 2, 0.0)
     q = weight_hand * (hand_ref_m - np.asarray(state_hand_distance_m)) ** 2
     if weight_gli_running:
         q = q + weight_gli_running * gli_error2
