@@ -41,9 +41,9 @@ def parse_set(items) -> dict:
 def physics_setup(bags_dir: Path, model_path: Path | None):
     """The physics demonstrations' bags (sorted), their model (loaded from ``model_path``, or
     trained here with the trainer's defaults) and the plunge's physics settings."""
-    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.teach.plunge import load_plunge
     from klwind_ros.data import model_file
-    from klwind_ros.data.config import config_path
+    from klwind_ros.files import config_path
     from klwind_ros.data.training import TrainerConfig, train
     bags = sorted(Path(bags_dir).glob('demo_*'))
     if model_path:
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import config_path
+    from klwind_ros.files import config_path
     from klwind_ros.data.profiles import world_profile
     from klwind_ros.data.training_data import demo_tracks
     bags, model, physics = physics_setup(args.bags, args.model)

@@ -34,7 +34,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from klwind_ros.core.synthetic.convergence import (Resolution, measured_levels,  # noqa: E402
+from klwind_ros.teach.convergence import (Resolution, measured_levels,  # noqa: E402
                                                    run_manoeuvre)
 
 
@@ -44,9 +44,9 @@ def _setup() -> tuple:
     and the plunge's home (7,)."""
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.robot.kinematics import BaxterKinematics
-    from klwind_ros.core.synthetic.plunge import load_winding
-    from klwind_ros.core.synthetic.plunge_teacher import home_pose
-    from klwind_ros.data.config import config_path, load_poses
+    from klwind_ros.teach.plunge import load_winding
+    from klwind_ros.teach.plunge_teacher import home_pose
+    from klwind_ros.files import config_path, load_poses
     kin = BaxterKinematics()
     physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
     poses = load_poses()

@@ -100,7 +100,7 @@ def between_poses(scene, tilt_deg=0.0, dz_m=0.0, move_s=1.5, hold_s=0.5):
     """Gripper poses from home: tilted about the horizontal at right angles to the object
     (positive: the head up) and raised ``dz_m`` over ``move_s``, held, and back."""
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.core.synthetic.plunge import RATE_HZ, _part, _smooth, rotation_about
+    from klwind_ros.teach.plunge import RATE_HZ, _part, _smooth, rotation_about
     p0, r0 = scene.home[:3, 3], scene.home[:3, :3]
     u0 = (r0 @ object_mount(scene.geom))[:, 2]
     tilt = rotation_about(np.cross(u0, [0.0, 0.0, 1.0]), math.radians(tilt_deg))

@@ -21,7 +21,7 @@ primitives are in the physics world.
   ``--mount crosswise`` holds the object across the gripper so the twist is a wrist roll.
 - ``stir``: the object pointed down at the tool and stirred round a cone leaning toward one
   of the fork's pegs.
-- ``plunge``: ``klwind_ros.core.synthetic.plunge`` (point down, roll, push the head through
+- ``plunge``: ``klwind_ros.teach.plunge`` (point down, roll, push the head through
   the crossing, roll back, level): the one that winds (docs/physics_world.md).
 
 Score of a rollout: the physics band's GLI with the object at the end of the hold, minus 1
@@ -104,8 +104,8 @@ def _context(object_shape: str, mount: str = 'along', fork_m: float = 0.0,
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.robot.ik import ArmIK
     from klwind_ros.core.robot.kinematics import BaxterKinematics
-    from klwind_ros.core.synthetic.moves import holding_pose
-    from klwind_ros.data.config import config_path, load_poses
+    from klwind_ros.teach.moves import holding_pose
+    from klwind_ros.files import config_path, load_poses
     kin = BaxterKinematics()
     poses = load_poses()
     left = np.array(poses['left_hold'])
@@ -144,7 +144,7 @@ def _context(object_shape: str, mount: str = 'along', fork_m: float = 0.0,
 def path_of(params: np.ndarray, q0: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
     """Times (N,) s and joints (N, 7) of the motion ``params`` (N_PARAMS,) in [-1, 1]:
     via-points within the box, clipped to the limits, segments slowed to the speed limits."""
-    from klwind_ros.core.synthetic.moves import min_jerk
+    from klwind_ros.teach.moves import min_jerk
     p = np.clip(np.asarray(params, dtype=float), -1.0, 1.0)
     offsets = p[:VIA * 7].reshape(VIA, 7) * OFFSET_BOX
     lo, hi = DURATION_BOX
@@ -182,8 +182,8 @@ def pose_path_of(params, q0, kin, left, geom):
     orientation kept, and a hold. Each pose goes through the arm's full-pose IK (seeded with
     the last); each step lasts long enough for every joint to stay within its speed limit."""
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.core.synthetic.moves import ik_path, min_jerk
-    from klwind_ros.core.synthetic.plunge import rotation_about
+    from klwind_ros.teach.moves import ik_path, min_jerk
+    from klwind_ros.teach.plunge import rotation_about
     v = values_of('pose', params)
     mount = object_mount(geom)
     pose, _ = kin.gripper_poses(q0, left)
@@ -253,7 +253,7 @@ def stir_path_of(params, q0, kin, left, geom, physics):
     toward one peg) with the hand ``hand_m`` above the left gripper, stirs ``turn_deg``
     round the cone, and turns back to the holding pose. Direction IK (the roll is free)."""
     from klwind_ros.core.band.physics import tool_peg
-    from klwind_ros.core.synthetic.moves import ik_path, min_jerk
+    from klwind_ros.teach.moves import ik_path, min_jerk
     v = values_of('stir', params)
     right, left_pose = kin.gripper_poses(q0, left)
     start_p, start_u = right[:3, 3].copy(), right[:3, 2].copy()
@@ -291,11 +291,11 @@ def stir_path_of(params, q0, kin, left, geom, physics):
 
 def plunge_path_of(params, q0, kin, left, geom, physics, passes: int = 1,
                    second: bool = False, home_q=None):
-    """The plunge (klwind_ros.core.synthetic.plunge) with the parameters ``params`` in [-1, 1]
+    """The plunge (klwind_ros.teach.plunge) with the parameters ``params`` in [-1, 1]
     (PLUNGE_PARAMS' ranges), ``passes`` times; with ``second``, config/plunge.yaml's plunge
     first and then this one (a search for the second winding): times, joints, IK error."""
-    from klwind_ros.core.synthetic.plunge import Plunge, load_plunge, plunge_path
-    from klwind_ros.data.config import config_path
+    from klwind_ros.teach.plunge import Plunge, load_plunge, plunge_path
+    from klwind_ros.files import config_path
     this = Plunge(**values_of('plunge', params))
     plunges = [load_plunge(config_path('plunge.yaml'))[1], this] if second else [this] * passes
     return plunge_path(kin, q0, left, geom, physics.peg_offset_m, physics.peg_axis, plunges,
@@ -551,8 +551,8 @@ def nominal(args) -> int:
     """config/plunge.yaml's plunge and physics in this bench's encoding (a best.json)."""
     import dataclasses
 
-    from klwind_ros.core.synthetic.plunge import load_plunge
-    from klwind_ros.data.config import config_path
+    from klwind_ros.teach.plunge import load_plunge
+    from klwind_ros.files import config_path
     physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     values = dataclasses.asdict(plunge)
     params = [2 * (values[n] - lo) / (hi - lo) - 1 for n, lo, hi in PLUNGE_PARAMS]

@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.core.simulation import simulate
     from klwind_ros.data import bagio
-    from klwind_ros.data.config import load_poses
+    from klwind_ros.files import load_poses
     from klwind_ros.data.profiles import world_profile
 
     from physics_closed_loop import physics_setup

@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / 'bench'))
 
-SPEED_MARGIN = 0.45       # the physics teacher's (core/synthetic/plunge_teacher.py)
+SPEED_MARGIN = 0.45       # the physics teacher's (teach/plunge_teacher.py)
 NEAR_AXIS_M = 0.03
 #: the move between the passes and the second plunge: (name, low, high)
 BETWEEN_PARAMS = (('tilt_deg', -30.0, 30.0), ('yaw_deg', -60.0, 60.0),
@@ -59,9 +59,9 @@ class Scene:
         from klwind_ros.core.band.physics import tool_peg
         from klwind_ros.core.band.scene import load_scene
         from klwind_ros.core.robot.kinematics import BaxterKinematics
-        from klwind_ros.core.synthetic.moves import holding_pose
-        from klwind_ros.core.synthetic.plunge import load_plunge
-        from klwind_ros.data.config import config_path, load_poses
+        from klwind_ros.teach.moves import holding_pose
+        from klwind_ros.teach.plunge import load_plunge
+        from klwind_ros.files import config_path, load_poses
         self.kin = BaxterKinematics()
         poses = load_poses()
         self.left = np.array(poses['left_hold'])
@@ -74,15 +74,15 @@ class Scene:
                                        self.physics.peg_axis)
 
     def path(self, poses, q_from=None):
-        from klwind_ros.core.synthetic.moves import ik_path
-        from klwind_ros.core.synthetic.plunge import RATE_HZ
+        from klwind_ros.teach.moves import ik_path
+        from klwind_ros.teach.plunge import RATE_HZ
         return ik_path(self.kin, self.q0 if q_from is None else q_from, poses,
                        rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
 
     def plunges(self, plunges, from_pose=None):
         """Gripper poses of plunges in a row from ``from_pose`` (default: home) by way of
         home."""
-        from klwind_ros.core.synthetic.plunge import plunge_poses
+        from klwind_ros.teach.plunge import plunge_poses
         return plunge_poses(plunges, self.home if from_pose is None else from_pose, self.peg,
                             self.axis, self.geom, self.home)
 
@@ -138,7 +138,7 @@ def where(args) -> int:
 
 def _between_rollout(scene, after_first, q_first, t_first, x):
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.core.synthetic.plunge import RATE_HZ, _part, _smooth, rotation_about
+    from klwind_ros.teach.plunge import RATE_HZ, _part, _smooth, rotation_about
     v = {n: lo + (c + 1) * 0.5 * (hi - lo) for (n, lo, hi), c in zip(BETWEEN_PARAMS, x)}
     p0, r0 = scene.home[:3, 3], scene.home[:3, :3]
     mount = object_mount(scene.geom)

@@ -26,8 +26,9 @@ from klwind_ros.core.band.physics import PhysicsWorld, load_physics  # noqa: E40
 from klwind_ros.core.band.scene import load_scene  # noqa: E402
 from klwind_ros.core.band.world import advance  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.synthetic.moves import hand_distance_path  # noqa: E402
-from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+from klwind_ros.teach.moves import hand_distance_path  # noqa: E402
+from klwind_ros.files import load_poses  # noqa: E402
+from klwind_ros.files import config_path
 
 
 def main() -> int:

@@ -62,9 +62,9 @@ def _setup():
     joints and the plunge's home (7,)."""
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.robot.kinematics import BaxterKinematics
-    from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.plunge import load_winding
-    from klwind_ros.data.config import config_path, load_poses
+    from klwind_ros.teach import plunge_teacher as pt
+    from klwind_ros.teach.plunge import load_winding
+    from klwind_ros.files import config_path, load_poses
     kin = BaxterKinematics()
     physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
     poses = load_poses()
@@ -76,7 +76,7 @@ def _setup():
 def one(args) -> dict:
     """One demonstration of two windings: what it did."""
     seed, setup_over, physics_over = args
-    from klwind_ros.core.synthetic import plunge_teacher as pt
+    from klwind_ros.teach import plunge_teacher as pt
     kin, geom, physics, winding, left, home = _setup()
     physics = dataclasses.replace(physics, **physics_over)
     setup = dataclasses.replace(pt.PhysicsTeacherSetup(), **setup_over)
@@ -94,8 +94,8 @@ def figure(out: Path) -> Path:
     """Pictures of the nominal manoeuvre (no noise, the teacher's speeds) at its steps."""
     from klwind_ros.core.band.physics import PhysicsWorld, tool_peg
     from klwind_ros.core.band.world import advance
-    from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.plunge import RATE_HZ, plunge_poses, winding_path, winding_poses
+    from klwind_ros.teach import plunge_teacher as pt
+    from klwind_ros.teach.plunge import RATE_HZ, plunge_poses, winding_path, winding_poses
     from klwind_ros.job.snapshot import save_strip, snapshot_image
     kin, geom, physics, winding, left, home = _setup()
     times, path, _, _ = winding_path(kin, home, left, geom, physics.peg_offset_m,
@@ -130,9 +130,9 @@ def parts() -> int:
 
     from klwind_ros.core.band.physics import PhysicsWorld, tool_peg
     from klwind_ros.core.band.world import advance
-    from klwind_ros.core.synthetic import plunge as pl
-    from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.moves import ik_path
+    from klwind_ros.teach import plunge as pl
+    from klwind_ros.teach import plunge_teacher as pt
+    from klwind_ros.teach.moves import ik_path
     sys.path.insert(0, str(REPO / 'bench'))
     from physics_second_winding import where_along
     kin, geom, physics, winding, left, home_q = _setup()
@@ -205,9 +205,9 @@ def _first_end(seed: int):
     if seed not in _STARTS:
         from klwind_ros.core.band.physics import PhysicsWorld, tool_peg
         from klwind_ros.core.band.world import advance
-        from klwind_ros.core.synthetic import plunge as pl
-        from klwind_ros.core.synthetic import plunge_teacher as pt
-        from klwind_ros.core.synthetic.moves import ik_path
+        from klwind_ros.teach import plunge as pl
+        from klwind_ros.teach import plunge_teacher as pt
+        from klwind_ros.teach.moves import ik_path
         kin, geom, physics, winding, left, home = _setup()
         setup = pt.PhysicsTeacherSetup()
         p = pt.draw(seed, winding, (0.20, 0.46), setup)
@@ -234,9 +234,9 @@ def search_rollout(args) -> dict:
 
     from klwind_ros.core.band.physics import tool_peg
     from klwind_ros.core.band.world import advance
-    from klwind_ros.core.synthetic import plunge as pl
-    from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.moves import ik_path
+    from klwind_ros.teach import plunge as pl
+    from klwind_ros.teach import plunge_teacher as pt
+    from klwind_ros.teach.moves import ik_path
     x, seed, noise_seed = args
     kin, geom, physics, winding, left, home = _setup()
     world, q, t0, end, gli0, gli1 = _first_end(seed)

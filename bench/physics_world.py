@@ -32,10 +32,11 @@ from klwind_ros.core.band.scene import load_scene  # noqa: E402
 from klwind_ros.core.band.world import advance, make_world  # noqa: E402
 from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.synthetic.moves import hand_distance_path  # noqa: E402
+from klwind_ros.teach.moves import hand_distance_path  # noqa: E402
 from klwind_ros.data import bagio  # noqa: E402
 from klwind_ros.data.band_series import read_band_series  # noqa: E402
-from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+from klwind_ros.files import load_poses  # noqa: E402
+from klwind_ros.files import config_path
 from klwind_ros.job.snapshot import save_strip, snapshot_image  # noqa: E402
 
 SNAPSHOT_DEMO = 'demo_05'

@@ -44,7 +44,7 @@ def main() -> int:
     from sensor_msgs.msg import JointState
 
     from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-    from klwind_ros.data.config import load_poses
+    from klwind_ros.files import load_poses
 
     poses = load_poses()
     index = {n: i for i, n in enumerate(BAXTER_JOINT_STATE_NAMES)}

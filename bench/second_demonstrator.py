@@ -4,7 +4,7 @@
       [--workers 2] [--json out.json]
 
 HUMAN_BAGS_DIR holds a set made by ``python -m klwind_ros.demos --style human`` (varied
-starts, speeds, pauses, drifting height, tremor; core/synthetic/human.py). Model A is the
+starts, speeds, pauses, drifting height, tremor; teach/human.py). Model A is the
 default model (the shipped, scripted demonstrations); model B is trained on the human set
 with the trainer's defaults (or read from --model-b). Core closed loop, KL policy, 13 s:
 
@@ -74,7 +74,7 @@ def starts(bags) -> list[list[float]]:
 def winding_distances(bags) -> list[float]:
     """Each demonstration's hand distance at its end (median of the last 3 s), m."""
     from klwind_ros.core.band.scene import load_scene
-    from klwind_ros.data.config import config_path
+    from klwind_ros.files import config_path
     from klwind_ros.data.interpolation import end_hand_distance
     from klwind_ros.data.training_data import load_demo
     geom = load_scene(config_path('scene.yaml'))
@@ -91,7 +91,7 @@ def main() -> int:
                         help='planner settings beside the defaults, e.g. hand_shift_max_m=0')
     args = parser.parse_args()
     from klwind_ros.data import model_file
-    from klwind_ros.data.config import load_poses
+    from klwind_ros.files import load_poses
     from klwind_ros.data.training import TrainerConfig, train
     human = sorted(args.human_bags.glob('demo_*'))
     if not human:

@@ -29,8 +29,8 @@ import numpy as np  # noqa: E402
 from klwind_ros.core.band import scene, winding  # noqa: E402
 from klwind_ros.core.robot import ik  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.synthetic import teacher  # noqa: E402
-from klwind_ros.data.config import config_path  # noqa: E402
+from klwind_ros.teach import teacher  # noqa: E402
+from klwind_ros.files import config_path  # noqa: E402
 
 
 @contextmanager

@@ -1,4 +1,4 @@
-# The plunge (klwind_ros.core.synthetic.plunge): the right-arm manoeuvre that winds the
+# The plunge (klwind_ros.teach.plunge): the right-arm manoeuvre that winds the
 # physics band once, the valve and second plunge that wind it twice, and the physics world
 # they need. Read by bench/physics_search.py and the
 # tests; docs/physics_world.md has how it was found, what each part does and how robust it is.

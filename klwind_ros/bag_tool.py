@@ -52,7 +52,7 @@ def _score(args) -> int:
     from .core.band.scene import load_scene
     from .core.robot.kinematics import BaxterKinematics
     from .data import model_file
-    from .data.config import config_path
+    from .files import config_path
     from .job.cases import Source, evaluate_case
     from .job.report import table
     out = Path(args.json) if args.json else None

@@ -28,11 +28,12 @@ from .core.band.levels import levels_text, series_levels
 from .core.band.scene import load_scene
 from .core.band.world import WorldKind
 from .core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
-from .core.synthetic.teacher import Demonstration, Style, generate_set
+from .teach.stirring import Demonstration
+from .teach.teacher import Style, generate_set
 from .data import bagio
 from .data.bagio import BAND_TOPIC, VERTEX_QUANTUM_M
 from .data.cli import OneLineParser
-from .data.config import config_path
+from .files import config_path
 from .job.processes import node_env, record_replay
 
 #: Start of demonstration k: 2027-01-15 (an arbitrary fixed time) + 100 s * k.
@@ -112,7 +113,7 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     same bytes at any speed at which nothing is lost (and a loss is caught: every recording
     is compared with its demonstration).
 
-    ``world`` physics: the physics teacher (:mod:`klwind_ros.core.synthetic.plunge_teacher`)
+    ``world`` physics: the physics teacher (:mod:`klwind_ros.teach.plunge_teacher`)
     teaches with the plunge (the first half of the set once, the second half twice, with the
     valve and the second plunge) in the physics world of ``physics_file`` (default
     config/plunge.yaml), mock_baxter replays in that world, and every recorded band polygon
@@ -141,9 +142,9 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     mock = {**MOCK, 'rate_factor': float(rate_factor)}
     manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK}
     if world is WorldKind.PHYSICS:
-        from .core.synthetic import plunge_teacher
-        from .core.synthetic.plunge import load_winding
-        from .data.config import load_poses
+        from .teach import plunge_teacher
+        from .teach.plunge import load_winding
+        from .files import load_poses
         physics, winding = load_winding(physics_file, scene)
         poses = load_poses()
         demos = plunge_teacher.generate_set(count, geom, physics, winding, poses['left_hold'],
@@ -221,12 +222,12 @@ def main(argv=None) -> int:
     parser.add_argument('--style', choices=[s.value for s in Style], default='scripted',
                         help='the teacher: scripted (one start pose, steady stirring, the hand '
                         'distances stratified over the range) or human (varied start, speed, '
-                        'pauses, drifting height, tremor; core/synthetic/human.py)')
+                        'pauses, drifting height, tremor; teach/human.py)')
     parser.add_argument('--world', choices=[k.value for k in WorldKind], default='kinematic',
                         help='kinematic: the winding world (the teacher of --style); physics: '
                         'the physics teacher winds a MuJoCo band with the plunge (the first '
                         'half of the set once, the rest twice) '
-                        '(core/synthetic/plunge_teacher.py), each demonstration screened on the '
+                        '(teach/plunge_teacher.py), each demonstration screened on the '
                         'physics events, mock_baxter replaying in the same world')
     parser.add_argument('--physics-file', type=Path, default=None,
                         help='with --world physics: the plunge and its physics: overrides '

@@ -31,7 +31,7 @@ from .core.band.physics import load_physics
 from .core.band.scene import load_scene
 from .core.band.world import WorldKind, make_world
 from .core.robot.kinematics import BaxterKinematics
-from .data.config import config_path
+from .files import config_path
 from .ros.band_topics import WorldTopics
 from .ros.nodeutil import ConfigError, declare, node_help, run
 

@@ -62,7 +62,7 @@ from .core.robot.kinematics import BaxterKinematics
 from .data import bagio, model_file
 from .data.band_series import BandSeries, read_band_series
 from .data.cli import OneLineParser
-from .data.config import config_path
+from .files import config_path
 from .data.profiles import load_profiles, world_profile
 from .data.training import TrainerConfig, train
 from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case, refused_case

@@ -25,7 +25,7 @@ from . import topics
 from .core.band.scene import load_scene
 from .core.robot.joints import RIGHT_ARM
 from .data import model_file
-from .data.config import config_path, load_poses
+from .files import config_path, load_poses
 from .data.polygon_cdr import read_polygon_stamped
 from .data.preflight import Heard, Verdict, Wanted, run_checks, start_states, table
 from .ros.commands import INTERFACE_TYPES, INTERFACES

@@ -40,7 +40,7 @@ from .core.robot.arm import Disturbance
 from .core.simulation import run_model
 from .data import model_file
 from .data.cli import OneLineParser
-from .data.config import load_poses
+from .files import load_poses
 from .data.default_model import default_model
 
 
@@ -209,7 +209,7 @@ def main(argv=None) -> int:
         physics = None          # another world than the model's: that world's own physics
     if args.world == WorldKind.PHYSICS.value and physics is None:
         from .core.band.physics import load_physics
-        from .data.config import config_path
+        from .files import config_path
         physics = load_physics(config_path('scene.yaml'))      # the plain scene's
     if args.seconds is None:
         args.seconds = profile.case_seconds(settings.get('windings') or 1)

@@ -12,7 +12,7 @@ from klwind_ros.core.control.config import PlannerConfig
 from klwind_ros.core.control.executor import CommandLimiter
 from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from klwind_ros.core.robot.kinematics import BaxterKinematics
-from klwind_ros.data.config import load_poses
+from klwind_ros.files import load_poses
 
 from conftest import DEMOS, train
 

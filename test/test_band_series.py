@@ -6,7 +6,7 @@ from klwind_ros.core.band.scene import load_scene
 from klwind_ros.core.robot.joints import BAXTER_JOINT_STATE_NAMES, LEFT_ARM, RIGHT_ARM
 from klwind_ros.data import bagio
 from klwind_ros.data.band_series import nearest_rows, read_band_series
-from klwind_ros.data.config import load_poses
+from klwind_ros.files import load_poses
 
 from conftest import REPO
 

@@ -16,7 +16,7 @@ def test_compare_runs_every_controller_in_the_world_asked_for(small_model):
     from klwind_ros.core.band.scene import scene_from_dict
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.data import bagio, model_file
-    from klwind_ros.data.config import config_path
+    from klwind_ros.files import config_path
     from klwind_ros.data.training_data import demo_tracks
     model = model_file.load(small_model)
     demos = demo_tracks(DEMOS[:3], float(model.header['rate_hz']),

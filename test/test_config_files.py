@@ -5,7 +5,7 @@ import pytest
 
 from klwind_ros.core.band.physics import load_physics
 from klwind_ros.core.band.scene import load_scene
-from klwind_ros.core.synthetic.plunge import load_winding
+from klwind_ros.teach.plunge import load_winding
 
 from conftest import REPO, run_node
 

@@ -12,7 +12,7 @@ from klwind_ros.core.control.controller import Controller
 from klwind_ros.core.robot.arm import SimulatedArm
 from klwind_ros.core.simulation import run_model, simulate
 from klwind_ros.data import model_file
-from klwind_ros.data.config import load_poses
+from klwind_ros.files import load_poses
 
 from conftest import REPO, command_listener
 

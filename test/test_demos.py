@@ -10,7 +10,7 @@ from klwind_ros.core.band.scene import load_scene
 from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM
 from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.data.band_series import read_band_series
-from klwind_ros.data.config import config_path
+from klwind_ros.files import config_path
 
 from conftest import REPO
 

@@ -6,7 +6,7 @@ import pytest
 
 from klwind_ros.core.control.hand_shift import HandShift, hand_directions
 from klwind_ros.core.robot.kinematics import BaxterKinematics
-from klwind_ros.data.config import load_poses
+from klwind_ros.files import load_poses
 
 KIN = BaxterKinematics()
 POSES = load_poses()

@@ -1,4 +1,4 @@
-"""The second demonstrator (core/synthetic/human.py) varies what the scripted teacher holds
+"""The second demonstrator (teach/human.py) varies what the scripted teacher holds
 fixed, measured on the motions it makes (not on the parameters it drew), and its
 demonstrations still pass the scripted teacher's checks."""
 import numpy as np
@@ -6,8 +6,8 @@ import pytest
 
 from klwind_ros.core.band.scene import load_scene
 from klwind_ros.core.robot.kinematics import BaxterKinematics
-from klwind_ros.core.synthetic import human, teacher
-from klwind_ros.data.config import config_path
+from klwind_ros.teach import human, teacher
+from klwind_ros.files import config_path
 
 # 200 Hz instead of 1 kHz: the same motions, a fifth of the IK
 SETUP = teacher.TeacherSetup(rate_hz=200.0)

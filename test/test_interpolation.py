@@ -10,7 +10,7 @@ from klwind_ros.core.band.scene import load_scene
 from klwind_ros.core.control.config import PlannerConfig
 from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.core.simulation import run_model
-from klwind_ros.data.config import config_path, load_poses
+from klwind_ros.files import config_path, load_poses
 from klwind_ros.data.interpolation import end_hand_distance, interpolate, landmarks
 from klwind_ros.data.training import TrainerConfig, train
 from klwind_ros.data.training_data import load_demo, winding_levels

@@ -76,7 +76,7 @@ def test_full_pose_ik_reaches_a_turned_pose_and_reports_what_it_cannot(kin):
     import pinocchio as pin
 
     from klwind_ros.core.robot.ik import ArmIK
-    from klwind_ros.data.config import load_poses
+    from klwind_ros.files import load_poses
     q0 = np.array(load_poses()['start_right'])
     pose = kin.frame_poses(('right_gripper',), right=q0, left=np.zeros(7))[0]
     target = pin.exp3(np.array([0.0, 0.0, np.radians(30.0)])) @ pose[:3, :3]

@@ -8,7 +8,7 @@ from conftest import REPO
 
 ROS_FREE = ['klwind_ros.trainer', 'klwind_ros.simulate', 'klwind_ros.demos',
             'klwind_ros.bag_tool', 'klwind_ros.core.simulation',
-            'klwind_ros.core.control.controller', 'klwind_ros.core.synthetic.teacher',
+            'klwind_ros.core.control.controller', 'klwind_ros.teach.teacher',
             'klwind_ros.data.training', 'klwind_ros.topics']
 
 
@@ -28,3 +28,75 @@ def test_core_has_no_ros_import():
         text = path.read_text()
         for name in ('rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs'):
             assert f'import {name}' not in text and f'from {name}' not in text, (path, name)
+
+
+def _imports() -> dict[str, set[str]]:
+    """Every klwind_ros module and the klwind_ros modules it imports, at its top or inside a
+    function (a lazy import hides a cycle, it does not remove it)."""
+    import ast
+    package = REPO / 'klwind_ros'
+    modules = {}
+    for path in package.rglob('*.py'):
+        parts = path.relative_to(REPO).with_suffix('').parts
+        name = '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+        modules[name] = (path, parts[-1] == '__init__')
+    graph = {}
+    for name, (path, is_package) in modules.items():
+        here = name.split('.') if is_package else name.split('.')[:-1]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = (here[:len(here) - node.level + 1] if node.level else [])
+                stem = '.'.join(base + ([node.module] if node.module else []))
+                targets = [stem] + [f'{stem}.{a.name}' for a in node.names]
+            else:
+                continue
+            found |= {t for t in targets if t in modules and t != name}
+        graph[name] = found
+    return graph
+
+
+def test_the_core_imports_no_layer_above_it():
+    """core/ is the ROS-free numeric ground: it imports nothing from the data layer, the main
+    job, the teachers or the nodes (the package's file lookup is on the ground floor,
+    klwind_ros.files)."""
+    above = ('klwind_ros.data', 'klwind_ros.job', 'klwind_ros.teach', 'klwind_ros.ros',
+             'klwind_ros.pipeline', 'klwind_ros.planner', 'klwind_ros.mock_baxter')
+    wrong = sorted((m, t) for m, targets in _imports().items() if m.startswith('klwind_ros.core')
+                   for t in targets if t.startswith(above))
+    assert wrong == [], wrong
+
+
+def test_no_import_cycle_in_the_package():
+    """No module reaches itself through the modules it imports (Tarjan's strongly connected
+    components of the import graph, packages' own __init__ left out as they import nothing)."""
+    graph = _imports()
+    index, low, stack, on, cycles = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    assert cycles == [], cycles

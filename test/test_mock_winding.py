@@ -6,7 +6,7 @@ import numpy as np
 from klwind_ros.core.band.gli import gli
 from klwind_ros.core.band.scene import load_scene, rod_polyline
 from klwind_ros.core.robot.kinematics import BaxterKinematics
-from klwind_ros.data.config import config_path, load_poses
+from klwind_ros.files import config_path, load_poses
 
 START_RIGHT, LEFT_HOLD = load_poses()['start_right'], load_poses()['left_hold']
 
@@ -67,7 +67,7 @@ def test_servo_mock_with_the_physics_band(nodes, rclpy_context):
     from geometry_msgs.msg import PolygonStamped
     from std_msgs.msg import Float64
 
-    from klwind_ros.core.synthetic.moves import holding_pose
+    from klwind_ros.teach.moves import holding_pose
     from klwind_ros.ros.band_topics import polygon_points
     kin = BaxterKinematics()
     hold = holding_pose(kin, 0.30, np.array(LEFT_HOLD), np.array(START_RIGHT))

@@ -11,16 +11,17 @@ pytest.importorskip('mujoco', reason='the physics world needs mujoco (tools/requ
 from klwind_ros.core.band.physics import edge_strain  # noqa: E402
 from klwind_ros.core.band.scene import load_scene  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.synthetic.convergence import (  # noqa: E402
+from klwind_ros.teach.convergence import (  # noqa: E402
     COUNT_TOLERANCE,
     Resolution,
     measured_levels,
     run_manoeuvre,
     strict_count,
 )
-from klwind_ros.core.synthetic.plunge import load_winding  # noqa: E402
-from klwind_ros.core.synthetic.plunge_teacher import home_pose  # noqa: E402
-from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+from klwind_ros.teach.plunge import load_winding  # noqa: E402
+from klwind_ros.teach.plunge_teacher import home_pose  # noqa: E402
+from klwind_ros.files import load_poses  # noqa: E402
+from klwind_ros.files import config_path
 
 KIN = BaxterKinematics()
 GEOM = load_scene(config_path('scene.yaml'))

@@ -18,7 +18,7 @@ from klwind_ros.core.robot.joints import RIGHT_ARM
 from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.data import bagio
 from klwind_ros.data.band_series import read_band_series
-from klwind_ros.data.config import config_path, load_poses
+from klwind_ros.files import config_path, load_poses
 
 from conftest import REPO
 
@@ -66,12 +66,12 @@ def test_the_physics_teacher_is_not_laid_out_for_a_grid(recorded):
     """Start poses differ (the teacher's hand where it happens to be), and the final hand
     distances spread over the range without sitting on the grid's values on purpose: every
     part of the range has one, each anywhere in its part."""
-    from klwind_ros.core.synthetic.plunge_teacher import PhysicsTeacherSetup
+    from klwind_ros.teach.plunge_teacher import PhysicsTeacherSetup
     starts = np.array([KIN.gripper_poses(bagio.read_joint_states(BAGS / n, RIGHT_ARM)
                                          .position[0], LEFT)[0][:3, 3] for n in NAMES])
     spread = np.linalg.norm(starts - starts.mean(axis=0), axis=1)
     assert spread.max() > 0.005
-    from klwind_ros.core.synthetic.plunge_teacher import hand_part
+    from klwind_ros.teach.plunge_teacher import hand_part
     lo, hi = PhysicsTeacherSetup().hand_range_m
     for turns in (1, 2):
         members = [j for j, d in enumerate(MANIFEST['demos']) if d['params']['turns'] == turns]
@@ -87,8 +87,8 @@ def test_the_screening_refuses_a_plunge_that_did_not_wind():
     height: docs/physics_world.md) leaves the band twisted, not wound (GLI about 0.9), and
     the teacher's check says so. (Session 12's teacher seed 2 did that by its draws; since
     the rolls sit in their plateaus' middles no seed of the shipped set's does.)"""
-    from klwind_ros.core.synthetic import plunge_teacher as pt
-    from klwind_ros.core.synthetic.plunge import load_winding
+    from klwind_ros.teach import plunge_teacher as pt
+    from klwind_ros.teach.plunge import load_winding
     physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
     winding = dataclasses.replace(winding, first=dataclasses.replace(winding.first,
                                                                      roll_deg=210.0))
@@ -214,7 +214,7 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     14.8 s, where any lag costs the winding (it did over DDS; docs/results.md). After the
     winding the hand ends within 1 cm of H_ref."""
     from klwind_ros.core.simulation import run_model
-    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.teach.plunge import load_plunge
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
     config = physics_config(windings=1, H_ref=0.30)
@@ -266,7 +266,7 @@ def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_m
     of the two-winding level with no compatibility event, every command within the URDF
     limits, and the hand within 1 cm of H_ref at the end."""
     from klwind_ros.core.simulation import run_model
-    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.teach.plunge import load_plunge
     from klwind_ros.pipeline import TWO_WINDING_PHYSICS_S
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
@@ -333,7 +333,7 @@ def test_a_band_pulled_unwound_is_wound_again_with_the_restart(physics_paper_mod
     docs/results.md, "A band pulled unwound".)"""
     from klwind_ros.core.band.physics import BandTug
     from klwind_ros.core.simulation import run_model
-    from klwind_ros.core.synthetic.plunge import load_plunge
+    from klwind_ros.teach.plunge import load_plunge
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
     level = physics_paper_model.levels['single']

@@ -17,8 +17,9 @@ from klwind_ros.core.band.physics import (  # noqa: E402
 from klwind_ros.core.band.scene import load_scene  # noqa: E402
 from klwind_ros.core.band.world import advance, make_world  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
-from klwind_ros.core.synthetic.moves import hand_distance_path, tip_at_tool_path  # noqa: E402
-from klwind_ros.data.config import config_path, load_poses  # noqa: E402
+from klwind_ros.teach.moves import hand_distance_path, tip_at_tool_path  # noqa: E402
+from klwind_ros.files import load_poses  # noqa: E402
+from klwind_ros.files import config_path
 
 from conftest import REPO, run_node  # noqa: E402
 
@@ -230,8 +231,8 @@ def test_a_crosswise_object_is_one_object_in_both_worlds():
 
 @pytest.fixture(scope='module')
 def plunge_setup():
-    from klwind_ros.core.synthetic.moves import holding_pose
-    from klwind_ros.core.synthetic.plunge import load_plunge, plunge_path
+    from klwind_ros.teach.moves import holding_pose
+    from klwind_ros.teach.plunge import load_plunge, plunge_path
     physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     q0 = holding_pose(KIN, 0.30, LEFT, SEED)
     times, path, worst = plunge_path(KIN, q0, LEFT, GEOM, physics.peg_offset_m,
@@ -279,7 +280,7 @@ def test_the_plunge_winds_the_physics_band_once_and_the_winding_holds(plunge_set
     ('valve:\n  turn: 3\n', 'turn'), ('second:\n  push_m: 0.5\n', 'push_m'),
 ])
 def test_a_bad_plunge_file_is_named_with_what_is_wrong(tmp_path, text, words):
-    from klwind_ros.core.synthetic.plunge import load_winding
+    from klwind_ros.teach.plunge import load_winding
     path = tmp_path / 'plunge.yaml'
     path.write_text(text)
     with pytest.raises(ValueError, match=words) as info:
@@ -296,7 +297,7 @@ def test_a_bad_rod_direction_is_named():
 def test_config_plunge_is_the_plunge_s_defaults():
     """config/plunge.yaml and the Plunge and Winding dataclasses say the same (one source to
     edit)."""
-    from klwind_ros.core.synthetic.plunge import Plunge, Winding, load_plunge, load_winding
+    from klwind_ros.teach.plunge import Plunge, Winding, load_plunge, load_winding
     assert load_plunge(config_path('plunge.yaml'))[1] == Plunge()
     assert load_winding(config_path('plunge.yaml'))[1] == Winding()
 
@@ -305,9 +306,9 @@ def test_config_plunge_is_the_plunge_s_defaults():
 def winding_setup():
     """The manoeuvre for two windings from home at the physics teacher's speeds (45% of the
     URDF's: at 95% the second plunge does not wind, docs/physics_world.md)."""
-    from klwind_ros.core.synthetic.moves import holding_pose
-    from klwind_ros.core.synthetic.plunge import load_winding, winding_path
-    from klwind_ros.core.synthetic.plunge_teacher import PhysicsTeacherSetup
+    from klwind_ros.teach.moves import holding_pose
+    from klwind_ros.teach.plunge import load_winding, winding_path
+    from klwind_ros.teach.plunge_teacher import PhysicsTeacherSetup
     physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
     q0 = holding_pose(KIN, 0.30, LEFT, SEED)
 
@@ -323,7 +324,7 @@ def test_the_valve_and_a_second_plunge_wind_the_band_twice_and_it_holds(winding_
     0.30 -> 0.20 -> 0.45 -> 0.30 m without losing it. Executable: every joint within its URDF
     limits and speeds, every pose reached but on the second plunge's way up, where the wrist
     roll is at its stop (by design) and the hand within 3 mm."""
-    from klwind_ros.core.synthetic.plunge import WRIST_STOP_RAD
+    from klwind_ros.teach.plunge import WRIST_STOP_RAD
     physics, winding, path = winding_setup
     times, q, worst, at_stop = path(winding)
     limits = KIN.arm_limits('right')
@@ -348,7 +349,7 @@ def test_without_the_valve_the_second_plunge_does_not_wind_again(winding_setup):
     finds its wrap beyond the blade and leaves at most a strand draped over the head."""
     import dataclasses
 
-    from klwind_ros.core.synthetic.plunge import Valve
+    from klwind_ros.teach.plunge import Valve
     physics, winding, path = winding_setup
     times, q, _, _ = path(dataclasses.replace(winding, valve=Valve(spin_deg=0.0)))
     assert run(PhysicsWorld(GEOM, physics), times, q)[-1].gli < 2.55
@@ -358,8 +359,8 @@ def test_without_the_valve_the_second_plunge_does_not_wind_again(winding_setup):
 def test_the_plunge_winds_from_a_start_off_its_home_pose():
     """A start 21 mm off the home pose (0.01 rad noise on each joint, a draw that did not wind
     when the plunge began where the arm was): going home first, it winds."""
-    from klwind_ros.core.synthetic.moves import holding_pose
-    from klwind_ros.core.synthetic.plunge import load_plunge, plunge_path
+    from klwind_ros.teach.moves import holding_pose
+    from klwind_ros.teach.plunge import load_plunge, plunge_path
     physics, plunge = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     home = holding_pose(KIN, 0.30, LEFT, SEED)
     start = home + np.random.default_rng(3).normal(0.0, 0.01, 7)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from klwind_ros.core.band.scene import load_scene
-from klwind_ros.data.config import config_path, load_poses
+from klwind_ros.files import config_path, load_poses
 from klwind_ros.data.preflight import Heard, Verdict, Wanted, run_checks
 
 from conftest import ros_args

@@ -15,7 +15,7 @@ from klwind_ros.core.robot.joints import RIGHT_ARM
 from klwind_ros.core.robot.kinematics import BaxterKinematics
 from klwind_ros.core.simulation import run_model
 from klwind_ros.data import bagio, model_file
-from klwind_ros.data.config import load_poses
+from klwind_ros.files import load_poses
 from klwind_ros.data.training_data import demo_tracks
 
 from conftest import DEMOS

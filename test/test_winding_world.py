@@ -15,7 +15,7 @@ from klwind_ros.core.band.scene import (
 from klwind_ros.core.band.winding import WindingWorld
 from klwind_ros.core.robot.ik import ArmIK
 from klwind_ros.core.robot.kinematics import BaxterKinematics
-from klwind_ros.data.config import config_path
+from klwind_ros.files import config_path
 
 GEOM = SceneGeometry()
 

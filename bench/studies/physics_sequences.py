@@ -43,9 +43,9 @@ def setup() -> dict:
     if not _SETUP:
         from klwind_ros.core.band.scene import load_scene
         from klwind_ros.core.robot.kinematics import BaxterKinematics
-        from klwind_ros.core.synthetic import plunge_teacher as pt
-        from klwind_ros.core.synthetic.plunge import load_winding
-        from klwind_ros.data.config import config_path, load_poses
+        from klwind_ros.teach import plunge_teacher as pt
+        from klwind_ros.teach.plunge import load_winding
+        from klwind_ros.files import config_path, load_poses
         kin = BaxterKinematics()
         physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
         left = np.asarray(load_poses()['left_hold'], dtype=float)
@@ -88,8 +88,8 @@ def run(case: dict) -> dict:
     """One case (see the module docstring)."""
     from klwind_ros.core.band.physics import PhysicsDiverged, tool_peg
     from klwind_ros.core.band.world import advance
-    from klwind_ros.core.synthetic import plunge as pl
-    from klwind_ros.core.synthetic.moves import holding_pose, ik_path
+    from klwind_ros.teach import plunge as pl
+    from klwind_ros.teach.moves import holding_pose, ik_path
     s = setup()
     kin, left, geom = s['kin'], s['left'], s['geom']
     home = s['home'] if not case.get('home_m') else holding_pose(kin, case['home_m'], left,

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..data.config import load_poses
+from ..files import load_poses
 from .band.world import BandWorld, WorldKind, advance, make_world
 from .control.baselines import make_controller
 from .control.config import PlannerConfig

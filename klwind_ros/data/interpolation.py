@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core.band.scene import SceneGeometry
 from ..core.robot.kinematics import BaxterKinematics
-from ..core.synthetic.teacher import wind
+from ..core.band.winding import wind
 from .training_data import Demo
 
 #: GLI margin that marks a turn leaving one level and reaching the next.

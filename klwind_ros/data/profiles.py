@@ -22,7 +22,8 @@ import numpy as np
 from ..core.band.physics import PhysicsSettings, load_physics, physics_from_dict
 from ..core.band.world import WorldKind
 from ..core.yaml_map import read_mapping, section
-from .config import config_path, load_node_params
+from .config import load_node_params
+from ..files import config_path
 
 REPO = Path(__file__).resolve().parents[2]
 #: the profile of bags no manifest lists (a real robot's recordings) and of model files

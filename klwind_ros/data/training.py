@@ -27,7 +27,7 @@ from ..core.learning.hmm_init import init_from_sequences
 from ..core.robot.joints import RIGHT_ARM
 from ..core.robot.kinematics import BaxterKinematics
 from . import bagio, model_file
-from .config import config_path
+from ..files import config_path
 from .profiles import HEADER_KEY as PROFILE_KEY
 from .profiles import DEFAULT_PROFILE, profile_for_bags, world_profile
 from .training_data import load_demo, winding_levels
@@ -168,7 +168,7 @@ def train(bags, config: TrainerConfig = TrainerConfig(), log=print,
                if demo.unpaired_polygons else ''))
     levels = winding_levels(demos)             # measured on the recorded ones only
     if config.interpolate:
-        from .config import load_poses
+        from ..files import load_poses
         from .interpolation import interpolate
         blends = interpolate(demos, config.interpolate, levels, geom, kin,
                              np.asarray(load_poses()['left_hold'], dtype=float))

@@ -14,7 +14,7 @@ from ..core.control.baselines import ControllerKind
 from ..core.control.config import PlannerConfig
 from ..core.robot.arm import Disturbance
 from ..core.simulation import run_model
-from ..data.config import load_poses
+from ..files import load_poses
 
 PUSH = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
 START_OFFSET = (0.08, 0.0, 0.0, -0.08, 0.0, 0.0, 0.0)

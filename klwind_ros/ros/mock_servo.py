@@ -16,7 +16,7 @@ from ..core.robot.joints import (
     RIGHT_ARM,
     RIGHT_GRIPPER,
 )
-from ..data.config import load_poses
+from ..files import load_poses
 from .nodeutil import ConfigError, declare
 
 GRIPPER_PERIOD_S = 0.1

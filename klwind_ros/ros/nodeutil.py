@@ -102,7 +102,7 @@ def as_float(name: str, value) -> float:
 def node_help(name: str, doc: str) -> str:
     """What ``<node> --help`` prints: the module's docstring, how to set parameters, and the
     parameters with their defaults and meaning from ``config/<name>.yaml``."""
-    from ..data.config import config_path
+    from ..files import config_path
     path = config_path(f'{name}.yaml')
     lines = path.read_text().splitlines() if path.exists() else []
     start = next((i + 1 for i, line in enumerate(lines) if 'ros__parameters:' in line), None)

@@ -13,7 +13,7 @@ end, a headed rod or stick with a collar, the collared rod with a blade (a thin 
 collar and head, or a spool (round collar and head); it lies along
 the scene's ``rod_direction`` in the right gripper frame. The tool is one peg, or with
 ``fork_width_m`` > 0 two pegs that spread the band (the world the plunge of
-:mod:`klwind_ros.core.synthetic.plunge` winds; ``config/plunge.yaml``).
+:mod:`klwind_ros.teach.plunge` winds; ``config/plunge.yaml``).
 
 It follows :class:`~klwind_ros.core.band.world.BandWorld`; what it adds to the kinematic world's
 outputs is what only physics knows: the band tension, and events detected from the simulation
@@ -46,7 +46,7 @@ import numpy as np
 
 from .gli import gli
 from .scene import SceneGeometry, hand_distance, object_mount, rod_axis, rod_polyline
-from .world import BandState
+from .state import BandState
 from ..yaml_map import read_mapping
 from ..yaml_map import section as mapping_section
 

@@ -21,7 +21,7 @@ import numpy as np
 from ..vec3 import cross
 from . import scene
 from .gli import gli
-from .world import BandState
+from .state import BandState
 
 
 class WindingWorld:
@@ -76,3 +76,21 @@ class WindingWorld:
             hand_distance_m=scene.hand_distance(right_pose, left_pose),
             events=scene.compatibility_events(band, right_pose, left_pose, self.geom),
             winding_turns=self.phi)
+
+
+def wind(right: np.ndarray, left: np.ndarray, geom: scene.SceneGeometry, kin
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """A right-arm path (N, 7) through the winding world from the hooked band, the left arm
+    held at ``left`` (7,), with ``kin`` (:class:`~klwind_ros.core.robot.kinematics.
+    BaxterKinematics`): winding progress (turns), GLI and hand distance (m) per sample, (N,)
+    each, and the events as (index, event) pairs (the teachers' and the interpolation's
+    pass through this world)."""
+    n = len(right)
+    world = WindingWorld(geom)
+    phi, gli, hand, events = np.empty(n), np.empty(n), np.empty(n), []
+    for i in range(n):
+        pr, pl = kin.gripper_poses(right[i], left)
+        state = world.update(pr, pl)
+        phi[i], gli[i], hand[i] = state.winding_turns, state.gli, state.hand_distance_m
+        events += [(i, e) for e in state.events]
+    return phi, gli, hand, events

@@ -10,12 +10,12 @@ A new world (a physics band) implements the protocol and registers a :class:`Wor
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
 from .scene import SceneGeometry
+from .state import BandState
 
 
 class WorldKind(str, enum.Enum):
@@ -30,32 +30,6 @@ class WorldKind(str, enum.Enum):
             return cls(text)
         except ValueError:
             raise ValueError(f'{text!r} is not one of {[k.value for k in cls]}') from None
-
-
-@dataclass
-class BandState:
-    """The band at one instant, in the robot base frame (m).
-
-    band : (n, 3) closed polygon (the last vertex joins the first).
-    rod : (m, 3) the object polyline, from the held end to the free end.
-    gli : GLI of band and object (signed, normalised; hooked about 1, +1 a winding).
-    hand_distance_m : distance of the gripper frame origins.
-    events : compatibility events that began at this instant ('slack', 'contact_loss', ...).
-    winding_turns : the kinematic world's winding progress (turns), None where not modelled.
-    tension_n : band tension (N), None where not modelled.
-    contact_polygon : (7, 3) the paper's contact polygon from simulated contacts, and
-    contact_gli : its GLI with the object; None where not modelled or not in contact.
-    """
-
-    band: np.ndarray
-    rod: np.ndarray
-    gli: float
-    hand_distance_m: float
-    events: list[str] = field(default_factory=list)
-    winding_turns: float | None = None
-    tension_n: float | None = None
-    contact_polygon: np.ndarray | None = None
-    contact_gli: float | None = None
 
 
 class BandWorld(Protocol):
@@ -115,7 +89,7 @@ def make_world(kind: WorldKind | str, geom: SceneGeometry, physics=None,
     if kind is WorldKind.KINEMATIC:
         from .winding import WindingWorld
         return WindingWorld(geom, phi0=float(('hooked', 'wound1', 'wound2').index(start)))
-    from ...data.config import config_path
+    from ...files import config_path
     from .physics import PhysicsWorld, load_physics
     if physics is None:
         physics = load_physics(config_path('scene.yaml'))

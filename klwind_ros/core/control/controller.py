@@ -29,7 +29,7 @@ from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
 from .config import PlannerConfig
-from .executor import CommandLimiter, LatentExecutor, check_diagonal
+from .executor import CommandLimiter, ExecutorSettings, LatentExecutor, check_diagonal
 from .hand_shift import HandShift, hand_directions
 from .klcontrol import KLPolicy, quadratic_costs, solve
 
@@ -134,7 +134,7 @@ class Controller:
         self.model = model
         self.kin = kin or BaxterKinematics()
         if left_q is None:
-            from ...data.config import load_poses
+            from ...files import load_poses
             left_q = load_poses()['left_hold']
         self.left_q = np.asarray(left_q, dtype=float)
         self._directions = None
@@ -229,12 +229,15 @@ class Controller:
             shift = HandShift(self.hand_directions(), self._expected_end_m, config.H_ref,
                               config.hand_shift_max_m, math.ceil(config.lookahead / step_ticks),
                               gate)
+        settings = ExecutorSettings(
+            lookahead=config.lookahead, gli_sigma=config.gli_sigma,
+            observe_velocities=config.observe_velocities, step_ticks=step_ticks,
+            filter_sd_rad=config.filter_sd_rad,
+            stall_push_ticks=round(config.stall_push_s * self.rate_hz / step_ticks),
+            stall_window_ticks=max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
         self.executor = LatentExecutor(
-            self.model.hmm, self.policy_, config.lookahead,
-            self.model.state_gli if config.gli_feedback else None, config.gli_sigma,
-            config.observe_velocities, step_ticks, config.filter_sd_rad, shift,
-            round(config.stall_push_s * self.rate_hz / step_ticks),
-            max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
+            self.model.hmm, self.policy_, settings,
+            state_gli=self.model.state_gli if config.gli_feedback else None, hand_shift=shift)
         self.limiter = self._make_limiter(config, self.tick_hz)
         self._mismatch_ticks = 0
 

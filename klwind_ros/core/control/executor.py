@@ -42,6 +42,7 @@ After the horizon the executor holds its last command.
 """
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from dataclasses import dataclass
 
@@ -147,6 +148,19 @@ def check_diagonal(hmm: SparseGaussianHMM, name: str, value: float) -> None:
                          '(this one has full ones); set it to 0')
 
 
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """The executor's settings (:class:`LatentExecutor` says what each does)."""
+
+    lookahead: int = 5
+    gli_sigma: float = 0.1
+    observe_velocities: bool = False
+    step_ticks: int = 1
+    filter_sd_rad: float = 0.0
+    stall_push_ticks: int = 0
+    stall_window_ticks: int = 20
+
+
 class LatentExecutor:
     """Belief filter and command rule for a solved :class:`KLPolicy`.
 
@@ -154,8 +168,15 @@ class LatentExecutor:
     ----------
     hmm : the trained HMM (its transitions are the policy's free dynamics).
     policy : the solved control problem.
-    lookahead : ticks ahead the command looks (h above).
+    settings : :class:`ExecutorSettings` (default: its defaults); single fields may also be
+        given by name (``lookahead=3``), on top of ``settings``.
     state_gli : (K,) expected GLI per state, for the GLI feedback (None: no GLI feedback).
+    hand_shift : the hand-distance shift of the states' joint positions
+        (:mod:`.hand_shift`; None: none, the paper's command rule).
+
+    The settings:
+
+    lookahead : ticks ahead the command looks (h above).
     gli_sigma : standard deviation of the measured GLI around a state's GLI.
     observe_velocities : filter with the joint velocities too (default: positions only).
     step_ticks : model ticks per control tick (1: the controller ticks at the model rate).
@@ -166,8 +187,6 @@ class LatentExecutor:
         states explain it, the belief stays there and the command (an average over the
         branches ahead) stays too: a physics plunge stood still for 8 s, and in the kinematic
         world some demonstrations' branches were never taken (docs/results.md).
-    hand_shift : the hand-distance shift of the states' joint positions
-        (:mod:`.hand_shift`; None: none, the paper's command rule).
     stall_push_ticks : control ticks the filter leaves the joints out once a stall is seen
         (0: never; see the module docstring, step 4).
     stall_window_ticks : control ticks the command must have stood still to be a stall.
@@ -177,18 +196,20 @@ class LatentExecutor:
     pushes_ : stalls seen (each followed by ``stall_push_ticks`` of the policy's prediction).
     """
 
-    def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy, lookahead: int = 5,
-                 state_gli: np.ndarray | None = None, gli_sigma: float = 0.1,
-                 observe_velocities: bool = False, step_ticks: int = 1,
-                 filter_sd_rad: float = 0.0, hand_shift: HandShift | None = None,
-                 stall_push_ticks: int = 0, stall_window_ticks: int = 20) -> None:
+    def __init__(self, hmm: SparseGaussianHMM, policy: KLPolicy,
+                 settings: ExecutorSettings | None = None, *,
+                 state_gli: np.ndarray | None = None, hand_shift: HandShift | None = None,
+                 **changes) -> None:
+        s = dataclasses.replace(settings or ExecutorSettings(), **changes)
+        self.settings = s
         self.hmm = hmm
         self.policy = policy
-        self.lookahead = max(int(lookahead), 1)
+        self.lookahead = max(int(s.lookahead), 1)
         self.state_gli = None if state_gli is None else np.asarray(state_gli, dtype=float)
-        self.gli_sigma = gli_sigma
-        self.observe_velocities = bool(observe_velocities)
-        self.step_ticks = max(int(step_ticks), 1)
+        self.gli_sigma = s.gli_sigma
+        self.observe_velocities = bool(s.observe_velocities)
+        self.step_ticks = max(int(s.step_ticks), 1)
+        filter_sd_rad = s.filter_sd_rad
         self._diag_model = None
         check_diagonal(hmm, 'filter_sd_rad', filter_sd_rad)
         if hand_shift is not None:
@@ -207,8 +228,8 @@ class LatentExecutor:
         self._prior = None              # and its prediction u_t^T b_t for the next update
         self._prior_of = None           # (the belief that prediction was made from)
         self.t = 0
-        self.stall_push_ticks = max(int(stall_push_ticks), 0)
-        self.stall_window_ticks = max(int(stall_window_ticks), 1)
+        self.stall_push_ticks = max(int(s.stall_push_ticks), 0)
+        self.stall_window_ticks = max(int(s.stall_window_ticks), 1)
         # the last commands, while they may be a stall
         self._recent: deque = deque(maxlen=self.stall_window_ticks)
         self._push_left = 0

@@ -37,13 +37,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..band.physics import PhysicsSettings, PhysicsWorld, Start
-from ..band.scene import SceneGeometry
-from ..band.world import BandClock, advance
-from ..robot.kinematics import BaxterKinematics
+from ..core.band.physics import PhysicsSettings, PhysicsWorld, Start
+from ..core.band.scene import SceneGeometry
+from ..core.band.world import BandClock, advance
+from ..core.robot.kinematics import BaxterKinematics
 from .moves import hand_distance_path, holding_pose
 from .plunge import Winding, winding_path
-from .teacher import Demonstration, quantise, redo_failed
+from .stirring import Demonstration, quantise
+from .teacher import redo_failed
 
 RATE_HZ = 100.0
 #: the plunge's parameters that a teacher varies (those its search varied)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot.ik import ArmIK
-from ..robot.kinematics import BaxterKinematics
+from ..core.robot.ik import ArmIK
+from ..core.robot.kinematics import BaxterKinematics
 
 
 def min_jerk(x: np.ndarray) -> np.ndarray:

@@ -49,8 +49,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 import pinocchio as pin
 
-from ..band.scene import SceneGeometry, object_mount
-from ..robot.kinematics import BaxterKinematics
+from ..core.band.scene import SceneGeometry, object_mount
+from ..core.robot.kinematics import BaxterKinematics
 from .moves import ik_path, min_jerk
 
 RATE_HZ = 100.0
@@ -237,7 +237,7 @@ def winding_poses(winding: Winding, turns: int, right_pose: np.ndarray, peg: np.
 def _frames(kin: BaxterKinematics, q0, left_q, peg_offset_m: float, peg_axis_local, home_q):
     """The right gripper's pose (4, 4) at ``q0``, the tool's peg (3,) and axis (3,), and the
     gripper pose at ``home_q`` (None without it), base frame."""
-    from ..band.physics import tool_peg
+    from ..core.band.physics import tool_peg
     right, left_pose = kin.gripper_poses(q0, left_q)
     peg, axis = tool_peg(left_pose, peg_offset_m, peg_axis_local)
     home = None if home_q is None else kin.gripper_poses(home_q, left_q)[0]
@@ -297,8 +297,8 @@ def _load(path, scene_path) -> tuple:
     :func:`load_plunge`)."""
     from pathlib import Path
 
-    from ..band.physics import load_physics
-    from ..yaml_map import read_mapping, section
+    from ..core.band.physics import load_physics
+    from ..core.yaml_map import read_mapping, section
     path = Path(path)
     data = read_mapping(path, 'the plunge')
     physics = load_physics(scene_path, path)

@@ -18,26 +18,26 @@ what a person teaching the robot by hand would:
 
 Its hand distance is drawn from the whole of HAND_RANGE_M, not stratified for a grid. The
 joints, quantisation, velocities and checks are the scripted teacher's
-(:func:`.teacher.execute`, :func:`.teacher.check`).
+(:func:`.stirring.execute`, :func:`.stirring.check`).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..band.scene import SceneGeometry
-from ..robot.ik import ArmIK
-from ..robot.kinematics import BaxterKinematics
-from .teacher import (
+from ..core.band.scene import SceneGeometry
+from ..core.robot.ik import ArmIK
+from ..core.robot.kinematics import BaxterKinematics
+from .moves import min_jerk
+from .stirring import (
     HAND_RANGE_M,
     START_AZIMUTH_RAD,
     START_CONE_DEG,
     Demonstration,
     TeacherSetup,
-    _cone_direction,
-    _cruise,
-    _min_jerk,
-    _tremor,
+    cone_direction,
+    cruise,
     execute,
+    tremor,
     wrist_height_for,
 )
 
@@ -68,7 +68,7 @@ def _turn_progress(t: np.ndarray, start_s: float, turn_s: float, speed: tuple,
     # + b2 cos(4 pi x + f2) > 0
     warp = (x + b1 / (2 * np.pi) * (np.sin(2 * np.pi * x + f1) - np.sin(f1))
             + b2 / (4 * np.pi) * (np.sin(4 * np.pi * x + f2) - np.sin(f2)))
-    return _cruise(np.clip(warp, 0.0, 1.0))
+    return cruise(np.clip(warp, 0.0, 1.0))
 
 
 def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(),
@@ -114,15 +114,15 @@ def generate(seed: int, geom: SceneGeometry, setup: TeacherSetup = TeacherSetup(
     turn1 = _turn_progress(t, t1, p['turn1_s'], speeds[0], stops[0])
     turn2 = _turn_progress(t, t3, p['turn2_s'], speeds[1], stops[1])
     psi = p['start_azimuth_rad'] + 2 * np.pi * (turn1 + turn2)
-    approach = _min_jerk((t - p['start_hold_s']) / p['approach_s'])
+    approach = min_jerk((t - p['start_hold_s']) / p['approach_s'])
     dz = (p['wrist_dz1_m'] * approach + p['drift1_m'] * turn1
-          + p['step_m'] * _min_jerk((t - t2) / (t3 - t2)) + p['drift2_m'] * turn2)
+          + p['step_m'] * min_jerk((t - t2) / (t3 - t2)) + p['drift2_m'] * turn2)
     cone = p['start_cone_deg'] + (p['cone_deg'] - p['start_cone_deg']) * approach
-    alpha = np.radians(cone) + _tremor(rng, t, np.radians(1.2), 1)[:, 0]
+    alpha = np.radians(cone) + tremor(rng, t, np.radians(1.2), 1)[:, 0]
     ik = ArmIK(kin, 'right', setup.right_base, position_frame='right_w1')
     wrist0, _ = ik.forward(np.asarray(setup.right_base))
     wrist = (wrist0 + np.asarray(p['start_offset_m']) + dz[:, None] * np.array([0.0, 0.0, 1.0])
-             + _tremor(rng, t, 0.003, 3) + _fast_tremor(rng, t, 0.0005))
-    demo = execute(seed, t, wrist, _cone_direction(alpha, psi), geom, setup, kin, p)
+             + tremor(rng, t, 0.003, 3) + _fast_tremor(rng, t, 0.0005))
+    demo = execute(seed, t, wrist, cone_direction(alpha, psi), geom, setup, kin, p)
     p['duration_s'] = duration
     return demo

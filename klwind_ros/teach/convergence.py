@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..band.physics import PhysicsSettings, PhysicsWorld, Start, edge_strain, rest_loop_m
-from ..band.scene import SceneGeometry
-from ..robot.kinematics import BaxterKinematics
+from ..core.band.physics import PhysicsSettings, PhysicsWorld, Start, edge_strain, rest_loop_m
+from ..core.band.scene import SceneGeometry
+from ..core.robot.kinematics import BaxterKinematics
 from .plunge import Winding, winding_path
 from .plunge_teacher import PhysicsTeacherSetup, generate
 
@@ -135,7 +135,7 @@ def measured_levels(geom: SceneGeometry, physics: PhysicsSettings, left: np.ndar
     object, :class:`~klwind_ros.core.band.physics.Start`) held at ``home`` for ``settle_s``:
     the levels a count is read against, measured in the same world, not taken from the
     manoeuvre being judged."""
-    from ..band.world import advance
+    from ..core.band.world import advance
     kin = kin or BaxterKinematics()
     out = []
     for start in (Start.HOOKED, Start.WOUND1, Start.WOUND2):
