@@ -21,7 +21,7 @@ setup(
     ] + [('share/' + package_name + '/' + d, glob(d + '/*'))
          for d in sorted(glob('bags/demo_*'))],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'pin', 'example-robot-data',
-                      'mcap', 'rosbags', 'matplotlib', 'mujoco', 'numba'],
+                      'mcap', 'rosbags', 'matplotlib', 'mujoco', 'numba', 'dask', 'distributed'],
     extras_require={'test': ['pytest', 'mcap-ros2-support']},
     zip_safe=True,
     maintainer='klwind_ros developers',

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 EXECUTABLES = ['planner', 'recorder', 'mock_baxter', 'preflight', 'trainer', 'bag_tool',
-               'simulate', 'demos', 'pipeline']
+               'simulate', 'demos', 'pipeline', 'sweep']
 
 
 @pytest.mark.parametrize('flag', ['--help', '-h'])

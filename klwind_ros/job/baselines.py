@@ -124,12 +124,24 @@ def _run(job: tuple) -> tuple:
     """One condition with one controller: ((windings, abs(w_T - w_ref), RMSE m), events)."""
     c, kind = job
     model, demos, start_right, seconds, world, physics, settings = _CONTEXT['args']
-    config = dataclasses.replace(PlannerConfig(), **settings, windings=c.windings,
+    return run_condition(model, c, kind, start_right, seconds, world, physics, settings,
+                         demos, _CONTEXT['kin'], _CONTEXT['left'])
+
+
+def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
+                  world: str = 'kinematic', physics=None, settings: dict | None = None,
+                  demos=None, kin=None, left=None) -> tuple:
+    """One condition ``c`` with one controller ``kind`` in the core closed loop, the planner
+    with ``settings`` changed from its defaults: ((windings reached, abs(w_T - w_ref), hand
+    RMSE m), the world's events, sorted). What :func:`compare` and the sweeps
+    (:mod:`.sweep`) run for each of their cells."""
+    config = dataclasses.replace(PlannerConfig(), **(settings or {}), windings=c.windings,
                                  H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
     run, ctrl = run_model(model, config, seconds, world=world, disturbance=c.disturbance,
-                          start_right=start_right + np.array(c.start_offset),
-                          left=_CONTEXT['left'], kin=_CONTEXT['kin'], band_start=c.band_start,
-                          physics=physics, controller=kind, demos=demos)
+                          start_right=np.asarray(start_right, dtype=float)
+                          + np.array(c.start_offset), left=left, kin=kin,
+                          band_start=c.band_start, physics=physics, controller=kind,
+                          demos=demos)
     return ((run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
              run.hand_rmse_m(c.hand_ref_m)), sorted({e for _, e in run.events}))
 
