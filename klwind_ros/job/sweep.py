@@ -76,15 +76,19 @@ class SweepSpec:
         self.condition_list()            # names checked
 
     def condition_list(self) -> list[Condition]:
-        """The conditions named, in the world's own set's order."""
-        every = PHYSICS_CONDITIONS if self.world == WorldKind.PHYSICS.value else CONDITIONS
+        """The conditions named, in order: ``grid`` is the paper's grid in both worlds (one
+        and two windings x 0.20, 0.35, 0.45 m), ``all`` the grid and the world's baseline
+        conditions off it (:mod:`.baselines`)."""
+        grid = [c for c in CONDITIONS if c.name == 'grid']
+        own = PHYSICS_CONDITIONS if self.world == WorldKind.PHYSICS.value else CONDITIONS
+        every = grid + [c for c in own if c.name != 'grid']
         known = {c.name for c in every}
         wrong = sorted(set(self.conditions) - known - set(CONDITION_SETS))
         if wrong or not self.conditions:
             raise ValueError(f'conditions: {wrong or "none"}: not {list(CONDITION_SETS)} or a '
                              f'condition of the {self.world} world ({sorted(known)})')
         if 'all' in self.conditions:
-            return list(every)
+            return every
         return [c for c in every if c.name in self.conditions]
 
 
