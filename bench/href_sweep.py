@@ -119,8 +119,8 @@ def main() -> int:
     parser.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
                         help='planner settings beside the defaults, e.g. filter_sd_rad=0.02')
     args = parser.parse_args()
-    from physics_closed_loop import parse_set
-    settings = parse_set(args.set)
+    from klwind_ros.data.cli import parse_settings
+    settings = parse_settings(args.set)
     model, demos = _setup(args.model)
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.control.controller import Controller

@@ -29,34 +29,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
-def parse_set(items) -> dict:
-    """``--set NAME=VALUE ...`` as planner settings (an int unless the value has '.' or 'e')."""
-    settings = {}
-    for item in items:
-        name, _, value = item.partition('=')
-        settings[name] = float(value) if '.' in value or 'e' in value else int(value)
-    return settings
-
-
-def physics_setup(bags_dir: Path, model_path: Path | None):
-    """The physics demonstrations' bags (sorted), their model (loaded from ``model_path``, or
-    trained here with the trainer's defaults) and the plunge's physics settings."""
-    from klwind_ros.teach.plunge import load_plunge
-    from klwind_ros.data import model_file
-    from klwind_ros.files import config_path
-    from klwind_ros.data.training import TrainerConfig, train
-    bags = sorted(Path(bags_dir).glob('demo_*'))
-    if model_path:
-        model = model_file.load(model_path)
-    else:
-        t0 = time.monotonic()
-        model = train(bags, TrainerConfig(), log=lambda line: None)
-        print(f'trained on {len(bags)} bags in {time.monotonic() - t0:.0f} s: '
-              f'{model.n_states} states', flush=True)
-    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
-    return bags, model, physics
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
     p.add_argument('--bags', type=Path, default=REPO / 'bags' / 'physics')
@@ -71,7 +43,8 @@ def main(argv=None) -> int:
                    help='planner settings beside config/planner_physics.yaml\'s, e.g. '
                    'weight_gli_running=0 lookahead=15')
     args = p.parse_args(argv)
-    overrides = parse_set(args.set)
+    from klwind_ros.data.cli import parse_settings
+    overrides = parse_settings(args.set)
 
     from klwind_ros.core.band.scene import load_scene
     from klwind_ros.core.control.config import PlannerConfig
@@ -82,7 +55,10 @@ def main(argv=None) -> int:
     from klwind_ros.files import config_path
     from klwind_ros.data.profiles import world_profile
     from klwind_ros.data.training_data import demo_tracks
-    bags, model, physics = physics_setup(args.bags, args.model)
+    from klwind_ros.data.training import profile_model
+    profile = world_profile('physics')
+    bags = sorted(Path(args.bags).glob('demo_*'))
+    model, physics = profile_model(profile, args.model), profile.physics()
     geom = load_scene(config_path('scene.yaml'))
     demos = demo_tracks(bags, float(model.header['rate_hz']), geom)
     start = bagio.read_joint_states(bags[args.start], RIGHT_ARM).position[0]

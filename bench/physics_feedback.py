@@ -60,10 +60,14 @@ def main(argv=None) -> int:
     from klwind_ros.data import bagio
     from klwind_ros.data.profiles import world_profile
 
-    from physics_closed_loop import parse_set, physics_setup
-    bags, model, physics = physics_setup(args.bags, args.model)
+
+    from klwind_ros.data.training import profile_model
+    from klwind_ros.data.cli import parse_settings
+    profile = world_profile('physics')
+    bags = sorted(Path(args.bags).glob('demo_*'))
+    model, physics = profile_model(profile, args.model), profile.physics()
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
-    settings = {**world_profile('physics').planner_settings(), **parse_set(args.set)}
+    settings = {**world_profile('physics').planner_settings(), **parse_settings(args.set)}
     conditions = {
         'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
                                        'hooked'),

@@ -49,7 +49,9 @@ def main(argv=None) -> int:
     from klwind_ros.data.training_data import demo_tracks
     from klwind_ros.job.baselines import KINDS, PHYSICS_CONDITIONS, compare
 
-    from physics_closed_loop import parse_set, physics_setup
+
+    from klwind_ros.data.training import profile_model
+    from klwind_ros.data.cli import parse_settings
     bad = [k for k in args.controllers if k not in KINDS]
     if bad:
         print(f'error: --controllers: {bad} not in {list(KINDS)}', file=sys.stderr)
@@ -57,14 +59,16 @@ def main(argv=None) -> int:
     if any(not 0.0 < t < 20.0 for t in args.at):
         print(f'error: --at: {args.at}: push times must be in (0, 20) s', file=sys.stderr)
         return 2
-    changes = parse_set(args.set)
+    changes = parse_settings(args.set)
     pushed = next(c for c in PHYSICS_CONDITIONS if c.name.startswith('pushed'))
     conditions = tuple(dataclasses.replace(
         pushed, name=f'pushed at {t:.2f} s',
         disturbance=dataclasses.replace(pushed.disturbance, push_at_s=float(t),
                                         push_duration_s=args.duration_s))
         for t in args.at)
-    bags, model, physics = physics_setup(REPO / 'bags' / 'physics', args.model)
+    profile = world_profile('physics')
+    bags = sorted(Path(REPO / 'bags' / 'physics').glob('demo_*'))
+    model, physics = profile_model(profile, args.model), profile.physics()
     demos = demo_tracks(bags, float(model.header['rate_hz']),
                         scene_from_dict(model.header['scene']))
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]

@@ -37,8 +37,11 @@ def _run(job):
     from klwind_ros.data.training_data import demo_tracks
     from klwind_ros.job.baselines import compare
 
-    from physics_closed_loop import physics_setup
-    bags, model, physics = physics_setup(REPO / 'bags' / 'physics', Path(model_path))
+
+    from klwind_ros.data.training import profile_model
+    profile = world_profile('physics')
+    bags = sorted(Path(REPO / 'bags' / 'physics').glob('demo_*'))
+    model, physics = profile_model(profile, Path(model_path)), profile.physics()
     demos = demo_tracks(bags, float(model.header['rate_hz']),
                         scene_from_dict(model.header['scene']))
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
@@ -63,8 +66,8 @@ def main(argv=None) -> int:
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
                    help='planner settings changed from config/planner_physics.yaml\'s')
     args = p.parse_args(argv)
-    from physics_closed_loop import parse_set
-    changes = parse_set(args.set)
+    from klwind_ros.data.cli import parse_settings
+    changes = parse_settings(args.set)
     from klwind_ros.job.baselines import KINDS, PHYSICS_CONDITIONS
     conditions = [c for c in PHYSICS_CONDITIONS if not args.only or args.only in c.name]
     jobs = [(str(args.model), c, seed, changes) for c in conditions

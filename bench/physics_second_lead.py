@@ -42,8 +42,11 @@ def main(argv=None) -> int:
     from klwind_ros.files import load_poses
     from klwind_ros.data.profiles import world_profile
 
-    from physics_closed_loop import physics_setup
-    bags, model, physics = physics_setup(REPO / 'bags' / 'physics', args.model)
+
+    from klwind_ros.data.training import profile_model
+    profile = world_profile('physics')
+    bags = sorted(Path(REPO / 'bags' / 'physics').glob('demo_*'))
+    model, physics = profile_model(profile, args.model), profile.physics()
     start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0]
     settings = world_profile('physics').planner_settings()
     config = dataclasses.replace(PlannerConfig(), windings=1, H_ref=0.35, gli_feedback=False,

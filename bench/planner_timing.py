@@ -39,12 +39,12 @@ def main() -> int:
                         'filter_sd_rad=0), for the solve and the tick')
     args = parser.parse_args()
     sys.path.insert(0, str(REPO / 'bench'))
-    from physics_closed_loop import parse_set
+    from klwind_ros.data.cli import parse_settings
     model = model_file.load(args.model)
     k, nnz = model.n_states, model.hmm.transmat_.nnz
     rate = float(model.header['rate_hz'])
     # the planner's defaults, their tick settings kept in seconds at the model's rate
-    config = PlannerConfig(windings=2, H_ref=0.35, **parse_set(args.set)).scaled_to(rate)
+    config = PlannerConfig(windings=2, H_ref=0.35, **parse_settings(args.set)).scaled_to(rate)
     if rate > 100.0:            # as the main job runs a faster model: controlled at 100 Hz
         config = config.replace(control_rate_hz=100.0)
     controller = Controller(model, config)

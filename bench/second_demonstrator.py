@@ -106,8 +106,8 @@ def main() -> int:
     _model(None)
     start_a = load_poses()['start_right']
     starts_b = starts(human)
-    from physics_closed_loop import parse_set
-    settings = parse_set(args.set)
+    from klwind_ros.data.cli import parse_settings
+    settings = parse_settings(args.set)
     jobs = []
     ends_b = winding_distances(human)
     names_b = [f'human {k} (winds at {h:.2f})' for k, h in enumerate(ends_b)]

@@ -278,3 +278,19 @@ def test_the_hand_distance_target_moves_the_hand(small_model):
                                                 hand_shift_max_m=0.0), seconds=10.0)
         ends.append(float(np.mean(run.hand_m[-100:])))
     assert ends[1] - ends[0] > 0.05, ends
+
+
+def test_the_benches_settings_are_read_as_their_types():
+    """``--set`` of the benches (data.cli.parse_settings): a boolean from 'false' is False
+    (the benches' own parser once read it as float('false') and failed), an integer stays
+    one, an unknown name or an unreadable value is one ValueError naming the item."""
+    from klwind_ros.data.cli import parse_settings
+    got = parse_settings(['hand_shift_when_wound=false', 'gli_feedback=true', 'horizon=1700',
+                          'filter_sd_rad=0'])
+    assert got == {'hand_shift_when_wound': False, 'gli_feedback': True, 'horizon': 1700,
+                   'filter_sd_rad': 0.0}
+    assert type(got['horizon']) is int and type(got['filter_sd_rad']) is float
+    PlannerConfig(**got)
+    for bad in ('bogus=1', 'horizon=1.5', 'gli_feedback=maybe', 'horizon'):
+        with pytest.raises(ValueError, match=bad.split('=')[0]):
+            parse_settings([bad])

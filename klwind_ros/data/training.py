@@ -243,3 +243,17 @@ def train_demos(demos: list, config: TrainerConfig, geom, kin: BaxterKinematics,
     return model_file.TrainedModel(hmm, state_gli, state_hand, occupancy, header)
 
 
+
+
+def profile_model(profile, model_path=None, log=print) -> model_file.TrainedModel:
+    """The model at ``model_path``, or (None) one trained here on the world profile's own
+    demonstrations (:class:`~klwind_ros.data.profiles.WorldProfile`) at its model size, the
+    trainer's other defaults: what the benches and studies run when given no model."""
+    if model_path:
+        return model_file.load(model_path)
+    t0 = time.monotonic()
+    bags = profile.demo_bags()
+    model = train(bags, TrainerConfig(states=profile.states), log=lambda line: None)
+    log(f'trained on {len(bags)} {profile.name} demonstrations in '
+        f'{time.monotonic() - t0:.0f} s: {model.n_states} states')
+    return model
