@@ -259,8 +259,26 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
             cluster.close()
     results = [done[c.key] for c in todo]
     _write_json(out / 'sweep.json', results)
-    (out / 'sweep.md').write_text(table(results) + '\n')
+    (out / 'sweep.md').write_text(matrix(results) + '\n\n' + table(results) + '\n')
     return results
+
+
+def matrix(results: list[dict]) -> str:
+    """Models down, cases across: the windings reached, ``!`` where the cell missed the
+    targets (short of the count, abs(w_T - w_ref) over 0.15, or an event but slip)."""
+    columns = list(dict.fromkeys((r['condition'], r['windings_wanted'], r['H_ref_m'],
+                                  r['controller']) for r in results))
+    short = {'grid': 'grid', 'held-out H_ref': 'held-out'}
+    heads = [f'{short.get(c, c.split(" (")[0])} {w}:{h:.2f}' for c, w, h, _ in columns]
+    lines = ['| model | ' + ' | '.join(heads) + ' | met |', '|---' * (len(heads) + 2) + '|']
+    for model in dict.fromkeys(r['model'] for r in results):
+        mine = {(r['condition'], r['windings_wanted'], r['H_ref_m'], r['controller']): r
+                for r in results if r['model'] == model}
+        cells = [f'{mine[c]["windings_reached"]}{"" if mine[c]["meets"] else "!"}'
+                 if c in mine else '' for c in columns]
+        lines.append(f'| {model} | ' + ' | '.join(cells)
+                     + f' | {sum(r["meets"] for r in mine.values())} of {len(mine)} |')
+    return '\n'.join(lines)
 
 
 def table(results: list[dict]) -> str:
