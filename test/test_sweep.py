@@ -42,7 +42,7 @@ def test_a_two_cell_sweep_on_a_local_cluster_resumes_and_matches_the_core_loop(t
                                                  'command latency 30 ms']
     assert (first.returncode == 0) == all(r['meets'] for r in results)
     met = sum(r['meets'] for r in results)
-    assert f'| s40_seed0 | ' in (out / 'sweep.md').read_text()
+    assert '| s40_seed0 | ' in (out / 'sweep.md').read_text()
     assert f'{met} of 2 |' in (out / 'sweep.md').read_text()
     # the same runs here, on the model the sweep trained: the same figures
     model = model_file.load(out / 'models' / 's40_seed0.npz')
