@@ -165,3 +165,27 @@ def test_two_joint_state_publishers_fail():
                                     ('mock_baxter', 'reliable', 'volatile')])
     row, = [r for r in run_checks(heard, _wanted()) if 'publishers' in r.name]
     assert row.verdict is Verdict.FAIL
+
+
+def test_band_stamps_are_judged_on_what_had_been_heard():
+    """ROS-free: a polygon heard before any joint state is not judged (discovery matched the
+    band first); a band clock 3 s ahead fails though every stamp has a joint state 3 s later
+    (only the joint states heard by a polygon's arrival count); a missed joint state moves
+    one polygon a period off, and 90% of them within 5 ms still pass."""
+    from klwind_ros.data.preflight import Heard, _stamp_offsets_ns
+    t = [k * 50_000_000 for k in range(100)]                      # 20 Hz, ns
+    heard = Heard(joint_receive_ns=t[5:], joint_stamp_ns=t[5:],          # heard from 250 ms
+                  band_receive_ns=t, band_stamp_ns=t)
+    offsets, unjudged = _stamp_offsets_ns(heard)
+    # the first three came more than the slack (100 ms) before any joint state; the next two
+    # pair with the first joint state heard, 100 and 50 ms off; the rest exactly
+    assert unjudged == 3 and list(offsets[:2]) == [100_000_000, 50_000_000]
+    assert len(offsets) == 97 and offsets[2:].max() == 0
+    ahead = Heard(joint_receive_ns=t, joint_stamp_ns=t, band_receive_ns=t,
+                  band_stamp_ns=[s + 3_000_000_000 for s in t])
+    offsets, _ = _stamp_offsets_ns(ahead)
+    assert (offsets > 2_800_000_000).mean() > 0.9
+    dropped = Heard(joint_receive_ns=t[:50] + t[51:], joint_stamp_ns=t[:50] + t[51:],
+                    band_receive_ns=t, band_stamp_ns=t)
+    offsets, _ = _stamp_offsets_ns(dropped)
+    assert (offsets <= 5_000_000).mean() == 0.99 and offsets.max() == 50_000_000

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.band.scene import SceneGeometry, scene_from_dict
 from ..core.robot.joints import LEFT_ARM, RIGHT_ARM
-from .band_series import STAMP_TOLERANCE_NS, nearest_rows
+from .band_series import STAMP_TOLERANCE_NS
 
 
 class Verdict(str, enum.Enum):
@@ -64,6 +64,31 @@ class Wanted:
     band: bool = True                       # False: no band sensor (no GLI feedback)
     min_band_rate_hz: float = 10.0
     band_frame_id: str = 'base'
+
+
+#: the share of band polygons whose stamp must lie within STAMP_TOLERANCE_NS of a joint state
+MIN_PAIRED = 0.9
+#: a joint state may arrive this long after the band polygon made from it (two topics, no
+#: order between them), ns
+PAIRING_SLACK_NS = 100_000_000
+
+
+def _stamp_offsets_ns(heard: Heard) -> tuple[np.ndarray, int]:
+    """Per band polygon, abs(its stamp - the nearest stamp of the joint states heard by the
+    time it came, or within PAIRING_SLACK_NS after), ns; and how many polygons came before
+    any joint state (discovery may match the band's subscription first: such a polygon's
+    joint state was sent but not heard, so it cannot be judged). Only what had been heard
+    counts, so a band clock running ahead shows as well as one running behind."""
+    j_recv = np.asarray(heard.joint_receive_ns, dtype=np.int64)
+    j_stamp = np.asarray(heard.joint_stamp_ns, dtype=np.int64)
+    offsets, unjudged = [], 0
+    for recv, stamp in zip(heard.band_receive_ns, heard.band_stamp_ns):
+        known = j_stamp[j_recv <= recv + PAIRING_SLACK_NS]
+        if not len(known):
+            unjudged += 1
+            continue
+        offsets.append(int(np.abs(known - stamp).min()))
+    return np.asarray(offsets, dtype=np.int64), unjudged
 
 
 def _rate_hz(receive_ns: list) -> float:
@@ -148,16 +173,19 @@ def run_checks(heard: Heard, wanted: Wanted) -> list[Check]:
         rows.append(_row('band: rate', f'{rate:.1f} Hz ({len(heard.band_receive_ns)} '
                          'polygons)', f'>= {wanted.min_band_rate_hz:g} Hz',
                          rate >= wanted.min_band_rate_hz))
-        if heard.band_stamp_ns and heard.joint_stamp_ns:
-            js = np.sort(np.asarray(heard.joint_stamp_ns, dtype=np.int64))
-            band = np.asarray(heard.band_stamp_ns, dtype=np.int64)
-            offset = np.abs(js[nearest_rows(js, band)] - band)
-            worst = float(offset.max()) * 1e-6
+        offset, unjudged = _stamp_offsets_ns(heard)
+        if len(offset):
+            # a best-effort subscriber may miss the odd joint state (its polygon then pairs
+            # with a neighbour, a period away): the stamps are judged on nearly all polygons
+            share = float(np.mean(offset <= STAMP_TOLERANCE_NS))
             rows.append(_row('band: stamps against the joint states',
-                             f'nearest joint state {np.median(offset) * 1e-6:.2f} ms (median), '
-                             f'{worst:.2f} ms (worst)',
-                             f'<= {STAMP_TOLERANCE_NS * 1e-6:g} ms',
-                             worst <= STAMP_TOLERANCE_NS * 1e-6))
+                             f'{100 * share:.0f}% of {len(offset)} polygons within; nearest '
+                             f'joint state {np.median(offset) * 1e-6:.2f} ms (median), '
+                             f'{float(offset.max()) * 1e-6:.2f} ms (worst)'
+                             + (f'; {unjudged} heard before any joint state, not judged'
+                                if unjudged else ''),
+                             f'<= {STAMP_TOLERANCE_NS * 1e-6:g} ms for {100 * MIN_PAIRED:.0f}%',
+                             share >= MIN_PAIRED))
         else:
             rows.append(_row('band: stamps against the joint states', 'nothing to compare',
                              'polygons and joint states', False))
