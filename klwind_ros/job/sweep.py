@@ -23,6 +23,7 @@ import re
 import tempfile
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from ..core.band.world import WorldKind
@@ -165,6 +166,14 @@ def train_model(world: str, states: int, seed: int, iterations: int | None,
     return path
 
 
+@lru_cache(maxsize=4)
+def _model(path: str):
+    """A model file loaded once per worker process: a worker runs many cells of each model
+    (the file is never rewritten during a sweep: a model there is kept, not retrained)."""
+    from ..data import model_file
+    return model_file.load(path)
+
+
 def run_cell(model_path: str, cell: Cell, settings: dict, seconds: float | None,
              path: str) -> dict:
     """One cell in the core closed loop (a task): the model's world and settings
@@ -173,10 +182,10 @@ def run_cell(model_path: str, cell: Cell, settings: dict, seconds: float | None,
     import numpy as np
 
     from ..core.robot.joints import RIGHT_ARM
-    from ..data import bagio, model_file
+    from ..data import bagio
     from .baselines import run_condition
     t0 = time.monotonic()
-    model = model_file.load(model_path)
+    model = _model(model_path)
     profile = model.profile
     c = cell.condition
     bag = model.header['data'][0]['bag']
