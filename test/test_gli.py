@@ -220,3 +220,47 @@ def test_coplanar_segments_in_a_tilted_plane_stay_near_zero():
         p = np.c_[rng.uniform(-1, 1, (2, 2)), np.zeros(2)]
         q = np.c_[rng.uniform(-1, 1, (2, 2)) + [3.0, 0.0], np.zeros(2)]   # apart in x
         assert abs(gli(p @ rot.T, q @ rot.T)) < 1e-9
+
+
+def _array_writhe(pa, pb):
+    """The solid angles as whole-array expressions (the form the compiled kernel replaced,
+    kept here to check it against): Omega per segment pair of open vertex lists (n, 3)."""
+    r = pb[None, :, :] - pa[:, None, :]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        r = r / np.sqrt((r * r).sum(axis=2))[..., None]
+        x, y, z, w = r[:-1, :-1], r[:-1, 1:], r[1:, 1:], r[1:, :-1]
+
+        def dot(u, v):
+            return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+        def cross(u, v):
+            return np.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
+                             u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
+                             u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
+
+        det_xyz, det_xzw = dot(x, cross(y, z)), -dot(x, cross(w, z))
+        omega = -2.0 * (np.arctan2(det_xyz, 1.0 + dot(x, y) + dot(x, z) + dot(y, z))
+                        + np.arctan2(det_xzw, 1.0 + dot(x, z) + dot(x, w) + dot(w, z)))
+    omega[~np.isfinite(omega) | ((det_xyz == 0) & (det_xzw == 0))] = 0.0
+    return omega / (4 * np.pi)
+
+
+def test_the_compiled_kernel_gives_the_array_expressions_to_the_bit():
+    """The kernel takes every product and sum in the order the array form does, and leaves
+    the arctangents to numpy: the same bits, on random curves (open and closed, touching
+    vertices, a coplanar pair) and in a batch, so that nothing recorded from the GLI moves."""
+    rng = np.random.default_rng(7)
+    cases = [(rng.normal(size=(rng.integers(2, 50), 3)), rng.normal(size=(rng.integers(2, 9), 3)))
+             for _ in range(40)]
+    touching = rng.normal(size=(6, 3))
+    cases.append((touching, np.vstack([touching[2], rng.normal(size=(3, 3))])))
+    cases.append((np.array([[0., 0, 0], [1, 0, 0], [1, 1, 0]]),
+                  np.array([[0., 0, 0], [0, 1, 0], [2, 2, 0]])))
+    for a, b in cases:
+        assert np.array_equal(writhe_matrix(a, b), _array_writhe(a, b))
+        closed = np.vstack([a, a[:1]])
+        assert np.array_equal(writhe_matrix(a, b, closed_a=True), _array_writhe(closed, b))
+    batch = rng.normal(size=(3, 20, 3))
+    rod = rng.normal(size=(8, 3))
+    assert np.array_equal(writhe_matrix(batch, rod),
+                          np.stack([_array_writhe(one, rod) for one in batch]))

@@ -376,7 +376,8 @@ def test_the_plunge_winds_from_a_start_off_its_home_pose():
 class ReferenceWorld(PhysicsWorld):
     """The physics world as it was before its interface was made faster (issue 30): targets
     interpolated step by step, every right/left geometry pair asked of MuJoCo, the contact
-    scan by set membership. Kept here only to check the fast path against."""
+    scan by set membership and made again for the state reported, the tension by np.median.
+    Kept here only to check the fast path against."""
 
     def update(self, right_pose, left_pose, t_s, links=None):
         import mujoco
@@ -388,11 +389,8 @@ class ReferenceWorld(PhysicsWorld):
         m, d = self.model, self.data
         steps = int(round(min(max(float(t_s) - self.t_s, 0.0), 0.1) / m.opt.timestep))
         goal = self._poses(right_pose, left_pose, links)
-        ids = np.array([self._mocap[n] for n in goal])
-        p0 = np.array([self._targets[n][0] for n in goal])
-        p1 = np.array([goal[n][0] for n in goal])
-        q0 = np.array([self._targets[n][1] for n in goal])
-        q1 = np.array([goal[n][1] for n in goal])
+        ids = self._target_ids
+        (p0, q0), (p1, q1) = self._targets, goal
         q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)
         t0 = d.time
         for j in range(steps):
@@ -423,6 +421,11 @@ class ReferenceWorld(PhysicsWorld):
         which = np.where(first, elem[:, 0], elem[:, 1])
         return (which[band & np.isin(other, list(self._object_geoms))],
                 which[band & np.isin(other, list(self._tool_geoms))])
+
+    def tension_n(self):
+        m, d = self.model, self.data
+        stretch = d.flexedge_length - m.flexedge_length0
+        return float(np.median(np.maximum(stretch, 0.0)) * m.flex_edgestiffness[0])
 
     def _arms_overlap(self):
         import mujoco

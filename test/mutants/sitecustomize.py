@@ -223,11 +223,11 @@ def _overlap_culled_wrong():
 
     def overlap(self):
         d = self.data
-        gap = np.linalg.norm(d.geom_xpos[self._overlap_a] - d.geom_xpos[self._overlap_b],
-                             axis=1) - self._overlap_reach
+        apart = d.geom_xpos[self._overlap_a] - d.geom_xpos[self._overlap_b]
+        far = np.einsum('ij,ij->i', apart, apart) > self._overlap_reach_sq
         return any(mujoco.mj_geomDistance(self.model, d, int(self._overlap_a[k]),
                                           int(self._overlap_b[k]), 0.01, None) < 0
-                   for k in np.flatnonzero(gap > 0.0))
+                   for k in np.flatnonzero(far))
     physics.PhysicsWorld._arms_overlap = overlap
 
 

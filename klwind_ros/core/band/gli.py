@@ -28,6 +28,7 @@ Arrays are (n, 3) for one curve or (batch..., n, 3) for many; batch shapes broad
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 CONVENTIONS = ('gauss', 'paper')
 _FOUR_PI = 4.0 * np.pi
@@ -46,12 +47,51 @@ def _points(curve, closed: bool, name: str) -> np.ndarray:
     return pts
 
 
-def _components_first(pts: np.ndarray) -> np.ndarray:
-    return pts.T if pts.ndim == 2 else np.moveaxis(pts, -1, 0)
+@njit(cache=True, nogil=True, error_model='numpy')
+def _solid_angle_terms(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """The two atan2 arguments of every segment pair's Omega, (4, batch, n_a - 1, n_b - 1):
+    x.(y x z), 1 + x.y + x.z + y.z, x.(z x w), 1 + x.z + x.w + z.w; from vertices
+    (batch, n_a, 3) and (batch, n_b, 3) (closed curves already repeat their first vertex).
 
-
-def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return (u * v).sum(axis=0)
+    Compiled because the physics world asks for one GLI per update (48 x 7 pairs), which as
+    array expressions cost a fifth of MuJoCo's own stepping (docs/performance.md). Each
+    product and sum is taken in the order the array expressions took them, and the arctangents
+    are left to numpy (whose atan2 rounds differently from the C library's in the last bit),
+    so the GLI is the array expressions' to the bit (test_gli)."""
+    nbatch, na, nb = pa.shape[0], pa.shape[1], pb.shape[1]
+    out = np.empty((4, nbatch, na - 1, nb - 1))
+    r = np.empty((na, nb, 3))
+    for k in range(nbatch):
+        # R[i, j] = q_j - p_i as unit vectors, once per vertex pair; a touching pair (zero
+        # vector) gives NaN, and its segment pairs 0 in the end
+        for i in range(na):
+            for j in range(nb):
+                d0 = pb[k, j, 0] - pa[k, i, 0]
+                d1 = pb[k, j, 1] - pa[k, i, 1]
+                d2 = pb[k, j, 2] - pa[k, i, 2]
+                norm = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                r[i, j, 0], r[i, j, 1], r[i, j, 2] = d0 / norm, d1 / norm, d2 / norm
+        # the segment pair (i, j) has the corners x = r_ac = R[i,j], y = r_ad = R[i,j+1],
+        # z = r_bd = R[i+1,j+1], w = r_bc = R[i+1,j]
+        for i in range(na - 1):
+            for j in range(nb - 1):
+                x0, x1, x2 = r[i, j, 0], r[i, j, 1], r[i, j, 2]
+                y0, y1, y2 = r[i, j + 1, 0], r[i, j + 1, 1], r[i, j + 1, 2]
+                z0, z1, z2 = r[i + 1, j + 1, 0], r[i + 1, j + 1, 1], r[i + 1, j + 1, 2]
+                w0, w1, w2 = r[i + 1, j, 0], r[i + 1, j, 1], r[i + 1, j, 2]
+                xy = x0 * y0 + x1 * y1 + x2 * y2
+                yz = y0 * z0 + y1 * z1 + y2 * z2
+                zw = w0 * z0 + w1 * z1 + w2 * z2
+                xw = x0 * w0 + x1 * w1 + x2 * w2
+                xz = x0 * z0 + x1 * z1 + x2 * z2
+                # x . (y x z) and x . (z x w), z x w = -(w x z)
+                out[0, k, i, j] = (x0 * (y1 * z2 - y2 * z1) + x1 * (y2 * z0 - y0 * z2)
+                                   + x2 * (y0 * z1 - y1 * z0))
+                out[1, k, i, j] = 1.0 + xy + xz + yz
+                out[2, k, i, j] = -(x0 * (w1 * z2 - w2 * z1) + x1 * (w2 * z0 - w0 * z2)
+                                    + x2 * (w0 * z1 - w1 * z0))
+                out[3, k, i, j] = 1.0 + xz + xw + zw
+    return out
 
 
 def writhe_matrix(curve_a, curve_b, closed_a: bool = False, closed_b: bool = False,
@@ -80,29 +120,16 @@ def writhe_matrix(curve_a, curve_b, closed_a: bool = False, closed_b: bool = Fal
         batch = np.broadcast_shapes(pa.shape[:-2], pb.shape[:-2])
         pa = np.broadcast_to(pa, batch + pa.shape[-2:])
         pb = np.broadcast_to(pb, batch + pb.shape[-2:])
-    pa, pb = _components_first(pa), _components_first(pb)         # (3, ..., n)
-    # R[:, i, j] = q_j - p_i for every vertex pair. The segment pair (i, j) has the corners
-    # x = r_ac = R[i,j], y = r_ad = R[i,j+1], z = r_bd = R[i+1,j+1], w = r_bc = R[i+1,j];
-    # everything below is computed once per vertex pair or neighbour pair and shared.
-    r = pb[..., None, :] - pa[..., :, None]
-    with np.errstate(invalid='ignore', divide='ignore'):
-        r /= np.sqrt(_dot(r, r))     # unit vectors; a touching pair (zero vector) gives NaN
-        r1, r2 = r[[1, 2, 0]], r[[2, 0, 1]]              # u x v = u1 v2 - u2 v1, permuted
-        row_cross = r1[..., :, :-1] * r2[..., :, 1:] - r2[..., :, :-1] * r1[..., :, 1:]
-        col_cross = r1[..., :-1, :] * r2[..., 1:, :] - r2[..., :-1, :] * r1[..., 1:, :]
-        row_dot = _dot(r[..., :, :-1], r[..., :, 1:])   # R[i,j] . R[i,j+1]
-        col_dot = _dot(r[..., :-1, :], r[..., 1:, :])   # R[i,j] . R[i+1,j]
-        x, z = r[..., :-1, :-1], r[..., 1:, 1:]
-        xy, yz, zw, xw = (row_dot[..., :-1, :], col_dot[..., :, 1:], row_dot[..., 1:, :],
-                          col_dot[..., :, :-1])
-        xz = _dot(x, z)
-        det_xyz = _dot(x, col_cross[..., :, 1:])        # x . (y x z)
-        det_xzw = -_dot(x, row_cross[..., 1:, :])       # x . (z x w), z x w = -(w x z)
+    batch = pa.shape[:-2]
+    det_xyz, den_xyz, det_xzw, den_xzw = _solid_angle_terms(
+        np.ascontiguousarray(pa.reshape((-1,) + pa.shape[-2:])),
+        np.ascontiguousarray(pb.reshape((-1,) + pb.shape[-2:]))).reshape(
+            (4,) + batch + (pa.shape[-2] - 1, pb.shape[-2] - 1))
+    with np.errstate(invalid='ignore'):
         # with unit corners, tan(Omega / 2) = x.(y x z) / (1 + x.y + x.z + y.z); with this
         # corner order the fan is oriented against Eq. (5)'s integrand (the quadrature test
         # pins the sign), hence the minus
-        omega = -2.0 * (np.arctan2(det_xyz, 1.0 + xy + xz + yz)
-                        + np.arctan2(det_xzw, 1.0 + xz + xw + zw))
+        omega = -2.0 * (np.arctan2(det_xyz, den_xyz) + np.arctan2(det_xzw, den_xzw))
     # Degenerate pairs contribute 0: touching ones are NaN here; coplanar ones (all corners
     # in one plane, both triple products 0) would otherwise give atan2(0, negative) = pi.
     omega[~np.isfinite(omega) | ((det_xyz == 0) & (det_xzw == 0))] = 0.0

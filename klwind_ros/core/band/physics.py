@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from .gli import gli
 from .scene import SceneGeometry, hand_distance, object_mount, rod_axis, rod_polyline
@@ -243,6 +244,34 @@ def load_physics(path: str | Path | None, overrides: str | Path | None = None
         return PhysicsSettings(**{**section, **extra})
     except (TypeError, ValueError) as exc:
         raise ValueError(f'{overrides if extra else path}: {exc}') from None
+
+
+@njit(cache=True, nogil=True)
+def _band_contacts(flex, geom, elem, owner) -> tuple[np.ndarray, np.ndarray]:
+    """The band elements in contacts with the object's and the tool's geoms, from MuJoCo's
+    contact arrays (ncon, 2) ``flex``, ``geom``, ``elem`` and each geom's owner (ngeom,).
+    Compiled: the scan runs twice an update, and as array expressions it cost more than
+    MuJoCo's collision pass found the contacts in."""
+    on_object = np.empty(flex.shape[0], np.int64)
+    on_tool = np.empty(flex.shape[0], np.int64)
+    n_object = n_tool = 0
+    for c in range(flex.shape[0]):
+        if flex[c, 0] >= 0:
+            other, which = geom[c, 1], elem[c, 0]
+        elif flex[c, 1] >= 0:
+            other, which = geom[c, 0], elem[c, 1]
+        else:
+            continue
+        # a flex-flex contact (self-collision) has no geom: -1, owned by nobody
+        if other < 0:
+            continue
+        if owner[other] == OWNER_OBJECT:
+            on_object[n_object] = which
+            n_object += 1
+        elif owner[other] == OWNER_TOOL:
+            on_tool[n_tool] = which
+            n_tool += 1
+    return on_object[:n_object], on_tool[:n_tool]
 
 
 # geometry ---------------------------------------------------------------------------------
@@ -561,6 +590,12 @@ class PhysicsWorld:
                                   *self._links)}
         self._mocap = {name: m.body_mocapid[i] for name, i in self._ids.items()
                        if m.body_mocapid[i] >= 0}
+        # the targets in the order :meth:`_poses` gives them; when that is the mocap bodies'
+        # own order (it is), the step loop copies whole arrays instead of fancy indexing
+        names = ('right_target', 'left_target', *self._links)
+        self._target_ids = np.array([self._mocap[n] for n in names])
+        self._targets_whole = (len(names) == m.nmocap
+                               and np.array_equal(self._target_ids, np.arange(m.nmocap)))
         self._object_geoms, self._tool_geoms = (
             {i for i in range(m.ngeom) if m.geom_bodyid[i] == self._ids[body]}
             for body in ('object', 'tool'))
@@ -577,7 +612,8 @@ class PhysicsWorld:
                  for b in self._side_geoms['left'] + sorted(self._tool_geoms)]
         self._overlap_a = np.array([a for a, _ in pairs], dtype=int)
         self._overlap_b = np.array([b for _, b in pairs], dtype=int)
-        self._overlap_reach = m.geom_rbound[self._overlap_a] + m.geom_rbound[self._overlap_b]
+        self._overlap_reach_sq = (m.geom_rbound[self._overlap_a]
+                                  + m.geom_rbound[self._overlap_b]) ** 2
         self._set_targets(right_pose, left_pose, links)
         d = self.data
         for body, pose in (('object', right_pose), ('tool', left_pose)):
@@ -589,20 +625,21 @@ class PhysicsWorld:
         self._active: set[str] = set()
         self._slip_ref = None
 
-    def _poses(self, right_pose, left_pose, links) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        out = {'right_target': (right_pose[:3, 3].copy(), _quat(right_pose[:3, :3])),
-               'left_target': (left_pose[:3, 3].copy(), _quat(left_pose[:3, :3]))}
-        for name in self._links:
-            pose = links[name]
-            out[name] = (pose[:3, 3].copy(), _quat(pose[:3, :3]))
-        return out
+    def _poses(self, right_pose, left_pose, links) -> tuple[np.ndarray, np.ndarray]:
+        """The mocap targets, positions (n, 3) and unit quaternions (n, 4) in the order of
+        ``_target_ids``: both grippers, then the arm links."""
+        import mujoco
+        poses = np.array((right_pose, left_pose, *(links[name] for name in self._links)))
+        rot = poses[:, :3, :3].reshape(len(poses), 9)
+        quat = np.empty((len(poses), 4))
+        for k in range(len(poses)):
+            mujoco.mju_mat2Quat(quat[k], rot[k])
+        return poses[:, :3, 3].copy(), quat
 
     def _set_targets(self, right_pose, left_pose, links) -> None:
         self._targets = self._poses(right_pose, left_pose, links)
-        for name, (pos, quat) in self._targets.items():
-            k = self._mocap[name]
-            self.data.mocap_pos[k] = pos
-            self.data.mocap_quat[k] = quat
+        self.data.mocap_pos[self._target_ids] = self._targets[0]
+        self.data.mocap_quat[self._target_ids] = self._targets[1]
 
     # the interface ----------------------------------------------------------------------
     def update(self, right_pose: np.ndarray, left_pose: np.ndarray, t_s: float,
@@ -622,11 +659,8 @@ class PhysicsWorld:
         span = min(max(float(t_s) - self.t_s, 0.0), MAX_GAP_S)
         steps = int(round(span / m.opt.timestep))
         goal = self._poses(right_pose, left_pose, links)
-        ids = np.array([self._mocap[n] for n in goal])
-        p0 = np.array([self._targets[n][0] for n in goal])
-        p1 = np.array([goal[n][0] for n in goal])
-        q0 = np.array([self._targets[n][1] for n in goal])
-        q1 = np.array([goal[n][1] for n in goal])
+        ids = self._target_ids
+        (p0, q0), (p1, q1) = self._targets, goal
         q1 = np.where((np.sum(q0 * q1, axis=1) < 0)[:, None], -q1, q1)   # the short way
         if self.tug is not None:
             self._pull(right_pose)
@@ -638,8 +672,7 @@ class PhysicsWorld:
         pos = p0 + a * (p1 - p0)
         quat = q0 + a * (q1 - q0)
         quat = quat / np.linalg.norm(quat, axis=2, keepdims=True)
-        # every mocap body is a target, in body order: whole-array copies, not fancy indexing
-        whole = len(ids) == m.nmocap and np.array_equal(ids, np.arange(m.nmocap))
+        whole = self._targets_whole
         mocap_pos, mocap_quat = d.mocap_pos, d.mocap_quat
         for j in range(steps):
             if whole:
@@ -651,11 +684,12 @@ class PhysicsWorld:
             mujoco.mj_step(m, d)
             if j % 5 == 4 or j == steps - 1:
                 self._check_finite(t0 + (j + 1) * m.opt.timestep)
-                self._note_contacts(d.time)
+                contacts = self._note_contacts(d.time)
         self._targets = goal
         self.t_s = max(self.t_s, float(t_s))
         self.simulated_s += steps * m.opt.timestep
-        return self._state(right_pose, left_pose)
+        # the last scan was of the state reported: it is not made twice
+        return self._state(right_pose, left_pose, contacts if steps else None)
 
     def _pull(self, right_pose: np.ndarray) -> None:
         """The tug's forces on the band's nodes for this update (zero outside its window)."""
@@ -687,7 +721,7 @@ class PhysicsWorld:
                 f'physics world: MuJoCo ran out of memory for the contacts at t = {t_s:.3f} s '
                 f'({self.settings.nodes} band nodes): use fewer nodes')
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or \
-                not np.all(np.isfinite(d.qpos)):
+                not np.isfinite(d.qpos).all():
             raise PhysicsDiverged(
                 f'physics world: the simulation diverged at t = {t_s:.3f} s (NaN or '
                 f'unstable acceleration); try a smaller timestep_s than '
@@ -695,25 +729,21 @@ class PhysicsWorld:
 
     # measurements -----------------------------------------------------------------------
     def _contacts(self) -> tuple[np.ndarray, np.ndarray]:
-        """Band elements touching the object and the tool."""
+        """Band elements touching the object and the tool, in MuJoCo's contact order."""
         c = self.data.contact
         if not len(c.geom):
             return np.zeros(0, int), np.zeros(0, int)
-        flex, geom, elem = np.asarray(c.flex), np.asarray(c.geom), np.asarray(c.elem)
-        first = flex[:, 0] >= 0
-        band = first | (flex[:, 1] >= 0)
-        other = np.where(first, geom[:, 1], geom[:, 0])
-        which = np.where(first, elem[:, 0], elem[:, 1])
-        # a flex-flex contact (self-collision) has no geom: -1, owned by nobody
-        owner = np.where(other >= 0, self._geom_owner[other], 0)
-        return which[band & (owner == OWNER_OBJECT)], which[band & (owner == OWNER_TOOL)]
+        return _band_contacts(np.asarray(c.flex), np.asarray(c.geom), np.asarray(c.elem),
+                              self._geom_owner)
 
-    def _note_contacts(self, t: float) -> None:
-        on_object, on_tool = self._contacts()
+    def _note_contacts(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Scan the contacts (:meth:`_contacts`, returned) and note the time of any."""
+        on_object, on_tool = contacts = self._contacts()
         if len(on_object):
             self._last_contact['object'] = t
         if len(on_tool):
             self._last_contact['tool'] = t
+        return contacts
 
     def band(self) -> np.ndarray:
         """The band's vertices (nodes, 3), m."""
@@ -722,8 +752,11 @@ class PhysicsWorld:
     def tension_n(self) -> float:
         """Median edge tension, N (0 where an edge is shorter than its rest length)."""
         m, d = self.model, self.data
-        stretch = d.flexedge_length - m.flexedge_length0
-        return float(np.median(np.maximum(stretch, 0.0)) * m.flex_edgestiffness[0])
+        stretch = np.sort(np.maximum(d.flexedge_length - m.flexedge_length0, 0.0))
+        # np.median's arithmetic without its overhead (a sixth of an update's own work)
+        n = len(stretch)
+        median = stretch[n // 2] if n % 2 else (stretch[n // 2 - 1] + stretch[n // 2]) / 2.0
+        return float(median * m.flex_edgestiffness[0])
 
     def weld_error(self) -> tuple[float, float]:
         """Largest position (m) and angle (rad) error of object and tool against their
@@ -732,7 +765,8 @@ class PhysicsWorld:
         worst_p, worst_a = 0.0, 0.0
         for body, target in (('object', 'right_target'), ('tool', 'left_target')):
             i, k = self._ids[body], self._mocap[target]
-            worst_p = max(worst_p, float(np.linalg.norm(d.xpos[i] - d.mocap_pos[k])))
+            gap = d.xpos[i] - d.mocap_pos[k]
+            worst_p = max(worst_p, math.sqrt(gap.dot(gap)))      # np.linalg.norm's arithmetic
             q = d.xquat[i]
             dot = min(abs(float(np.dot(q, d.mocap_quat[k]))), 1.0)
             worst_a = max(worst_a, 2 * math.acos(dot))
@@ -744,10 +778,10 @@ class PhysicsWorld:
         is the same as asking all of them (180 distances an update, most of its cost)."""
         import mujoco
         m, d = self.model, self.data
-        xpos = d.geom_xpos
-        gap = np.linalg.norm(xpos[self._overlap_a] - xpos[self._overlap_b], axis=1) \
-            - self._overlap_reach
-        for k in np.flatnonzero(gap < 0.0):
+        apart = d.geom_xpos[self._overlap_a] - d.geom_xpos[self._overlap_b]
+        # squared distances against squared reaches: no square roots
+        near = np.einsum('ij,ij->i', apart, apart) < self._overlap_reach_sq
+        for k in np.flatnonzero(near):
             if mujoco.mj_geomDistance(m, d, int(self._overlap_a[k]), int(self._overlap_b[k]),
                                       0.01, None) < 0:
                 return True
@@ -805,14 +839,17 @@ class PhysicsWorld:
         renderer.close()
         return image
 
-    def _state(self, right_pose: np.ndarray, left_pose: np.ndarray) -> BandState:
+    def _state(self, right_pose: np.ndarray, left_pose: np.ndarray,
+               contacts: tuple[np.ndarray, np.ndarray] | None = None) -> BandState:
+        """The band state now; ``contacts``: :meth:`_contacts` of this state, if scanned."""
         s, g, d = self.settings, self.geom, self.data
         band = self.band()
         rod = rod_polyline(right_pose, g)
         value = gli(band, rod, closed_a=True)
         tension = self.tension_n()
         events = []
-        contacts = self._contacts()
+        if contacts is None:
+            contacts = self._contacts()
         on_object = contacts[0]
         t = d.time
         weld_p, weld_a = self.weld_error()
@@ -829,7 +866,7 @@ class PhysicsWorld:
         }
         if len(on_object):
             base, u = rod_axis(right_pose, g)
-            axial = float(np.mean((band[sorted(set(on_object))] - base) @ u))
+            axial = float(np.mean((band[np.unique(on_object)] - base) @ u))
             if self._slip_ref is None:
                 self._slip_ref = axial
             conditions['slip'] = abs(axial - self._slip_ref) > s.slip_m

@@ -187,8 +187,16 @@ def rod_axis(right_pose: np.ndarray, geom: SceneGeometry) -> tuple[np.ndarray, n
 def rod_polyline(right_pose: np.ndarray, geom: SceneGeometry) -> np.ndarray:
     """The object polyline, shape (rod_segments + 1, 3), from the rod base to its free end."""
     base, u = rod_axis(right_pose, geom)
-    s = np.linspace(0.0, geom.rod_length_m, geom.rod_segments + 1)
-    return base + s[:, None] * u
+    return base + _rod_stations(geom.rod_length_m, geom.rod_segments)[:, None] * u
+
+
+@functools.lru_cache(maxsize=16)
+def _rod_stations(length_m: float, segments: int) -> np.ndarray:
+    """The vertices' distances along the rod (segments + 1,), m; read-only and computed once
+    (the physics world asks for the rod at every update)."""
+    s = np.linspace(0.0, length_m, segments + 1)
+    s.setflags(write=False)
+    return s
 
 
 def tool_points(left_pose: np.ndarray, geom: SceneGeometry) -> np.ndarray:
