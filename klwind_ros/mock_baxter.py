@@ -91,6 +91,13 @@ class MockBaxter(Node):
         except ValueError as exc:
             name = 'physics_file' if physics_file and physics_file in str(exc) else 'scene_file'
             raise ConfigError(f'parameter {name}: {exc}') from None
+        # the world's compiled kernels loaded (or, on a fresh install, compiled) now, before
+        # the first joint state, not in its first update
+        if kind == WorldKind.PHYSICS.value:
+            from .core.band.physics import warm_up
+        else:
+            from .core.band.gli import warm_up
+        warm_up()
         return WorldTopics(self, world, self.kin)
 
     def publish_joint_state(self, names, position, velocity=(), effort=(), stamp=None) -> None:

@@ -24,5 +24,5 @@ fi
   || { echo "[setup] the environment in .venv does not import; remove .venv and rerun" >&2; exit 1; }
 # compile the numba kernels once (cached next to their sources), so the first planner start and
 # the first training do not each pay a few seconds of compilation
-.venv/bin/python -c 'from klwind_ros.core.learning import passes; from klwind_ros.core.control import kernels; passes.warm_up(); kernels.warm_up()' \
+.venv/bin/python -c 'from klwind_ros.core.learning import passes; from klwind_ros.core.control import kernels; from klwind_ros.core.band import physics; passes.warm_up(); kernels.warm_up(); physics.warm_up()' \
   || { echo "[setup] the numba kernels do not compile" >&2; exit 1; }

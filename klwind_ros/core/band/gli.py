@@ -150,3 +150,9 @@ def gli(curve_a, curve_b, closed_a: bool = False, closed_b: bool = False,
     t = writhe_matrix(curve_a, curve_b, closed_a, closed_b, convention)
     w = t.sum(axis=(-2, -1))
     return float(w) if w.ndim == 0 else w
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel on a tiny problem, so that a node's
+    first band update does not pay for it."""
+    gli(np.eye(3), np.eye(3)[::-1] + 1.0, closed_a=True)

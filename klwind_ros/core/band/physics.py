@@ -274,6 +274,16 @@ def _band_contacts(flex, geom, elem, owner) -> tuple[np.ndarray, np.ndarray]:
     return on_object[:n_object], on_tool[:n_tool]
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the world's kernels (its contact scan and the
+    GLI) on tiny inputs of the types MuJoCo gives, so that a node's first update does not
+    pay for them."""
+    from .gli import warm_up as gli_warm_up
+    pairs = np.zeros((4, 2), np.int32)[::2]           # MuJoCo's arrays are strided views
+    _band_contacts(pairs, pairs, pairs, np.zeros(1, np.int8))
+    gli_warm_up()
+
+
 # geometry ---------------------------------------------------------------------------------
 def _quat(rot: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of a rotation matrix."""
