@@ -100,3 +100,21 @@ def test_no_import_cycle_in_the_package():
         if v not in index:
             visit(v)
     assert cycles == [], cycles
+
+
+def test_the_readmes_status_cells_are_a_line_each():
+    """Issue 35: the status table says where each piece stands in a line; the measurements
+    belong to the pages it links (a cell had grown to 2,000 characters)."""
+    lines = (REPO / 'README.md').read_text().splitlines()
+    start = lines.index('## Status')
+    table, seen = [], False
+    for line in lines[start + 1:]:
+        if line.startswith('|'):
+            table.append(line)
+            seen = True
+        elif seen:
+            break
+    assert len(table) > 10
+    long = [cell.strip()[:60] for row in table for cell in row.strip('|').split(' | ')
+            if len(cell) > 300]
+    assert not long, long
