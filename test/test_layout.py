@@ -118,3 +118,15 @@ def test_the_readmes_status_cells_are_a_line_each():
     long = [cell.strip()[:60] for row in table for cell in row.strip('|').split(' | ')
             if len(cell) > 300]
     assert not long, long
+
+
+def test_the_readme_stays_short_and_its_links_resolve():
+    """Issue 35: the README says what the package is, how to run it and where things stand,
+    under 250 lines; the rest is in docs/, and every relative link it makes names a file
+    that is there."""
+    import re
+    text = (REPO / 'README.md').read_text()
+    assert len(text.splitlines()) < 250
+    targets = {m.split('#')[0] for m in re.findall(r'\]\(([^)#:]+[^)]*)\)', text)}
+    missing = [t for t in targets if t and '://' not in t and not (REPO / t).exists()]
+    assert not missing, missing
