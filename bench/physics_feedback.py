@@ -27,7 +27,6 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / 'bench'))
 
 PUSH_RAD = (0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0)
 # the last wrist joint (the object's roll about its own axis) turned back: the roll winds

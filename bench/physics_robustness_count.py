@@ -23,7 +23,6 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / 'bench'))
 
 NOISE_RAD = 0.001
 

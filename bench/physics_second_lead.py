@@ -19,7 +19,6 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / 'bench'))
 FRAME_TICKS = (0, 300, 500, 700, 900, 1100, 1400, 1990)
 
 

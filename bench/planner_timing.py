@@ -38,7 +38,6 @@ def main() -> int:
                         help='planner settings changed from the defaults (e.g. '
                         'filter_sd_rad=0), for the solve and the tick')
     args = parser.parse_args()
-    sys.path.insert(0, str(REPO / 'bench'))
     from klwind_ros.data.cli import parse_settings
     model = model_file.load(args.model)
     k, nnz = model.n_states, model.hmm.transmat_.nnz
