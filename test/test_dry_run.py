@@ -36,7 +36,11 @@ def test_the_planner_on_a_dry_topic_commands_and_the_arm_stays(nodes, small_mode
             rclpy.spin_once(node, timeout_sec=0.05)
         assert len(commands) >= 300, planner.output
         moved = np.abs(np.array(commands) - commands[0]).max()
-        assert moved > 0.01, 'the planner did not plan a motion'      # it does compute
+        # a planner that does not plan commands the measured pose: exactly 0 from the
+        # noise-free mock. How far the plan gets in 300 ticks of a dry run depends on how the
+        # band polygons and joint states interleave with its ticks (the belief filter takes
+        # both): 0.005 to 0.026 rad over 18 runs in session 18, 0.022 in most
+        assert moved > 0.002, 'the planner did not plan a motion'     # it does compute
         start = len(arm)
         while time.monotonic() < deadline and len(arm) < start + 100:
             rclpy.spin_once(node, timeout_sec=0.05)

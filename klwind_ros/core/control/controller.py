@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from ..band.gli import gli as gli_of
+from ..band.gli import warm_up as gli_warm_up
 from ..band.levels import levels_text
 from ..band.scene import SceneGeometry, rod_polyline, scene_from_dict
 from ..robot.kinematics import BaxterKinematics, JointLimits
@@ -153,6 +154,10 @@ class Controller:
         # states (gli_restart_s)
         self._state_windings = np.array([windings_at(g, self.levels)
                                          for g in np.asarray(model.state_gli, dtype=float)])
+        # the compiled GLI loaded now (about 0.5 s from numba's cache), not by the first band
+        # polygon, which comes while the planner commands: a tick stalled that long is past
+        # stale_timeout_s
+        gli_warm_up()
         self.config: PlannerConfig | None = None
         self.retarget(config)
 
