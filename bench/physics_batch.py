@@ -57,17 +57,23 @@ def _path():
     return times, path, left
 
 
-def rollout(nodes: int, timestep_s: float) -> np.ndarray:
-    """One rollout in a world (and a kinematics) of its own; its band at the end."""
+def _world(nodes: int, timestep_s: float, updates: int | None = None) -> PhysicsWorld:
+    """A world (and a kinematics) of its own, wound twice, taken along the first ``updates``
+    of the path (all of it by default)."""
     geom = load_scene(config_path('scene.yaml'))
     settings = replace(load_physics(config_path('scene.yaml'), config_path('plunge.yaml')),
                        nodes=nodes, timestep_s=timestep_s)
     times, path, left = _path()
     kin = BaxterKinematics()
     world = PhysicsWorld(geom, settings, 'wound2')
-    for t, q in zip(times, path):
+    for t, q in zip(times[:updates], path[:updates]):
         advance(world, kin, q, left, t)
-    return world.band()
+    return world
+
+
+def rollout(nodes: int, timestep_s: float) -> np.ndarray:
+    """One rollout in a world of its own; its band at the end."""
+    return _world(nodes, timestep_s).band()
 
 
 def _path_len(_) -> int:
@@ -86,14 +92,7 @@ def chunk_rollout(nodes: int, timestep_s: float, repeats: int = 300) -> tuple[fl
     the same bits."""
     import mujoco
     import mujoco.rollout
-    geom = load_scene(config_path('scene.yaml'))
-    settings = replace(load_physics(config_path('scene.yaml'), config_path('plunge.yaml')),
-                       nodes=nodes, timestep_s=timestep_s)
-    times, path, left = _path()
-    kin = BaxterKinematics()
-    world = PhysicsWorld(geom, settings, 'wound2')
-    for t, q in zip(times[:100], path[:100]):
-        advance(world, kin, q, left, t)
+    world = _world(nodes, timestep_s, 100)
     m, d = world.model, world.data
     other = copy.copy(d)
     pos, quat = d.mocap_pos.copy(), d.mocap_quat.copy()

@@ -15,7 +15,7 @@ reached ``--roll-deg`` (150). The valve (a spin of the object held level) is no 
 it adds nothing.
 
 The polygon: the physics world's own starting band for that many wraps at the poses now
-(:func:`klwind_ros.core.band.physics.loop_around`, the band the world builds for the starts
+(:func:`klwind_ros.core.band.physics.starting_band`, the band the world builds for the starts
 ``hooked``, ``wound1``, ``wound2``), whose GLI with the object's polyline is the estimate.
 
 Printed per demonstration: the true count (from the recorded band's GLI), the estimated
@@ -35,7 +35,7 @@ sys.path.insert(0, str(REPO))
 import numpy as np  # noqa: E402
 
 from klwind_ros.core.band.gli import gli  # noqa: E402
-from klwind_ros.core.band.physics import load_physics, loop_around, tool_peg  # noqa: E402
+from klwind_ros.core.band.physics import load_physics, starting_band, tool_peg  # noqa: E402
 from klwind_ros.core.band.scene import load_scene, rod_axis, rod_polyline  # noqa: E402
 from klwind_ros.core.robot.joints import LEFT_ARM, RIGHT_ARM  # noqa: E402
 from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
@@ -75,15 +75,7 @@ class WrapCounter:
 
 def estimated_gli(geom, physics, right_pose, left_pose, wraps: int) -> float:
     """The GLI of the world's starting band for ``wraps`` wraps at these poses."""
-    base, u = rod_axis(right_pose, geom)
-    peg, peg_axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
-    across = np.cross(peg_axis, base + geom.hook_position_m * u - peg)
-    across /= np.linalg.norm(across)
-    band = loop_around(base, u, geom.hook_position_m, peg, peg_axis,
-                       geom.rod_radius_m + physics.band_radius_m + 0.0007,
-                       physics.peg_radius_m + physics.band_radius_m + 0.0007, wraps,
-                       physics.wind_pitch_m,
-                       spread=physics.fork_width_m * across if physics.fork_width_m else None)
+    band, _ = starting_band(geom, physics, right_pose, left_pose, wraps)
     return gli(band, rod_polyline(right_pose, geom), closed_a=True)
 
 

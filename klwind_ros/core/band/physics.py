@@ -393,6 +393,23 @@ def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndar
     return _resample_closed(np.vstack([wrap, around]), samples)
 
 
+def starting_band(geom: SceneGeometry, settings: PhysicsSettings, right_pose: np.ndarray,
+                  left_pose: np.ndarray, turns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The band the world starts with, wound ``turns`` times on the object at these gripper
+    poses: its vertices (n, 3) before resampling to the band's nodes, and the unit direction
+    (3,) a fork spreads it along (across its line to the object, along the pegs' normal)."""
+    s, g = settings, geom
+    base, u = rod_axis(right_pose, g)
+    peg, peg_axis = tool_peg(left_pose, s.peg_offset_m, s.peg_axis)
+    across = np.cross(peg_axis, base + g.hook_position_m * u - peg)
+    across /= np.linalg.norm(across)
+    points = loop_around(base, u, g.hook_position_m, peg, peg_axis,
+                         g.rod_radius_m + s.band_radius_m + 0.0007,
+                         s.peg_radius_m + s.band_radius_m + 0.0007, turns, s.wind_pitch_m,
+                         spread=s.fork_width_m * across if s.fork_width_m else None)
+    return points, across
+
+
 def rest_loop_m(geom: SceneGeometry, settings: PhysicsSettings) -> float:
     """The band's rest length, m: slack once the hands are closer than the scene's
     ``rest_length_m`` (twice that, the fork's spread, and the half wraps round peg and
@@ -572,16 +589,7 @@ class PhysicsWorld:
     def _build(self, right_pose, left_pose, links) -> None:
         import mujoco
         s, g = self.settings, self.geom
-        base, u = rod_axis(right_pose, g)
-        peg, peg_axis = tool_peg(left_pose, s.peg_offset_m, s.peg_axis)
-        # a fork spreads the band across its line to the object, along the tool's pegs' normal
-        across = np.cross(peg_axis, base + g.hook_position_m * u - peg)
-        across /= np.linalg.norm(across)
-        points = loop_around(base, u, g.hook_position_m, peg, peg_axis,
-                             g.rod_radius_m + s.band_radius_m + 0.0007,
-                             s.peg_radius_m + s.band_radius_m + 0.0007, self.start.turns,
-                             s.wind_pitch_m,
-                             spread=s.fork_width_m * across if s.fork_width_m else None)
+        points, across = starting_band(g, s, right_pose, left_pose, self.start.turns)
         points = _resample_closed(points, s.nodes)
         try:
             self.model = mujoco.MjModel.from_xml_string(
