@@ -23,7 +23,8 @@ planner:
     filter_sd_rad: 0.05              # rad, measurement spread added in the belief filter
     hand_shift_max_m: 0.05           # m, largest shift of the demonstrated poses toward H_ref
     hand_shift_when_wound: false     # shift only once the belief is at the target's windings
-    stall_push_s: 0.0                # s, follow the policy's prediction when the command stands still though the states expect motion (0: never)
+    stall_push_s: 0.5                # s, follow the policy's prediction when the command stands still though the states expect motion (0: never)
+    command_by_precision: true       # weigh the predicted states' poses by mass / variance (false: by mass, the expected pose)
     observe_velocities: false        # filter with joint positions only (see core.control.executor)
     velocity_scale: 0.5              # fraction of the URDF velocity limits commands may use
     control_rate_hz: 0.0             # Hz, control ticks (0: the model rate; 100 for a 1 kHz model)

@@ -37,15 +37,9 @@ planner:
     # s: a band whose outer turn is pulled off once wound (core.band.physics.BandTug) keeps the
     # belief on the wound states (the joints outweigh the GLI: no demonstration was unwound at
     # that pose) and ends unwound with the GLI feedback alone; restarting the policy from the
-    # states at the measured count after 1 s of disagreement winds it again, and starts a band
-    # already wound once from the wound states (1.81, no event; 1.85 after a detour to 2.34
-    # without). No restart in the other 8 conditions of bench/physics_feedback.py (docs/results.md)
+    # states at the measured count after 1 s of disagreement runs the plunge again (it winds
+    # again after a tug at one time of six from 9 to 14 s: docs/results.md, "A band pulled
+    # unwound"), and starts a band already wound once from the wound states (1.81, no event;
+    # 1.85 after a detour to 2.34 without). No restart in the other 8 conditions of
+    # bench/physics_feedback.py
     gli_restart_s: 1.0
-    # s: the command (the average of the states the policy may reach) can stand at the arm's
-    # own pose where those states lie ahead of and behind it, and the arm then stands: over ten
-    # models of these demonstrations (3,000 to 8,000 states, seeds 0 to 2) the core-loop grid
-    # wound every case with 4 of them; following the policy's own prediction for 0.5 s once
-    # the command has stood still for 0.2 s while the states expect motion, with 6 of 10
-    # (56 of 60 cases; the main job's model never stalls and is unchanged). docs/results.md,
-    # "How much the physics grid rests on its one model"
-    stall_push_s: 0.5

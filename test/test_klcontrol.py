@@ -168,19 +168,23 @@ def servo_loop(ex: LatentExecutor, y0: np.ndarray, ticks: int) -> np.ndarray:
     return np.asarray(commands)
 
 
-def test_executor_commands_follow_the_controlled_chain():
-    """A 1-D chain of states along a line: with the terminal cost at the far end the command
-    moves toward it, step by step."""
-    k = 30
+def _line_chain(k: int = 30):
+    """k states along a line (the first joint 0 to 1 rad), each staying or stepping on with
+    0.5, one spread for all, the terminal cost at the far end."""
     p = sp.diags([np.full(k, 0.5), np.full(k - 1, 0.5)], [0, 1]).tolil()
     p[k - 1, k - 1] = 1.0
     p = sp.csr_matrix(p)
     means = np.zeros((k, 14))
     means[:, 0] = np.linspace(0, 1, k)
     hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, np.full((k, 14), 1e-3))
-    g = 50 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
-    policy = solve(p, np.zeros(k), g, horizon=100)
-    commands = servo_loop(LatentExecutor(hmm, policy, lookahead=3), means[0], 60)
+    return hmm, solve(p, np.zeros(k), 50 * (np.arange(k) - (k - 1)) ** 2 / k ** 2, horizon=100)
+
+
+def test_executor_commands_follow_the_controlled_chain():
+    """A 1-D chain of states along a line: with the terminal cost at the far end the command
+    moves toward it, step by step."""
+    hmm, policy = _line_chain()
+    commands = servo_loop(LatentExecutor(hmm, policy, lookahead=3), hmm.means_[0], 60)
     assert np.all(np.diff(commands) >= -1e-9)
     assert commands[-1] > 0.9
 
@@ -388,27 +392,36 @@ def test_the_lookahead_keeps_the_prediction_whole_and_the_command_exact():
     np.testing.assert_allclose(ahead @ means, dense @ means, rtol=1e-12, atol=1e-15)
 
 
-def test_the_executors_command_is_its_formula():
-    """The command is b u_t^h mu: the belief pushed h steps through the controlled chain of
-    the current time index, u_t(k'|k) proportional to P[k, k'] exp(-v_t+1(k')), computed
-    here densely in numpy, at every tick of a run (not only at its start)."""
+@pytest.mark.parametrize('by_precision', [False, True])
+def test_the_executors_command_is_its_formula(by_precision):
+    """The command is a mu with a = b u_t^h: the belief pushed h steps through the
+    controlled chain of the current time index, u_t(k'|k) proportional to
+    P[k, k'] exp(-v_t+1(k')), computed here densely in numpy, at every tick of a run (not
+    only at its start); weighed by precision, sum_k a_k mu_k / var_k / sum_k a_k / var_k,
+    joint by joint (the states' variances drawn apart here, so the two rules differ)."""
     rng = np.random.default_rng(21)
     k, h = 30, 4
     p = random_sparse_chain(rng, k=k)
     means = rng.normal(size=(k, 14))
-    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means,
-                                          np.full((k, 14), 0.5))
+    covars = rng.uniform(0.05, 1.0, size=(k, 14))
+    hmm = SparseGaussianHMM(k).set_params(np.full(k, 1 / k), p, means, covars)
     policy = solve(p, rng.uniform(0, 1, k), rng.uniform(0, 30, k), horizon=12)
-    ex = LatentExecutor(hmm, policy, lookahead=h)
+    ex = LatentExecutor(hmm, policy, lookahead=h, precision_weighted=by_precision)
     dense = p.toarray()
     for tick in range(14):
         ex.update(means[rng.integers(k)] + rng.normal(scale=0.3, size=14))
         t = min(ex.t, policy.horizon - 1)
         u = dense * np.exp(-policy.value[t + 1])[None, :]
         u /= u.sum(axis=1, keepdims=True)
-        want = ex.belief @ np.linalg.matrix_power(u, h) @ means[:, :7]
-        np.testing.assert_allclose(ex.command(), want, rtol=1e-10, atol=1e-12,
-                                   err_msg=f'tick {tick}')
+        a = ex.belief @ np.linalg.matrix_power(u, h)
+        mean = a @ means[:, :7]
+        weight = a[:, None] / covars[:, :7]
+        want = (weight * means[:, :7]).sum(axis=0) / weight.sum(axis=0) if by_precision \
+            else mean
+        got = ex.command()
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12, err_msg=f'tick {tick}')
+        if by_precision:
+            assert np.abs(got - mean).max() > 1e-3      # the variances do change the command
 
 
 def test_the_expected_end_is_the_policy_pushed_forward():
@@ -477,3 +490,58 @@ def test_a_stall_is_left_by_following_the_policy(push_ticks):
         assert ex.pushes_ >= 1 and commands[-1] > 0.9
     else:
         assert ex.pushes_ == 0 and np.ptp(commands[20:]) < 1e-3 and abs(commands[-1]) < 0.05
+
+
+def _hub_chain(n_chain: int = 30):
+    """The stall measured on the physics models (docs/results.md, "A command rule without
+    the stall"): the arm at a sharp state A of a roll (x 0, 5 mrad), whose successor is a
+    hub H, a wide state (70 mrad) behind the arm that the EM made of several
+    demonstrations' poses; H leads to a sharp state B ahead (on to a chain out to x 1 rad,
+    where the terminal cost is lowest) and to a sharp dead end C behind. The expected pose
+    ahead is pulled behind the arm by the hub's mean, which no demonstration passed through."""
+    k = 4 + n_chain
+    p = sp.lil_matrix((k, k))
+    p[0, 0], p[0, 1] = 0.65, 0.35
+    p[1, 2], p[1, 3] = 0.5, 0.5
+    p[2, 2], p[2, 4] = 0.5, 0.5
+    p[3, 3], p[3, 1] = 0.9, 0.1
+    for i in range(4, k - 1):
+        p[i, i], p[i, i + 1] = 0.5, 0.5
+    p[k - 1, k - 1] = 1.0
+    p = sp.csr_matrix(p)
+    means = np.zeros((k, 14))
+    means[:4, 0] = (0.0, -0.06, 0.026, -0.1)
+    means[4:, 0] = np.linspace(0.04, 1.0, n_chain)
+    means[:4, 7] = (0.7, 0.65, 0.46, 0.4)
+    means[4:, 7] = 0.7
+    covars = np.full((k, 14), 0.005 ** 2)
+    covars[1, 0], covars[3, 0] = 0.07 ** 2, 0.02 ** 2
+    hmm = SparseGaussianHMM(k).set_params(np.eye(k)[0], p, means, covars)
+    g = 5 * (np.arange(k) - (k - 1)) ** 2 / k ** 2
+    return hmm, solve(p, np.zeros(k), g, horizon=400)
+
+
+@pytest.mark.parametrize('by_precision', [False, True])
+def test_a_wide_state_behind_the_arm_stalls_the_expected_pose_not_the_precision_weighted(
+        by_precision):
+    """Without any timed push: the expected pose five ticks ahead stands behind the arm
+    (the hub's mean outweighs the sharp state ahead) and the arm never leaves; weighed by
+    each state's precision the command goes to the sharp state ahead, the belief follows
+    the arm there and on along the chain to its end."""
+    hmm, policy = _hub_chain()
+    ex = LatentExecutor(hmm, policy, lookahead=5, precision_weighted=by_precision)
+    commands = servo_loop(ex, hmm.means_[0], 300)
+    assert ex.pushes_ == 0
+    if by_precision:
+        assert commands[-1] > 0.9 and np.all(np.isfinite(commands))
+    else:       # it stands (a two-tick cycle between -0.021 and -0.002 rad), never ahead
+        assert np.abs(commands).max() < 0.03
+
+
+def test_the_precision_weighted_command_is_the_expected_pose_when_spreads_are_equal():
+    """With one spread for every state the precision weights are the predicted masses: the
+    two rules command the same pose (so the rule changes only what the spreads change)."""
+    hmm, policy = _line_chain()
+    runs = [servo_loop(LatentExecutor(hmm, policy, lookahead=3, precision_weighted=w),
+                       hmm.means_[0], 40) for w in (False, True)]
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-12)

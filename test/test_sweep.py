@@ -63,6 +63,13 @@ def test_a_two_cell_sweep_on_a_local_cluster_resumes_and_matches_the_core_loop(t
     assert [p.stat().st_mtime_ns for p in cell_files] == stamps
     assert json.loads((out / 'sweep.json').read_text()) == results
     assert np.isfinite([r['hand_rmse_m'] for r in results]).all()
+    # cells run under other planner defaults (an older release) are not resumed
+    recorded = json.loads((out / 'spec.json').read_text())
+    recorded['planner_defaults']['lookahead'] += 1
+    (out / 'spec.json').write_text(json.dumps(recorded))
+    older = sweep(spec, '--out', out, '--workers', 2)
+    assert older.returncode == 2 and "planner's defaults" in older.stderr, older.stderr
+    assert [p.stat().st_mtime_ns for p in cell_files] == stamps
 
 
 def test_bad_sweeps_are_one_line(tmp_path):

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from ..core.band.world import WorldKind
 from ..core.control.baselines import ControllerKind
+from ..core.control.config import PlannerConfig
 from ..core.control.config import names as planner_names
 from .baselines import CONDITIONS, PHYSICS_CONDITIONS, Condition
 
@@ -222,10 +223,13 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
     (out / 'models').mkdir(parents=True, exist_ok=True)
     (out / 'cells').mkdir(exist_ok=True)
     spec_file = out / 'spec.json'
-    spec_data = json.loads(json.dumps(dataclasses.asdict(spec)))
+    # with the planner's defaults: a folder whose cells ran under other defaults (an older
+    # release) is another sweep, not one to resume
+    spec_data = json.loads(json.dumps({**dataclasses.asdict(spec), 'planner_defaults':
+                                       dataclasses.asdict(PlannerConfig())}))
     if spec_file.exists() and json.loads(spec_file.read_text()) != spec_data:
-        raise ValueError(f'{out}: holds another sweep (its spec.json differs); give a new '
-                         'folder')
+        raise ValueError(f'{out}: holds another sweep (its spec.json differs: another spec or '
+                         "the planner's defaults changed); give a new folder")
     _write_json(spec_file, spec_data)
     todo = cells(spec)
     done = {c.key: json.loads((out / 'cells' / f'{c.key}.json').read_text())

@@ -61,11 +61,15 @@ class PlannerConfig:
     hand_shift_when_wound: bool = _setting(False, 'Shift only by the belief\'s mass on states '
                                            'at the target\'s winding count (false: from the '
                                            'start).')
-    stall_push_s: float = _setting(0.0, 'When the command has stood still for 0.2 s while the '
+    stall_push_s: float = _setting(0.5, 'When the command has stood still for 0.2 s while the '
                                    "belief's states expect motion (a fixed point of the "
                                    'command rule), follow the policy\'s own prediction for '
                                    'this long, s, the joints left out of the filter (0: '
                                    'never).', 0.0, 10.0)
+    command_by_precision: bool = _setting(True, 'Weigh each predicted state\'s joint '
+                                          'positions in the command by its mass over its '
+                                          'position variance (false: by its mass, the '
+                                          "expected pose, the paper's rule).")
     observe_velocities: bool = _setting(False, 'Filter the belief with the joint velocities '
                                         'too (default: positions only).')
     velocity_scale: float = _setting(0.5, 'Fraction of the URDF velocity limits commands may '

@@ -238,6 +238,7 @@ class Controller:
             lookahead=config.lookahead, gli_sigma=config.gli_sigma,
             observe_velocities=config.observe_velocities, step_ticks=step_ticks,
             filter_sd_rad=config.filter_sd_rad,
+            precision_weighted=config.command_by_precision,
             stall_push_ticks=round(config.stall_push_s * self.rate_hz / step_ticks),
             stall_window_ticks=max(round(STALL_WINDOW_S * self.rate_hz / step_ticks), 1))
         self.executor = LatentExecutor(

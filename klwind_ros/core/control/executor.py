@@ -23,15 +23,23 @@ velocities, 14):
    demonstrated speed. The paper's latent KL source commands tau = K (y_u - y_p) for torque
    control; for position control the expected position under control is the direct
    analogue, and it is a convex combination of demonstrated poses.
+   Weighed by precision (``precision_weighted``, the planner's default): each joint of each
+   state counts with the state's predicted mass over its variance for that joint,
+   q_cmd = sum_k a_k mu_k / var_k / sum_k a_k / var_k. Why: EM leaves a few wide states
+   (70 mrad where the rest are 5) that gather the poses of several demonstrations; their
+   means lie where no demonstration went, and where the prediction passes through one
+   behind the arm the expected pose stands at the arm's own pose, a fixed point
+   (docs/results.md, "A command rule without the stall"). With equal spreads the two rules
+   are the same.
 3. Make it safe (:class:`CommandLimiter`): inside the URDF limits, no joint faster than its
    velocity limit times ``velocity_scale``, starting from the measured pose, and from it
    again whenever the arm is further from the last command than a following servo can lag.
 
-4. Optionally, a stall's way out (``stall_push_ticks``): the command is an average over the
-   states the policy may reach, and where those lie ahead of and behind the arm (a mesh of
-   nearly still states where the demonstrations' rolls end at different angles) the average
-   is the arm's own pose: the arm stands, the filter keeps the belief where it was, and the
-   command stays (docs/results.md, "How much the physics grid rests on its one model"). Once
+4. A stall's way out (``stall_push_ticks``; on in the planner's defaults): the command is an
+   average over the states the policy may reach, and where those lie ahead of and behind the
+   arm (a mesh of nearly still states where the demonstrations' rolls end at different
+   angles) the average is the arm's own pose, by mass or by precision: the arm stands, the
+   filter keeps the belief where it was, and the command stays (docs/results.md, "How much the physics grid rests on its one model"). Once
    the command has stayed within ``STALL_RANGE_RAD`` for ``stall_window_ticks`` while the
    belief's states expect a joint to move faster than ``STALL_SPEED_RAD_S``, the filter
    leaves the joints out for ``stall_push_ticks``: the belief follows the policy's own
@@ -159,6 +167,7 @@ class ExecutorSettings:
     filter_sd_rad: float = 0.0
     stall_push_ticks: int = 0
     stall_window_ticks: int = 20
+    precision_weighted: bool = False
 
 
 class LatentExecutor:
@@ -190,6 +199,9 @@ class LatentExecutor:
     stall_push_ticks : control ticks the filter leaves the joints out once a stall is seen
         (0: never; see the module docstring, step 4).
     stall_window_ticks : control ticks the command must have stood still to be a stall.
+    precision_weighted : weigh each predicted state's joint positions in the command by its
+        mass over its position variance, joint by joint (false: by the mass alone, the
+        expected pose; the module docstring, step 2).
 
     Attributes
     ----------
@@ -234,6 +246,10 @@ class LatentExecutor:
         self._recent: deque = deque(maxlen=self.stall_window_ticks)
         self._push_left = 0
         self.pushes_ = 0
+        self.precision_weighted = bool(s.precision_weighted)
+        var = hmm.covars_ if hmm.covariance_type == 'diag' else \
+            np.diagonal(hmm.covars_, axis1=1, axis2=2)
+        self._position_precision = 1.0 / var[:, :POSITIONS]
 
     def restart(self, prior: np.ndarray) -> None:
         """Start the policy again: time index 0, and ``prior`` (K,), normalised, as the next
@@ -357,7 +373,11 @@ class LatentExecutor:
         t = min(max(self.t, 0), self.policy.horizon - 1)
         self._v_next = self.policy.value[t + 1]
         ahead = self._push(self.belief, self.lookahead)
-        command = ahead @ self.hmm.means_[:, :POSITIONS]
+        if self.precision_weighted:
+            weight = ahead[:, None] * self._position_precision
+            command = (weight * self.hmm.means_[:, :POSITIONS]).sum(axis=0) / weight.sum(axis=0)
+        else:
+            command = ahead @ self.hmm.means_[:, :POSITIONS]
         if self.hand_shift is not None:
             shift = self.hand_shift.command_shift_m(self.belief, self.t)
             command = command + shift * (ahead @ self.hand_shift.directions)
