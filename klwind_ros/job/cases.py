@@ -148,8 +148,11 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         hand = np.array([m.msg.data for m in truth[hand_topic]])
         hand_t_s = np.array([m.log_time_ns for m in truth[hand_topic]]) * 1e-9
     else:
-        # stamps, not log times: a real sensor's polygon is stamped with its measurement
-        keep = series.stamp_ns >= first
+        # from the first command on the recorder's clock (``first`` is a log time): the
+        # polygons of the joint states logged since, not those stamped since (a stamp is the
+        # robot's clock, behind the log by the transport delay, or by any offset between the
+        # robot's clock and the recorder's); their time axis stays the stamps
+        keep = series.joints.log_time_ns[series.joint_rows] >= first
         if not np.any(keep):
             raise RuntimeError(f'{bag}: no band polygon after the planner\'s first command')
         gli, hand = series.gli[keep], series.hand_distance_m[keep]
