@@ -28,8 +28,7 @@ from pathlib import Path
 
 from ..core.band.world import WorldKind
 from ..core.control.baselines import ControllerKind
-from ..core.control.config import PlannerConfig
-from ..core.control.config import names as planner_names
+from ..core.control.config import PlannerConfig, names as planner_names
 from .baselines import CONDITIONS, PHYSICS_CONDITIONS, Condition
 
 #: what ``conditions:`` may name besides single conditions: every grid case, or all

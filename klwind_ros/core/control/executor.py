@@ -39,12 +39,13 @@ velocities, 14):
    average over the states the policy may reach, and where those lie ahead of and behind the
    arm (a mesh of nearly still states where the demonstrations' rolls end at different
    angles) the average is the arm's own pose, by mass or by precision: the arm stands, the
-   filter keeps the belief where it was, and the command stays (docs/results.md, "How much the physics grid rests on its one model"). Once
-   the command has stayed within ``STALL_RANGE_RAD`` for ``stall_window_ticks`` while the
-   belief's states expect a joint to move faster than ``STALL_SPEED_RAD_S``, the filter
-   leaves the joints out for ``stall_push_ticks``: the belief follows the policy's own
-   prediction (weighed by the measured GLI, if any), the command with it, and the arm leaves
-   the fixed point; then the joints count again.
+   filter keeps the belief where it was, and the command stays (docs/results.md, "How much
+   the physics grid rests on its one model"). Once the command has stayed within
+   ``STALL_RANGE_RAD`` for ``stall_window_ticks`` while the belief's states expect a joint
+   to move faster than ``STALL_SPEED_RAD_S``, the filter leaves the joints out for
+   ``stall_push_ticks``: the belief follows the policy's own prediction (weighed by the
+   measured GLI, if any), the command with it, and the arm leaves the fixed point; then the
+   joints count again.
 
 After the horizon the executor holds its last command.
 """
