@@ -36,6 +36,7 @@ setup(
             'trainer = klwind_ros.trainer:main',
             'planner = klwind_ros.planner:main',
             'preflight = klwind_ros.preflight:main',
+            'band_estimator = klwind_ros.band_estimator:main',
         ],
     },
 )

@@ -32,7 +32,9 @@ plunge) against the MuJoCo band of config/plunge.yaml, by the physics world prof
 robustness rows ask for one winding, to keep the job's time; the planner reads
 config/planner_physics.yaml's settings from the model's header, where the trainer wrote the
 profile), the seed-100 row is replaced by the cross-world row
-(the model of the kinematic demonstrations against the physics band), and the baselines run
+(the model of the kinematic demonstrations against the physics band) and a row whose GLI
+feedback is the ``band_estimator`` node's (the joints alone, as on a real Baxter; the physics
+band still decides the count reported), and the baselines run
 against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
 paper's compatibility events, and every physics demonstration has it.
@@ -65,8 +67,9 @@ from .data.cli import OneLineParser
 from .files import config_path
 from .data.profiles import load_profiles, world_profile
 from .data.training import TrainerConfig, train
-from .job.cases import TARGETS, CaseResult, evaluate_case, parse_case, refused_case
-from .job.processes import Watcher, closed_loop, node_env, record_replay
+from .job.cases import (TARGETS, CaseResult, estimator_agreement, evaluate_case, parse_case,
+                        refused_case)
+from .job.processes import ESTIMATOR_BAND, Watcher, closed_loop, node_env, record_replay
 from .job.report import invariants, plot_cases, table, write_json
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,6 +100,8 @@ PHYSICS_STATES = PROFILES['physics'].states
 PHYSICS_ROBUSTNESS = tuple((c, f'{PROFILES["physics"].robustness_windings}:'
                             + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
+#: --world physics: the row whose GLI feedback is the band estimator's (the profile's count)
+ESTIMATOR_CASE = f'{PROFILES["physics"].robustness_windings}:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
                  'one-winding plateau for one winding; replay-closed-loop: the same, tracked')
 
@@ -181,7 +186,7 @@ class Job:
 
     def case(self, name: str, condition: str, case: str, model_path: Path,
              model: model_file.TrainedModel, start_right, mock_params=None,
-             planner_params=None) -> CaseResult:
+             planner_params=None, estimator: bool = False) -> CaseResult:
         windings, hand_ref = parse_case(case)
         if windings == 2 and model.levels.get('double') is None:
             print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}): not run, '
@@ -199,9 +204,16 @@ class Job:
               '...', flush=True)
         bag = closed_loop(model_path, self.out, name, self.env, seconds, start_right,
                           {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
-                          {**self.world_params, **(mock_params or {})}, self.watcher)
+                          {**self.world_params, **(mock_params or {})}, self.watcher,
+                          estimator)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
                                self.config.velocity_scale, self.geom, self.kin)
+        if estimator:
+            result.estimator_within, result.estimator_published = estimator_agreement(
+                bag, ESTIMATOR_BAND, self.geom, self.kin)
+            print(f'    the estimator\'s GLI within 0.15 of the physics band\'s: '
+                  f'{result.estimator_within:.0%} of its polygons (it published for '
+                  f'{result.estimator_published:.0%} of the joint states)', flush=True)
         print(f'    -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
               f'(|w_T - w_ref| {result.gli_error:.3f}), hand distance RMSE '
               f'{100 * result.hand_rmse_m:.1f} cm: {result.verdict}', flush=True)
@@ -270,6 +282,15 @@ class Job:
         return self.case(f'robust_{len(PHYSICS_ROBUSTNESS)}',
                          'cross-world: the model of the kinematic demonstrations',
                          CROSS_WORLD_CASE, path, model, start)
+
+    def estimator_case(self, path: Path, model: model_file.TrainedModel,
+                       start_right) -> CaseResult:
+        """The robustness row of a real Baxter's feedback: the planner's GLI from the
+        ``band_estimator`` node (joint states alone), not from mock_baxter's band, which
+        still decides the winding count reported."""
+        return self.case(f'robust_{len(PHYSICS_ROBUSTNESS) + 1}',
+                         'GLI feedback from band_estimator (joints only)', ESTIMATOR_CASE,
+                         path, model, start_right, estimator=True)
 
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set (taught and recorded in the
@@ -411,6 +432,7 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
                                        mock_params))
             if job.physics:
                 robust.append(job.cross_world_case())
+                robust.append(job.estimator_case(path, model, start))
             else:
                 robust.append(job.other_seed_case())
     baseline_table = None

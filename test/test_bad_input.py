@@ -310,3 +310,17 @@ def test_the_default_model_does_not_command_a_real_robot(tmp_path, interface):
     any model is built or loaded (the joint_state interface, the mock's, keeps the default)."""
     line = _one_error_line(run_node('planner', {'command_interface': interface}, tmp_path))
     assert 'parameter model: none given' in line and f'command_interface {interface}' in line
+
+
+@pytest.mark.parametrize('params,words', [
+    ({'start': 'wound3'}, "parameter start: 'wound3' is not one of"),
+    ({'point_deg': 70.0}, 'parameter point_deg 70.0 must be below level_deg'),
+    ({'roll_deg': 'far'}, 'parameter roll_deg: expected a number'),
+    ({'vertices': 3}, 'parameter vertices'),
+    ({'scene_file': '/nonexistent/scene.yaml'}, 'parameter scene_file: /nonexistent/scene.yaml'),
+    ({'physics_file': '/nonexistent/tool.yaml'},
+     'parameter physics_file: /nonexistent/tool.yaml'),
+])
+def test_band_estimator_bad_parameters_are_one_line(tmp_path, params, words):
+    line = _one_error_line(run_node('band_estimator', params, tmp_path))
+    assert words in line, line

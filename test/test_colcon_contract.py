@@ -15,7 +15,8 @@ import pytest
 
 from conftest import REPO, command_listener, ros_args
 
-EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner', 'preflight')
+EXECUTABLES = ('mock_baxter', 'recorder', 'bag_tool', 'trainer', 'planner', 'preflight',
+               'band_estimator')
 
 
 @pytest.fixture(scope='module')

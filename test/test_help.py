@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-EXECUTABLES = ['planner', 'recorder', 'mock_baxter', 'preflight', 'trainer', 'bag_tool',
-               'simulate', 'demos', 'pipeline', 'sweep']
+EXECUTABLES = ['planner', 'recorder', 'mock_baxter', 'preflight', 'band_estimator', 'trainer',
+               'bag_tool', 'simulate', 'demos', 'pipeline', 'sweep']
 
 
 @pytest.mark.parametrize('flag', ['--help', '-h'])
@@ -17,9 +17,9 @@ def test_help_says_how_and_does_nothing(tmp_path, module, flag):
     assert result.returncode == 0, result.stderr
     assert 'usage' in result.stdout.lower(), result.stdout
     assert list(tmp_path.iterdir()) == [], 'the help wrote files'
-    if module in ('planner', 'recorder', 'mock_baxter', 'preflight'):
+    if module in ('planner', 'recorder', 'mock_baxter', 'preflight', 'band_estimator'):
         # the parameters with their defaults, from the node's config file
         first = {'planner': 'model:', 'recorder': 'output_dir:', 'mock_baxter': 'mode:',
-                 'preflight': 'listen_s:'}
+                 'preflight': 'listen_s:', 'band_estimator': 'start:'}
         assert first[module] in result.stdout
         assert '[INFO]' not in result.stdout + result.stderr       # no node was started

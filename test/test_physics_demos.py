@@ -284,6 +284,33 @@ def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_m
     assert abs(np.median(run.hand_m[-200:]) - 0.30) < 0.01, np.median(run.hand_m[-200:])
 
 
+def test_the_planner_fed_by_the_band_estimator_winds_the_physics_band_once(
+        physics_paper_model):
+    """The planner's GLI feedback from the band estimator on the joints it was given (as on a
+    real Baxter), not from the physics band, which decides the outcome: one winding at H_ref
+    0.35 m, no event but slip. The GLI the controller was given is the estimator's placed
+    band's wherever it was given, and none during the plunge's pointing (the world's band
+    passed through would be given at every tick, and differ there by up to 0.7)."""
+    from klwind_ros.core.band.estimator import BandEstimator
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.teach.plunge import load_plunge
+    physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
+    start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
+    run, ctrl = run_model(physics_paper_model, physics_config(windings=1, H_ref=0.35), 20.0,
+                          'physics', start_right=start, physics=physics, feedback='estimator')
+    assert abs(run.gli[-1] - physics_paper_model.levels['single']) < 0.15, run.gli[-1]
+    assert not {e for _, e in run.events} - {'slip'}
+    estimator = BandEstimator(ctrl.geom, physics)
+    estimates = [estimator.update(*KIN.frame_poses(('right_gripper', 'left_gripper'), right=q,
+                                                   left=LEFT)) for q in run.measured]
+    given = np.isfinite(run.measured_gli)
+    assert np.array_equal(given, [not e.pointing for e in estimates])
+    assert 0.1 < np.mean(~given) < 0.6
+    assert np.allclose(run.measured_gli[given],
+                       [e.gli for e, g in zip(estimates, given) if g], atol=1e-9)
+    assert estimator.wraps == 1
+
+
 def test_the_restart_starts_the_policy_again_at_the_measured_winding_count(physics_model):
     """gli_restart_s: once the measured GLI has stood for another winding count than the
     belief's for that long, the controller starts its policy again (time index 0) with the

@@ -76,7 +76,8 @@ def test_bad_sweeps_are_one_line(tmp_path):
     out = tmp_path / 'out'
     for text, words in (('world: moon\n', 'moon'), ('states: [0]\n', 'states'),
                         ('conditions: [windy]\n', 'windy'), ('settings: {bogus: 1}\n', 'bogus'),
-                        ('colour: red\n', 'colour')):
+                        ('colour: red\n', 'colour'), ('feedback: camera\n', 'camera'),
+                        ('feedback: estimator\n', 'not in the kinematic world')):
         spec = tmp_path / 'bad.yaml'
         spec.write_text(text)
         result = sweep(spec, '--out', out)

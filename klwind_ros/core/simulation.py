@@ -6,9 +6,15 @@ rate) the arm reports its joints (with its sensor noise), the controller measure
 the world's band polygon at the reported pose and commands; the arm follows for the tick in
 1 ms steps; the world updates the band. This is what the nodes do over DDS, minus the
 transport's timing, so it answers "what would this model do" in seconds, deterministically.
+
+With ``feedback`` :attr:`Feedback.ESTIMATOR` the controller's GLI feedback comes from the band
+estimator instead (:mod:`.band.estimator`, the ``band_estimator`` node's core), fed the
+reported joints as the node is: the world's band is then never shown to the controller and
+only decides the outcome, as on a real Baxter.
 """
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +28,13 @@ from .robot.arm import Disturbance, SimulatedArm
 from .robot.joints import RIGHT_ARM
 
 ARM_STEP_S = 0.001
+
+
+class Feedback(str, enum.Enum):
+    """Where the controller's GLI feedback comes from."""
+
+    WORLD = 'world'            # the world's band (mock_baxter's klwind/band)
+    ESTIMATOR = 'estimator'    # the band estimator on the reported joints
 
 
 @dataclass
@@ -56,10 +69,12 @@ class Run:
 
 
 def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: np.ndarray,
-             seconds: float, observer=None) -> Run:
+             seconds: float, observer=None, estimator=None) -> Run:
     """Run ``controller`` against ``arm`` and ``world`` for ``seconds``, with the left arm
     held at ``left`` (7,), rad. ``observer(tick, controller, arm)``, if given, is called after
-    each command."""
+    each command. ``estimator`` (a :class:`~.band.estimator.BandEstimator`), if given, places
+    the band the GLI feedback is measured on from the reported joints, in place of the
+    world's."""
     kin = controller.kin
     left = np.asarray(left, dtype=float)
     rate = controller.tick_hz
@@ -72,7 +87,14 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
     for tick in range(ticks):
         t = tick / rate
         measured, velocity = arm.measure()
-        gli = controller.measure_gli(state.band, measured)
+        band = state.band
+        if estimator is not None:
+            # as the node: no band while a plunge's pointing is under way (its shape then is
+            # not the placed one), and the controller does without GLI feedback there
+            estimate = estimator.update(*kin.frame_poses(('right_gripper', 'left_gripper'),
+                                                         right=measured, left=left))
+            band = None if estimate.pointing else estimate.band
+        gli = controller.measure_gli(band, measured)
         command = controller.tick(measured, velocity, gli)
         if command is not None:
             arm.command(t, RIGHT_ARM, command)
@@ -100,19 +122,28 @@ def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 1
               disturbance: Disturbance = Disturbance(), start_right=None, left=None,
               kin=None, observer=None, band_start: str = 'hooked',
               physics=None, controller: str = 'kl', demos=None,
-              tug=None) -> tuple[Run, Controller]:
+              tug=None, feedback: Feedback | str = Feedback.WORLD) -> tuple[Run, Controller]:
     """The closed loop with the defaults of the nodes: a controller for ``model`` and
     ``config``, the mock's arm from ``start_right`` (default: the demonstrations' start,
     ``config/poses.yaml``), the left arm at ``left`` (default: holding the tool), and a
     world of the kind given on the model's scene (``band_start``, ``physics``, ``tug``: see
     :func:`make_world`). ``controller``: 'kl' (the planner) or a baseline of
     :mod:`klwind_ros.core.control.baselines` ('replay', 'replay-closed-loop', which need
-    ``demos``)."""
+    ``demos``). ``feedback``: the world's band or the band estimator (physics only: it counts
+    the plunge, on the physics world's tool), started from ``band_start``."""
     poses = load_poses()
     start_right = poses['start_right'] if start_right is None else start_right
     left = poses['left_hold'] if left is None else left
     ctrl = make_controller(controller, model, config, kin, demos)
     arm = SimulatedArm(ctrl.limits, start_right, disturbance=disturbance)
+    estimator = None
+    if Feedback(feedback) == Feedback.ESTIMATOR:
+        if physics is None:
+            raise ValueError('feedback estimator: it needs the physics world\'s settings (the '
+                             'tool it counts on)')
+        from .band.estimator import BandEstimator
+        from .band.physics import Start
+        estimator = BandEstimator(ctrl.geom, physics, wraps=Start(band_start).turns)
     run = simulate(ctrl, arm, make_world(world, ctrl.geom, physics, band_start, tug), left,
-                   seconds, observer)
+                   seconds, observer, estimator)
     return run, ctrl

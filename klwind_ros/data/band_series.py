@@ -61,8 +61,10 @@ class BandSeries:
 def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
                      kin: BaxterKinematics | None = None,
                      skip_unpaired: bool = False,
-                     joints: bagio.JointStateSeries | None = None) -> BandSeries:
-    """GLI and hand distance of every band polygon in the bag at ``path``.
+                     joints: bagio.JointStateSeries | None = None,
+                     topic: str = BAND_TOPIC) -> BandSeries:
+    """GLI and hand distance of every band polygon in the bag at ``path`` (on ``topic``: the
+    world's band, or another source's such as the band estimator's).
 
     ``skip_unpaired`` leaves out polygons whose joint state is not in the bag (a live
     recording can start on a band message whose joint state came just before it subscribed).
@@ -79,7 +81,7 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
     if joints is None:
         joints = bagio.read_joint_states(path, RIGHT_ARM + LEFT_ARM)
     all_stamps, all_bands = [], []
-    for m in bagio.iter_messages(path, [BAND_TOPIC]):
+    for m in bagio.iter_messages(path, [topic]):
         all_stamps.append(m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec)
         all_bands.append(np.array([[p.x, p.y, p.z] for p in m.msg.polygon.points],
                                   dtype=float))
@@ -97,7 +99,7 @@ def read_band_series(path: str | os.PathLike, geom: SceneGeometry,
         rows.append(int(row))
         bands.append(band)
     if not bands:
-        raise bagio.BagError(f'{path}: no {BAND_TOPIC} messages')
+        raise bagio.BagError(f'{path}: no {topic} messages')
     g, h, events = np.empty(len(bands)), np.empty(len(bands)), []
     for k, (band, row) in enumerate(zip(bands, rows)):
         q = joints.position[row]

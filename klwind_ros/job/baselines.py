@@ -130,18 +130,19 @@ def _run(job: tuple) -> tuple:
 
 def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
                   world: str = 'kinematic', physics=None, settings: dict | None = None,
-                  demos=None, kin=None, left=None) -> tuple:
+                  demos=None, kin=None, left=None, feedback: str = 'world') -> tuple:
     """One condition ``c`` with one controller ``kind`` in the core closed loop, the planner
-    with ``settings`` changed from its defaults: ((windings reached, abs(w_T - w_ref), hand
-    RMSE m), the world's events, sorted). What :func:`compare` and the sweeps
-    (:mod:`.sweep`) run for each of their cells."""
+    with ``settings`` changed from its defaults and its GLI feedback from ``feedback`` (the
+    world's band or the band estimator, :class:`~klwind_ros.core.simulation.Feedback`):
+    ((windings reached, abs(w_T - w_ref), hand RMSE m), the world's events, sorted). What
+    :func:`compare` and the sweeps (:mod:`.sweep`) run for each of their cells."""
     config = dataclasses.replace(PlannerConfig(), **(settings or {}), windings=c.windings,
                                  H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
     run, ctrl = run_model(model, config, seconds, world=world, disturbance=c.disturbance,
                           start_right=np.asarray(start_right, dtype=float)
                           + np.array(c.start_offset), left=left, kin=kin,
                           band_start=c.band_start, physics=physics, controller=kind,
-                          demos=demos)
+                          demos=demos, feedback=feedback)
     return ((run.windings(model.levels), float(abs(run.gli[-1] - ctrl.w_ref_)),
              run.hand_rmse_m(c.hand_ref_m)), sorted({e for _, e in run.events}))
 

@@ -73,6 +73,10 @@ class CaseResult:
     tension_final_n: float | None = None           # where the world models tension
     measured_by: str = 'world'                     # Source: the world's topics or the band
     event_names: list = field(default_factory=list)  # the world's events, in order
+    # with the band estimator's feedback: the share of its polygons whose GLI is within 0.15
+    # of the world band's of the same joint state, and of the joint states it published for
+    estimator_within: float | None = None
+    estimator_published: float | None = None
     series: CaseSeries | None = field(default=None, repr=False)
 
     @property
@@ -99,6 +103,22 @@ def refused_case(name: str, condition: str, windings: int, hand_ref: float,
                       hand_ref_m=hand_ref, w_ref=nan, windings_reached=0, gli_final=nan,
                       gli_error=nan, hand_rmse_m=nan, events=0, commands=0, clamped=0,
                       outside_limits=0, short=[reason])
+
+
+def estimator_agreement(bag: Path, topic: str, geom, kin) -> tuple[float, float]:
+    """The band estimator's polygons on ``topic`` in ``bag`` against the world's band: the
+    share whose GLI is within 0.15 of the world polygon's of the same joint state (stamp),
+    and the share of the world's polygons it published one for (none while pointing)."""
+    world = read_band_series(bag, geom, kin, skip_unpaired=True)
+    est = read_band_series(bag, geom, kin, skip_unpaired=True, joints=world.joints,
+                           topic=topic)
+    index = {int(s): k for k, s in enumerate(world.stamp_ns)}
+    pairs = [(index[int(s)], k) for k, s in enumerate(est.stamp_ns) if int(s) in index]
+    if not pairs:
+        raise RuntimeError(f'{bag}: no estimator polygon shares a stamp with the world\'s')
+    w, e = np.array(pairs).T
+    return (float(np.mean(np.abs(est.gli[e] - world.gli[w]) <= TARGETS['gli_error'])),
+            len(pairs) / len(world.stamp_ns))
 
 
 class Source(str, enum.Enum):

@@ -36,12 +36,15 @@ def ros_args(params: dict) -> list[str]:
     return out
 
 
-def start_node(module: str, params: dict, log: Path, env: dict) -> subprocess.Popen:
-    """``python -m klwind_ros.<module> --ros-args ...`` with its output in ``log``."""
+def start_node(module: str, params: dict, log: Path, env: dict,
+               namespace: str | None = None) -> subprocess.Popen:
+    """``python -m klwind_ros.<module> --ros-args ...`` with its output in ``log`` (in
+    ``namespace``, if given)."""
+    remap = ['-r', f'__ns:={namespace}'] if namespace else []
     with open(log, 'w') as out:
         return subprocess.Popen([sys.executable, '-m', f'klwind_ros.{module}']
-                                + ros_args(params), stdout=out, stderr=subprocess.STDOUT,
-                                env=env)
+                                + ros_args(params) + remap, stdout=out,
+                                stderr=subprocess.STDOUT, env=env)
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> int:
@@ -132,23 +135,31 @@ class Watcher:
 CLOSED_LOOP_TOPICS = tuple(topics.absolute(t) for t in (
     topics.BAND, topics.RIGHT_JOINT_COMMAND, topics.PLANNER_STEP, topics.GLI,
     topics.HAND_DISTANCE, topics.EVENTS, topics.TENSION))
+#: the band estimator's namespace in a closed loop that feeds the planner from it (the band
+#: topics without one are mock_baxter's)
+ESTIMATOR_NAMESPACE = '/estimator'
+ESTIMATOR_BAND = topics.absolute(topics.BAND, ESTIMATOR_NAMESPACE)
 
 
 def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float,
                 start_right: list, planner_params: dict, mock_params: dict | None = None,
-                watcher: Watcher | None = None) -> Path:
+                watcher: Watcher | None = None, estimator: bool = False) -> Path:
     """mock_baxter (servo, band world) and the planner, recorded by the recorder: joint
     states, band polygons, commands and the world's measures into ``out_dir/name``; the run
-    lasts ``seconds`` from the planner's first command. Returns the bag."""
+    lasts ``seconds`` from the planner's first command. With ``estimator`` the planner's GLI
+    feedback is the ``band_estimator`` node's (in :data:`ESTIMATOR_NAMESPACE`, on mock_baxter's
+    tool; its band recorded too), not mock_baxter's band. Returns the bag."""
     from std_msgs.msg import Int32
     own = watcher is None
     watcher = watcher or Watcher(env)
-    logs = {n: out_dir / f'{name}_{n}.log' for n in ('recorder', 'mock', 'planner')}
+    logs = {n: out_dir / f'{name}_{n}.log'
+            for n in ('recorder', 'mock', 'planner') + (('estimator',) if estimator else ())}
     procs = {}
     try:
         procs['recorder'] = (start_node('recorder', {
             'output_dir': str(out_dir), 'bag_name': name,
-            'topics': list(CLOSED_LOOP_TOPICS)}, logs['recorder'], env), logs['recorder'])
+            'topics': list(CLOSED_LOOP_TOPICS) + ([ESTIMATOR_BAND] if estimator else [])},
+            logs['recorder'], env), logs['recorder'])
         procs['mock_baxter'] = (start_node('mock_baxter', {
             'mode': 'servo', 'initial_right': start_right, **(mock_params or {})},
             logs['mock'], env), logs['mock'])
@@ -158,6 +169,15 @@ def closed_loop(model: Path, out_dir: Path, name: str, env: dict, seconds: float
                               and watcher.subscribers(joint_states) >= 1
                               and watcher.subscribers(band) >= 1),
                      60, 'mock_baxter topics recorded by the recorder', procs)
+        if estimator:
+            physics_file = (mock_params or {}).get('physics_file')
+            procs['band_estimator'] = (start_node(
+                'band_estimator', {'physics_file': physics_file} if physics_file else {},
+                logs['estimator'], env, ESTIMATOR_NAMESPACE), logs['estimator'])
+            watcher.wait(lambda: (watcher.publishers(ESTIMATOR_BAND) >= 1
+                                  and watcher.subscribers(ESTIMATOR_BAND) >= 1),
+                         60, 'the band estimator\'s band recorded', procs)
+            planner_params = {**planner_params, 'band_topic': ESTIMATOR_BAND}
         steps = watcher.messages(Int32, topics.absolute(topics.PLANNER_STEP))
         # the planner is brought up as an operator would: configured, then armed
         procs['planner'] = (start_node('planner', {'model': str(model), **planner_params,

@@ -29,6 +29,7 @@ from pathlib import Path
 from ..core.band.world import WorldKind
 from ..core.control.baselines import ControllerKind
 from ..core.control.config import PlannerConfig, names as planner_names
+from ..core.simulation import Feedback
 from .baselines import CONDITIONS, PHYSICS_CONDITIONS, Condition
 
 #: what ``conditions:`` may name besides single conditions: every grid case, or all
@@ -41,7 +42,9 @@ class SweepSpec:
     ``seeds``, ``iterations`` of EM each; default the trainer's), the ``conditions`` (``grid``,
     ``all``, or names of :mod:`.baselines` conditions, e.g. ``command latency 30 ms``), the
     ``controllers`` (``kl``, ``replay``, ``replay-closed-loop``), planner ``settings`` on top
-    of each model's profile, and ``seconds`` a case (default: the profile's case length)."""
+    of each model's profile, ``seconds`` a case (default: the profile's case length), and
+    where the planner's GLI feedback comes from (``feedback``: ``world``, the world's band, or
+    ``estimator``, the band estimator on the joints; physics only)."""
 
     world: str = WorldKind.KINEMATIC.value
     states: tuple = (2000,)
@@ -51,6 +54,7 @@ class SweepSpec:
     controllers: tuple = (ControllerKind.KL.value,)
     settings: dict = field(default_factory=dict)
     seconds: float | None = None
+    feedback: str = 'world'
 
     def __post_init__(self) -> None:
         from ..data.profiles import load_profiles
@@ -74,6 +78,12 @@ class SweepSpec:
         if self.seconds is not None and not (isinstance(self.seconds, (int, float))
                                              and 0 < self.seconds <= 600):
             raise ValueError(f'seconds: in (0, 600], got {self.seconds!r}')
+        feedback = [f.value for f in Feedback]
+        if self.feedback not in feedback:
+            raise ValueError(f'feedback: one of {feedback}, got {self.feedback!r}')
+        if self.feedback == Feedback.ESTIMATOR.value and self.world != WorldKind.PHYSICS.value:
+            raise ValueError('feedback: the estimator counts the plunge on the physics world\'s '
+                             f'tool, not in the {self.world} world')
         self.condition_list()            # names checked
 
     def condition_list(self) -> list[Condition]:
@@ -175,7 +185,7 @@ def _model(path: str):
 
 
 def run_cell(model_path: str, cell: Cell, settings: dict, seconds: float | None,
-             path: str) -> dict:
+             path: str, feedback: str = 'world') -> dict:
     """One cell in the core closed loop (a task): the model's world and settings
     (its profile), ``settings`` on top, from its first training bag's start; the result is
     written to ``path`` and returned."""
@@ -200,7 +210,7 @@ def run_cell(model_path: str, cell: Cell, settings: dict, seconds: float | None,
     seconds = seconds or profile.case_seconds(c.windings)
     (windings, error, rmse), events = run_condition(
         model, c, cell.controller, start, seconds, profile.world, profile.physics,
-        {**profile.planner, **settings}, demos)
+        {**profile.planner, **settings}, demos, feedback=feedback)
     result = {'model': cell.model, 'states': model.n_states, 'condition': c.name,
               'windings_wanted': c.windings, 'H_ref_m': c.hand_ref_m,
               'controller': cell.controller, 'seconds': seconds,
@@ -256,7 +266,8 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
             futures = {client.submit(run_cell, models[c.model], c, dict(spec.settings),
                                      spec.seconds,
                                      str((out / 'cells' / f'{c.key}.json').resolve()),
-                                     key=f'cell-{c.key}', pure=False): c for c in left}
+                                     spec.feedback, key=f'cell-{c.key}', pure=False): c
+                       for c in left}
             t0 = time.monotonic()
             for k, future in enumerate(as_completed(futures), 1):
                 r = future.result()

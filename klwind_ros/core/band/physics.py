@@ -394,10 +394,12 @@ def loop_around(rod_base: np.ndarray, u: np.ndarray, hook_s: float, peg: np.ndar
 
 
 def starting_band(geom: SceneGeometry, settings: PhysicsSettings, right_pose: np.ndarray,
-                  left_pose: np.ndarray, turns: int) -> tuple[np.ndarray, np.ndarray]:
+                  left_pose: np.ndarray, turns: int, samples: int = 400
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The band the world starts with, wound ``turns`` times on the object at these gripper
-    poses: its vertices (n, 3) before resampling to the band's nodes, and the unit direction
-    (3,) a fork spreads it along (across its line to the object, along the pegs' normal)."""
+    poses: its ``samples`` vertices (samples, 3) before resampling to the band's nodes, and the
+    unit direction (3,) a fork spreads it along (across its line to the object, along the
+    pegs' normal)."""
     s, g = settings, geom
     base, u = rod_axis(right_pose, g)
     peg, peg_axis = tool_peg(left_pose, s.peg_offset_m, s.peg_axis)
@@ -406,6 +408,7 @@ def starting_band(geom: SceneGeometry, settings: PhysicsSettings, right_pose: np
     points = loop_around(base, u, g.hook_position_m, peg, peg_axis,
                          g.rod_radius_m + s.band_radius_m + 0.0007,
                          s.peg_radius_m + s.band_radius_m + 0.0007, turns, s.wind_pitch_m,
+                         samples=samples,
                          spread=s.fork_width_m * across if s.fork_width_m else None)
     return points, across
 
