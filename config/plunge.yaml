@@ -1,6 +1,6 @@
 # The plunge (klwind_ros.teach.plunge): the right-arm manoeuvre that winds the
 # physics band once, the valve and second plunge that wind it twice, and the physics world
-# they need. Read by bench/physics_search.py and the
+# they need. Read by bench/studies/physics_search.py and the
 # tests; docs/physics_world.md has how it was found, what each part does and how robust it is.
 # `physics:` overrides the physics: section of scene.yaml.
 physics:

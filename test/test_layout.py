@@ -102,6 +102,29 @@ def test_no_import_cycle_in_the_package():
     assert cycles == [], cycles
 
 
+def test_no_bench_imports_another_bench_or_a_private_name():
+    """bench/ and bench/studies/ are tools on the package's public API: none imports another
+    script (what they share lives in the package, e.g. klwind_ros.teach.search) or a name
+    with a leading underscore from the package."""
+    import ast
+    scripts = sorted((REPO / 'bench').rglob('*.py'))
+    names = {p.stem for p in scripts}
+    assert len(names) == len(scripts), 'two scripts of one name'
+    wrong = []
+    for path in scripts:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                wrong += [(path.name, a.name) for a in node.names
+                          if a.name.split('.')[0] in names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                if node.level or node.module.split('.')[0] in names:
+                    wrong.append((path.name, node.module))
+                elif node.module.split('.')[0] == 'klwind_ros':
+                    wrong += [(path.name, f'{node.module}.{a.name}') for a in node.names
+                              if a.name.startswith('_')]
+    assert not wrong, wrong
+
+
 def test_the_readmes_status_cells_are_a_line_each():
     """Issue 35: the status table says where each piece stands in a line; the measurements
     belong to the pages it links (a cell had grown to 2,000 characters)."""

@@ -6,10 +6,10 @@ distance H (issue 29, deliver 2; session 16: docs/physics_world.md, "Convergence
 
 Varies the first plunge's roll, roll position, push, roll back, lean and hand height (their
 ranges in PARAMS) from config/plunge.yaml's, one rollout per candidate on one core
-(:func:`physics_sequences.run`); the score is minus the distance of the GLI's rise from one
-winding's (0.96), less 1 for an event other than slip, an IK error over 1 mm or the wrist
-roll within 0.1 rad of its limit. Every rollout goes to --out as a JSON line; one line per
-iteration is printed. A study tool: verify a find at other resolutions with
+(:func:`klwind_ros.teach.search.run_sequence`); the score is minus the distance of the GLI's
+rise from one winding's (0.96), less 1 for an event other than slip, an IK error over 1 mm or
+the wrist roll within 0.1 rad of its limit. Every rollout goes to --out as a JSON line; one
+line per iteration is printed. A study tool: verify a find at other resolutions with
 physics_sequences.py.
 """
 from __future__ import annotations
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from physics_sequences import run  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from klwind_ros.teach.search import run_sequence  # noqa: E402
 
 #: (plunge parameter, low, high)
 PARAMS = (('roll_deg', 150.0, 230.0), ('roll_at_deg', 90.0, 210.0), ('push_m', 0.0, 0.10),
@@ -83,7 +83,8 @@ def main(argv=None) -> int:
             scores = []
             for x in pop:
                 v = values(x, params)
-                row = run({'res': args.res, 'home_m': args.hand_m, 'steps': [['plunge', v]]})
+                row = run_sequence({'res': args.res, 'home_m': args.hand_m,
+                                    'steps': [['plunge', v]]})
                 sc, end = score(row, args.hand_m, args.within_m)
                 scores.append(sc)
                 line = {'iteration': it, 'score': round(sc, 3), 'values': v, 'gli_end': end,

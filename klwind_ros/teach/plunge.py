@@ -2,8 +2,8 @@
 (issue 16).
 
 Found by reasoning about what the physics searches measured, then adjusted by measurement in
-the physics world (``bench/physics_search.py``; figures in docs/physics_world.md). It needs the
-``collared`` object (a collar that holds the existing wrap, a head on the free end) and a
+the physics world (``bench/studies/physics_search.py``; figures in docs/physics_world.md). It
+needs the ``collared`` object (a collar that holds the existing wrap, a head on the free end) and a
 fork on the left tool (two pegs ``fork_width_m`` apart that spread the band into a wide
 loop). From the holding pose (object level, at right angles to the band, band hooked):
 
@@ -132,12 +132,12 @@ def _turn(a, b) -> np.ndarray:
     return np.eye(3) if s < 1e-12 else rotation_about(axis, math.atan2(s, c))
 
 
-def _part(r: np.ndarray, fraction: float) -> np.ndarray:
+def rotation_part(r: np.ndarray, fraction: float) -> np.ndarray:
     """The rotation r taken ``fraction`` of the way (about the same axis)."""
     return pin.exp3(fraction * pin.log3(r))
 
 
-def _smooth(n: int) -> np.ndarray:
+def min_jerk_steps(n: int) -> np.ndarray:
     """n minimum-jerk steps to 1."""
     return min_jerk(np.arange(1, n + 1) / n)
 
@@ -161,15 +161,15 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
         first = plunges[0]
         r0, p0 = right_pose[:3, :3], right_pose[:3, 3]
         to_home = home[:3, :3] @ r0.T
-        for a in _smooth(max(int(round(first.settle_s * RATE_HZ)), 1)):
-            poses.append((p0 + a * (home[:3, 3] - p0), _part(to_home, a) @ r0))
+        for a in min_jerk_steps(max(int(round(first.settle_s * RATE_HZ)), 1)):
+            poses.append((p0 + a * (home[:3, 3] - p0), rotation_part(to_home, a) @ r0))
         poses += [poses[-1]] * int(round(first.settle_hold_s * RATE_HZ))
         right_pose = home
     start_p, start_r = right_pose[:3, 3].copy(), right_pose[:3, :3].copy()
     u0 = (start_r @ mount)[:, 2]
 
     def phase(seconds, fn):
-        for a in _smooth(max(int(round(seconds * RATE_HZ)), 1)):
+        for a in min_jerk_steps(max(int(round(seconds * RATE_HZ)), 1)):
             poses.append(fn(a))
         return poses[-1]
 
@@ -192,14 +192,15 @@ def plunge_poses(plunges, right_pose: np.ndarray, peg: np.ndarray, peg_axis: np.
         point_r = point_obj @ mount.T
         r_from = r_pass
         turn = point_r @ r_from.T
-        phase(p.enter_s, lambda a: (start_p + a * (above - start_p), _part(turn, a) @ r_from))
+        phase(p.enter_s, lambda a: (start_p + a * (above - start_p),
+                                    rotation_part(turn, a) @ r_from))
         p1, r1 = phase(p.roll_s, lambda a: (above, rolled(point_r, p.roll_deg, a)))
         low = above + p.push_m * want
         phase(p.push_s, lambda a: (p1 + a * (low - p1), r1))
         p2, r2 = phase(p.roll2_s, lambda a: (low, rolled(r1, p.roll2_deg, a)))
         p3, r3 = phase(p.push_s, lambda a: (p2 + a * (above - p2), r2))
         back = _turn((r3 @ mount)[:, 2], u0)
-        phase(p.leave_s, lambda a: (p3 + a * (start_p - p3), _part(back, a) @ r3))
+        phase(p.leave_s, lambda a: (p3 + a * (start_p - p3), rotation_part(back, a) @ r3))
         r_pass = poses[-1][1]
         hold = p.hold_s if k == len(plunges) - 1 else 0.5
         poses += [poses[-1]] * int(round(hold * RATE_HZ))
@@ -213,7 +214,7 @@ def valve_poses(valve: Valve, right_pose: np.ndarray, geom: SceneGeometry
     p0, r0 = right_pose[:3, 3].copy(), right_pose[:3, :3].copy()
     axis = (r0 @ object_mount(geom))[:, 2]
     spin = [(p0, rotation_about(axis, math.radians(valve.spin_deg) * a) @ r0)
-            for a in _smooth(max(int(round(valve.spin_s * RATE_HZ)), 1))]
+            for a in min_jerk_steps(max(int(round(valve.spin_s * RATE_HZ)), 1))]
     return spin + [spin[-1]] * int(round(valve.hold_s * RATE_HZ)) + spin[::-1]
 
 

@@ -1,10 +1,10 @@
 """Why the plunge winds the physics band once and not twice, and two searches for a second
 winding (issue 16).
 
-  .venv/bin/python bench/physics_second_winding.py where
-  .venv/bin/python bench/physics_second_winding.py between [--iterations 6] [--population 12]
-        [--seed 1] [--out out/second_between]
-  .venv/bin/python bench/physics_second_winding.py first [--iterations 6] [--population 10]
+  .venv/bin/python bench/studies/physics_second_winding.py where
+  .venv/bin/python bench/studies/physics_second_winding.py between [--iterations 6]
+        [--population 12] [--seed 1] [--out out/second_between]
+  .venv/bin/python bench/studies/physics_second_winding.py first [--iterations 6] [--population 10]
         [--std 0.12] [--seed 0] [--out out/second_first]
 
 ``where``: config/plunge.yaml's plunge (by way of its home pose, every step within 45% of the
@@ -19,8 +19,8 @@ about the horizontal, turned about the vertical, rolled about its own axis, rais
 lowered, over a duration) and the second plunge's own roll, roll_at, hand height, lean, push
 and roll back, from the band as the nominal first plunge leaves it (that state is simulated
 once and copied for every rollout). ``first``: the same over the first plunge's parameters
-(bench/physics_search.py's plunge ranges, around the nominal), each first plunge followed
-by the nominal plunge again. Both score a rollout by bench/physics_search.py's score (its
+(bench/studies/physics_search.py's plunge ranges, around the nominal), each first plunge followed
+by the nominal plunge again. Both score a rollout by ``klwind_ros.teach.search.score_of`` (its
 end GLI less penalties for events; two windings measure about 2.8) and write every rollout
 to ``rollouts.jsonl`` in ``--out``.
 """
@@ -29,20 +29,18 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / 'bench'))
 
-SPEED_MARGIN = 0.45       # the physics teacher's (teach/plunge_teacher.py)
-NEAR_AXIS_M = 0.03
+from klwind_ros.teach.search import (  # noqa: E402
+    PLUNGE_PARAMS, Scene, cem, run_path, score_of, values_of, where_along)
+
 #: the move between the passes and the second plunge: (name, low, high)
 BETWEEN_PARAMS = (('tilt_deg', -30.0, 30.0), ('yaw_deg', -60.0, 60.0),
                   ('spin_deg', -270.0, 270.0), ('dz_m', -0.08, 0.08), ('move_s', 0.8, 2.5),
@@ -50,73 +48,6 @@ BETWEEN_PARAMS = (('tilt_deg', -30.0, 30.0), ('yaw_deg', -60.0, 60.0),
                   ('hand_m', 0.25, 0.35), ('lean_deg', -20.0, 20.0), ('push_m', 0.0, 0.10),
                   ('roll2_deg', -150.0, 0.0))
 PLUNGE_KEYS = ('roll_deg', 'roll_at_deg', 'hand_m', 'lean_deg', 'push_m', 'roll2_deg')
-
-
-class Scene:
-    """Kinematics, the holding (home) pose, the tool's peg, the plunge's physics and plunge."""
-
-    def __init__(self) -> None:
-        from klwind_ros.core.band.physics import tool_peg
-        from klwind_ros.core.band.scene import load_scene
-        from klwind_ros.core.robot.kinematics import BaxterKinematics
-        from klwind_ros.teach.moves import holding_pose
-        from klwind_ros.teach.plunge import load_plunge
-        from klwind_ros.files import config_path, load_poses
-        self.kin = BaxterKinematics()
-        poses = load_poses()
-        self.left = np.array(poses['left_hold'])
-        self.q0 = holding_pose(self.kin, 0.30, self.left, np.array(poses['start_right']))
-        self.geom = load_scene(config_path('scene.yaml'))
-        self.physics, self.plunge = load_plunge(config_path('plunge.yaml'),
-                                                config_path('scene.yaml'))
-        self.home, left_pose = self.kin.gripper_poses(self.q0, self.left)
-        self.peg, self.axis = tool_peg(left_pose, self.physics.peg_offset_m,
-                                       self.physics.peg_axis)
-
-    def path(self, poses, q_from=None):
-        from klwind_ros.teach.moves import ik_path
-        from klwind_ros.teach.plunge import RATE_HZ
-        return ik_path(self.kin, self.q0 if q_from is None else q_from, poses,
-                       rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
-
-    def plunges(self, plunges, from_pose=None):
-        """Gripper poses of plunges in a row from ``from_pose`` (default: home) by way of
-        home."""
-        from klwind_ros.teach.plunge import plunge_poses
-        return plunge_poses(plunges, self.home if from_pose is None else from_pose, self.peg,
-                            self.axis, self.geom, self.home)
-
-
-def where_along(state) -> dict[int, int]:
-    """Band nodes within NEAR_AXIS_M of the object's axis, per whole cm from its held end."""
-    u = state.rod[-1] - state.rod[0]
-    u = u / np.linalg.norm(u)
-    d = state.band - state.rod[0]
-    a = d @ u
-    near = np.linalg.norm(d - a[:, None] * u, axis=1) < NEAR_AXIS_M
-    cm, counts = np.unique(np.floor(a[near] * 100).astype(int), return_counts=True)
-    return dict(zip(cm.tolist(), counts.tolist()))
-
-
-def simulate(scene, world, times, path, t0=0.0, check_arm=True):
-    """Run the joints ``path`` at ``times`` (+ ``t0``) in ``world``: (GLI per step, events,
-    largest band-arm GLI, (first state, last state))."""
-    from klwind_ros.core.band.physics import PhysicsDiverged
-    from klwind_ros.core.band.world import advance
-
-    from physics_search import around_arm
-    gli, events, arm, state, first = [], [], 0.0, None, None
-    try:
-        for k, (t, q) in enumerate(zip(times, path)):
-            state = advance(world, scene.kin, q, scene.left, t0 + t)
-            first = state if first is None else first
-            gli.append(state.gli)
-            events += state.events
-            if check_arm and k % 10 == 0:
-                arm = max(arm, abs(around_arm(scene.kin, q, scene.left, state.band)))
-    except PhysicsDiverged:
-        events.append('diverged')
-    return np.array(gli), events, arm, (first, state)
 
 
 def where(args) -> int:
@@ -128,7 +59,7 @@ def where(args) -> int:
     for start, n in (('hooked', 1), ('hooked', 2), ('wound1', 1)):
         times, path, _ = scene.path(scene.plunges([scene.plunge] * n))
         world = make_world('physics', scene.geom, scene.physics, start)
-        gli, events, arm, states = simulate(scene, world, times, path)
+        gli, events, arm, states = run_path(scene, world, times, path)
         spots = [', '.join(f'{cm}: {k}' for cm, k in where_along(s).items()) for s in states]
         print(f'| {start} | {n} | {gli[0]:.2f} | {gli[-1]:.2f} | {arm:.2f} | '
               f'{", ".join(sorted(set(events))) or "none"} | {spots[0]} | {spots[1]} |',
@@ -138,7 +69,8 @@ def where(args) -> int:
 
 def _between_rollout(scene, after_first, q_first, t_first, x):
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.teach.plunge import RATE_HZ, _part, _smooth, rotation_about
+    from klwind_ros.teach.plunge import (RATE_HZ, min_jerk_steps, rotation_about,
+                                         rotation_part)
     v = {n: lo + (c + 1) * 0.5 * (hi - lo) for (n, lo, hi), c in zip(BETWEEN_PARAMS, x)}
     p0, r0 = scene.home[:3, 3], scene.home[:3, :3]
     mount = object_mount(scene.geom)
@@ -146,8 +78,8 @@ def _between_rollout(scene, after_first, q_first, t_first, x):
     tilt = rotation_about(np.cross(u0, [0.0, 0.0, 1.0]), math.radians(v['tilt_deg']))
     yaw = rotation_about([0.0, 0.0, 1.0], math.radians(v['yaw_deg']))
     poses = []
-    for a in _smooth(max(int(v['move_s'] * RATE_HZ), 1)):
-        r = _part(yaw, a) @ _part(tilt, a) @ r0
+    for a in min_jerk_steps(max(int(v['move_s'] * RATE_HZ), 1)):
+        r = rotation_part(yaw, a) @ rotation_part(tilt, a) @ r0
         r = rotation_about((r @ mount)[:, 2], math.radians(v['spin_deg']) * a) @ r
         poses.append((p0 + a * np.array([0.0, 0.0, v['dz_m']]), r))
     poses += [poses[-1]] * int(0.5 * RATE_HZ)
@@ -156,14 +88,13 @@ def _between_rollout(scene, after_first, q_first, t_first, x):
     second = dataclasses.replace(scene.plunge, **{k: v[k] for k in PLUNGE_KEYS})
     poses += scene.plunges([second], out)
     times, path, ik_error = scene.path(poses, q_first)
-    gli, events, arm, _ = simulate(scene, copy.deepcopy(after_first), times, path,
+    gli, events, arm, _ = run_path(scene, copy.deepcopy(after_first), times, path,
                                    t_first + 1.0 / RATE_HZ)
     return _result(gli, events, arm, ik_error, v)
 
 
 def _result(gli, events, arm, ik_error, values, **extra) -> dict:
-    """A rollout's log line: bench/physics_search.py's score and what it is made of."""
-    from physics_search import score_of
+    """A rollout's log line: its score (:func:`score_of`) and what it is made of."""
     end = abs(float(gli[-1])) if len(gli) and 'diverged' not in events else 0.0
     score = score_of(end, events, arm > 0.5, ik_error)
     return {'score': round(score, 4), 'gli_end': round(end, 4), **extra,
@@ -175,46 +106,13 @@ def _result(gli, events, arm, ik_error, values, **extra) -> dict:
 def _first_rollout(scene, x):
     from klwind_ros.core.band.world import make_world
 
-    from physics_search import values_of
     first = dataclasses.replace(scene.plunge, **values_of('plunge', x))
     n_first = len(scene.plunges([first])) + 1
     times, path, ik_error = scene.path(scene.plunges([first, scene.plunge]))
     world = make_world('physics', scene.geom, scene.physics, 'hooked')
-    gli, events, arm, _ = simulate(scene, world, times, path)
+    gli, events, arm, _ = run_path(scene, world, times, path)
     return _result(gli, events, arm, ik_error, values_of('plunge', x),
                    gli_first=round(float(gli[min(n_first, len(gli) - 1)]), 4))
-
-
-def cem(args, rollout, mean, std0) -> int:
-    """The cross-entropy method from ``mean`` (parameters in [-1, 1]): each iteration's best
-    4 refit the Gaussian (smoothed 0.7 / 0.3); every rollout logged."""
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(args.seed)
-    std = np.full(len(mean), std0)
-    best = None
-    t_start = time.monotonic()
-    with (out / 'rollouts.jsonl').open('a') as log:
-        for it in range(args.iterations):
-            pop = np.clip(mean + std * rng.standard_normal((args.population, len(mean))), -1, 1)
-            results = []
-            for x in pop:
-                r = {'iteration': it, **rollout(x), 'params': x.tolist()}
-                log.write(json.dumps(r) + '\n')
-                log.flush()
-                results.append(r)
-                if best is None or r['score'] > best['score']:
-                    best = r
-            order = np.argsort([-r['score'] for r in results])[:4]
-            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
-            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
-            print(f'iteration {it + 1}/{args.iterations}: best {results[order[0]]["score"]:.3f} '
-                  f'(GLI {results[order[0]]["gli_end"]:.3f}), overall {best["score"]:.3f}, '
-                  f'{time.monotonic() - t_start:.0f} s', flush=True)
-    (out / 'best.json').write_text(json.dumps(best, indent=1))
-    print(f'best: score {best["score"]}, GLI {best["gli_end"]}, events {best["events"]}; '
-          f'{out / "rollouts.jsonl"}')
-    return 0
 
 
 def between(args) -> int:
@@ -222,21 +120,21 @@ def between(args) -> int:
     scene = Scene()
     times, path, _ = scene.path(scene.plunges([scene.plunge]))
     world = make_world('physics', scene.geom, scene.physics, 'hooked')
-    gli, _, _, _ = simulate(scene, world, times, path, check_arm=False)
+    gli, _, _, _ = run_path(scene, world, times, path, check_arm=False)
     print(f'after the nominal first plunge: GLI {gli[-1]:.3f}', flush=True)
     nominal = dict(zip(PLUNGE_KEYS, (getattr(scene.plunge, k) for k in PLUNGE_KEYS)))
     mean = np.array([0.0 if n not in nominal else 2 * (nominal[n] - lo) / (hi - lo) - 1
                      for n, lo, hi in BETWEEN_PARAMS])
-    return cem(args, lambda x: _between_rollout(scene, world, path[-1], times[-1], x), mean,
-               0.5)
+    return cem(lambda x: _between_rollout(scene, world, path[-1], times[-1], x), mean, 0.5,
+               args.out, args.seed, args.iterations, args.population)
 
 
 def first(args) -> int:
-    from physics_search import PLUNGE_PARAMS
     scene = Scene()
     mean = np.array([2 * (getattr(scene.plunge, n) - lo) / (hi - lo) - 1
                      for n, lo, hi in PLUNGE_PARAMS])
-    return cem(args, lambda x: _first_rollout(scene, x), mean, args.std)
+    return cem(lambda x: _first_rollout(scene, x), mean, args.std, args.out, args.seed,
+               args.iterations, args.population)
 
 
 def main(argv=None) -> int:

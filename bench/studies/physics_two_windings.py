@@ -1,10 +1,11 @@
 """How often the manoeuvre winds the physics band twice (issue 16): the plunge, the valve and
 the second plunge of config/plunge.yaml, from randomised teacher seeds.
 
-  .venv/bin/python bench/physics_two_windings.py [--seeds 10] [--workers 2]
-  .venv/bin/python bench/physics_two_windings.py --figure docs/figures/physics_two_windings.png
-  .venv/bin/python bench/physics_two_windings.py --parts
-  .venv/bin/python bench/physics_two_windings.py --search [--starts 8] [--population 8]
+  .venv/bin/python bench/studies/physics_two_windings.py [--seeds 10] [--workers 2]
+  .venv/bin/python bench/studies/physics_two_windings.py \
+      --figure docs/figures/physics_two_windings.png
+  .venv/bin/python bench/studies/physics_two_windings.py --parts
+  .venv/bin/python bench/studies/physics_two_windings.py --search [--starts 8] [--population 8]
         [--iterations 5] [--out out/two_windings_search]
 
 ``--parts``: what each part does, from the nominal first plunge's end (simulated once, its
@@ -44,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 #: (row, teacher setup overrides, physics overrides)
@@ -133,8 +134,7 @@ def parts() -> int:
     from klwind_ros.teach import plunge as pl
     from klwind_ros.teach import plunge_teacher as pt
     from klwind_ros.teach.moves import ik_path
-    sys.path.insert(0, str(REPO / 'bench'))
-    from physics_second_winding import where_along
+    from klwind_ros.teach.search import where_along
     kin, geom, physics, winding, left, home_q = _setup()
     home, left_pose = kin.gripper_poses(home_q, left)
     peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)

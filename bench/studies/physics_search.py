@@ -1,13 +1,13 @@
 """Searches for a right-arm motion that winds the physics band, and checks of the one found.
 
-  .venv/bin/python bench/physics_search.py search --family plunge --object collared
+  .venv/bin/python bench/studies/physics_search.py search --family plunge --object collared
         --fork-width-m 0.11 --peg-offset-m 0.06 [--start BEST.json] [--std 0.08]
         [--robust 4] [--iterations 8] [--population 16] [--seed 0] [--out out/search]
-  .venv/bin/python bench/physics_search.py nominal     # config/plunge.yaml -> out/plunge/
-  .venv/bin/python bench/physics_search.py robust out/plunge/nominal.json [--seeds 10]
+  .venv/bin/python bench/studies/physics_search.py nominal     # config/plunge.yaml -> out/plunge/
+  .venv/bin/python bench/studies/physics_search.py robust out/plunge/nominal.json [--seeds 10]
         [--noise 0.02]
-  .venv/bin/python bench/physics_search.py compare out/plunge/nominal.json
-  .venv/bin/python bench/physics_search.py show out/plunge/nominal.json --out strip.png
+  .venv/bin/python bench/studies/physics_search.py compare out/plunge/nominal.json
+  .venv/bin/python bench/studies/physics_search.py show out/plunge/nominal.json --out strip.png
 
 Families (``--family``), each a motion from the holding pose at 0.30 m (object level, at
 right angles to the band, band hooked) that the Baxter's right arm can execute: poses go
@@ -51,10 +51,13 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
+
+from klwind_ros.teach.search import (  # noqa: E402
+    PLUNGE_PARAMS, around_arm, family_params, score_of, values_of)
 
 VIA = 3                  # via-points of a motion
 HOLD_S = 1.0             # hold at the holding pose after the motion, s
@@ -78,10 +81,6 @@ class Rollout:
     seconds: float
     illegal_pass: bool
 
-
-#: the right arm from the gripper to the shoulder mount (URDF frames)
-ARM_CHAIN = ('right_gripper', 'right_hand_link', 'right_wrist', 'right_lower_forearm',
-             'right_lower_elbow', 'right_upper_shoulder', 'right_arm_mount')
 
 _CTX = {}
 
@@ -165,15 +164,6 @@ def path_of(params: np.ndarray, q0: np.ndarray, limits) -> tuple[np.ndarray, np.
     return np.array(times), np.array(path)
 
 
-#: the pose family: (name, low, high) of each parameter, in degrees, seconds and metres
-POSE_PARAMS = (('twist_deg', -200.0, 200.0), ('twist_s', 0.5, 2.0),
-               ('twist_pivot_m', -0.25, 0.16),
-               ('flip_deg', -200.0, 200.0), ('flip_s', 0.5, 2.0), ('flip_pivot_m', -0.25, 0.16),
-               ('flip_dz_m', -0.12, 0.05),
-               ('spin_deg', -200.0, 200.0), ('spin_s', 0.5, 2.0), ('spin_pivot_m', -0.25, 0.16),
-               ('back_s', 0.5, 2.0))
-
-
 def pose_path_of(params, q0, kin, left, geom):
     """Times (N,) s, joints (N, 7) and the worst IK error (m, rad) of the pose-family
     motion ``params`` (len(POSE_PARAMS),) in [-1, 1]: a twist about the vertical, a flip
@@ -216,34 +206,6 @@ def pose_path_of(params, q0, kin, left, geom):
         poses.append((p_from + a * (p_start - p_from), r_cur))
     poses += [poses[-1]] * int(round(HOLD_S * RATE_HZ))
     return ik_path(kin, q0, poses, rate_hz=RATE_HZ)
-
-
-#: the stir family: the object pointed down the band line at the tool and stirred round a
-#: cone whose axis leans toward one of the fork's pegs, so that (in the object's frame) one
-#: strand goes round it and the other does not
-STIR_PARAMS = (('tilt_deg', 3.0, 45.0), ('lean_deg', -30.0, 30.0), ('phase_deg', -180.0, 180.0),
-               ('turn_deg', -540.0, 540.0), ('turn_s', 1.0, 4.0), ('hand_m', 0.18, 0.34),
-               ('enter_s', 0.8, 2.5), ('leave_s', 0.8, 2.5))
-
-
-#: the plunge family: the object pointed down the band line at the tool (the band slides to
-#: the collar), rolled about its own axis (the strands cross between collar and tool), pushed
-#: down so its head goes through the crossing, rolled again, and brought back up and level
-PLUNGE_PARAMS = (('hand_m', 0.20, 0.42), ('roll_deg', -270.0, 270.0), ('roll_s', 0.5, 2.5),
-                 ('push_m', 0.0, 0.20), ('push_s', 0.5, 2.5), ('roll2_deg', -270.0, 270.0),
-                 ('roll2_s', 0.5, 2.5), ('enter_s', 0.8, 2.5), ('leave_s', 0.8, 2.5),
-                 ('lean_deg', -40.0, 40.0), ('roll_at_deg', -33.0, 327.0))
-
-
-def family_params(family: str):
-    return {'pose': POSE_PARAMS, 'stir': STIR_PARAMS, 'plunge': PLUNGE_PARAMS,
-            'second': PLUNGE_PARAMS}[family]
-
-
-def values_of(family: str, params) -> dict:
-    p = np.clip(np.asarray(params, dtype=float), -1.0, 1.0)
-    return {name: lo + (x + 1.0) * 0.5 * (hi - lo) for (name, lo, hi), x in
-            zip(family_params(family), p)}
 
 
 def stir_path_of(params, q0, kin, left, geom, physics):
@@ -366,30 +328,6 @@ def rollout(params, object_shape: str = 'collared', start_noise_rad: float = 0.0
     if frames:
         return r, pictures
     return (r, times, path, states) if keep_states else r
-
-
-def score_of(end_gli: float, events: list, illegal: bool, ik_error) -> float:
-    """A rollout's score (the module docstring): its end GLI, 0 if the band went round the
-    arm (``illegal``), less the penalties for its events; appends 'ik_miss' to ``events``
-    when the IK error (m, rad) is beyond 5 mm or 0.05 rad."""
-    score = 0.0 if illegal else end_gli
-    score -= 1.0 if 'collision' in events else 0.0
-    score -= 0.5 if {'contact_loss', 'off_rod', 'diverged'} & set(events) else 0.0
-    if ik_error[0] > 0.005 or ik_error[1] > 0.05:
-        # graded, so that the search can climb back into the arm's reach
-        events.append('ik_miss')
-        score -= min(2.0, 1.0 + ik_error[0] / 0.05 + ik_error[1] / 0.5)
-    return score
-
-
-def around_arm(kin, q, left, band) -> float:
-    """The band's GLI with the right arm's chain (gripper, wrist, forearm, elbow, shoulder,
-    down to the floor): leaving 0 means the band went round the arm, over the held end, which
-    winds the robot, not the object."""
-    from klwind_ros.core.band.gli import gli
-    chain = np.array([f[:3, 3] for f in kin.frame_poses(ARM_CHAIN, right=q, left=left)])
-    chain = np.vstack([chain, chain[-1] - [0.0, 0.0, 2.0]])
-    return gli(band, chain, closed_a=True)
 
 
 def _job(args):

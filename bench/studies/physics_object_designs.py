@@ -1,8 +1,8 @@
 """Object designs for a second plunge winding (issue 16): where each plunge leaves its wrap.
 
-  .venv/bin/python bench/physics_object_designs.py table [--only NAME ...]
-  .venv/bin/python bench/physics_object_designs.py search [--iterations 8] [--population 12]
-        [--seed 0] [--out out/designs_search]
+  .venv/bin/python bench/studies/physics_object_designs.py table [--only NAME ...]
+  .venv/bin/python bench/studies/physics_object_designs.py search [--iterations 8]
+        [--population 12] [--seed 0] [--out out/designs_search]
 
 The plunge (config/plunge.yaml) winds the collared object once; a second plunge adds
 nothing, because the first leaves its new wrap on the head's side of the collar
@@ -13,12 +13,12 @@ frustum: the collar's face on the hand's side, narrowing to the rod toward the h
 rod, more friction, torsional and rolling friction (``condim`` 6: a band with a contact patch),
 and a head-up tilt between the plunges. For each: the GLI after each plunge and where the band
 lies along the object (band nodes within 3 cm of its axis per cm from the held end, as
-bench/physics_second_winding.py's ``where``). Two windings measure about 2.8.
+bench/studies/physics_second_winding.py's ``where``). Two windings measure about 2.8.
 
 ``search``: the cross-entropy method over a second head in the middle of the rod (size and
 place), a move between the plunges (tilt about the horizontal, up or down, over a duration)
 and the second plunge's own roll, roll_at, hand height, lean, push and roll back; each
-rollout from the hooked band, scored by bench/physics_search.py's score with the first
+rollout from the hooked band, scored by ``klwind_ros.teach.search.score_of`` with the first
 plunge required to wind (GLI 1.7; otherwise its GLI less 1).
 
 The parts are added here, in a subclass of the physics world's model (``DesignWorld``), not
@@ -36,11 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / 'bench'))
 
 from klwind_ros.core.band.physics import PhysicsWorld  # noqa: E402
+from klwind_ros.teach.search import Scene, cem, run_path, score_of, where_along  # noqa: E402
 
 WOUND_ONCE = 1.7
 
@@ -100,12 +100,13 @@ def between_poses(scene, tilt_deg=0.0, dz_m=0.0, move_s=1.5, hold_s=0.5):
     """Gripper poses from home: tilted about the horizontal at right angles to the object
     (positive: the head up) and raised ``dz_m`` over ``move_s``, held, and back."""
     from klwind_ros.core.band.scene import object_mount
-    from klwind_ros.teach.plunge import RATE_HZ, _part, _smooth, rotation_about
+    from klwind_ros.teach.plunge import (RATE_HZ, min_jerk_steps, rotation_about,
+                                         rotation_part)
     p0, r0 = scene.home[:3, 3], scene.home[:3, :3]
     u0 = (r0 @ object_mount(scene.geom))[:, 2]
     tilt = rotation_about(np.cross(u0, [0.0, 0.0, 1.0]), math.radians(tilt_deg))
-    poses = [(p0 + a * np.array([0.0, 0.0, dz_m]), _part(tilt, a) @ r0)
-             for a in _smooth(max(int(move_s * RATE_HZ), 1))]
+    poses = [(p0 + a * np.array([0.0, 0.0, dz_m]), rotation_part(tilt, a) @ r0)
+             for a in min_jerk_steps(max(int(move_s * RATE_HZ), 1))]
     poses += [poses[-1]] * int(hold_s * RATE_HZ)
     return poses + poses[::-1][:int(move_s * RATE_HZ)]
 
@@ -113,7 +114,6 @@ def between_poses(scene, tilt_deg=0.0, dz_m=0.0, move_s=1.5, hold_s=0.5):
 def run(design: Design, scene=None, second: dict | None = None) -> list[dict]:
     """Two plunges (and the design's move between them) from the hooked band: per part, the
     GLI at its end, its events, the IK error (m, rad) and where the band lies."""
-    from physics_second_winding import Scene, simulate, where_along
     scene = scene or Scene()
     geom = scene.geom if design.rod_length_m is None else \
         dataclasses.replace(scene.geom, rod_length_m=design.rod_length_m)
@@ -131,7 +131,7 @@ def run(design: Design, scene=None, second: dict | None = None) -> list[dict]:
             poses = between_poses(scene, **what) if label == 'between' else \
                 scene.plunges([what])
             times, path, ik_error = scene.path(poses, q)
-            gli, events, _, states = simulate(scene, world, times, path, t0, check_arm=False)
+            gli, events, _, states = run_path(scene, world, times, path, t0, check_arm=False)
             out.append({'part': label, 'gli': float(gli[-1]), 'events': sorted(set(events)),
                         'ik_error': [float(v) for v in ik_error],
                         'where': where_along(states[1])})
@@ -188,7 +188,6 @@ def _where(w: dict) -> str:
 
 
 def table(args) -> int:
-    from physics_second_winding import Scene
     scene = Scene()
     print('| design | GLI after plunge 1 | band along the object (cm: nodes) | between: GLI, '
           'IK error (m, rad), band | GLI after plunge 2 | band | events |\n'
@@ -220,7 +219,6 @@ SEARCH_PARAMS = (('head_w_m', 0.025, 0.05), ('head_z_m', 0.10, 0.14),
 
 
 def _search_rollout(scene, x) -> dict:
-    from physics_search import score_of
     v = {n: lo + (c + 1) * 0.5 * (hi - lo) for (n, lo, hi), c in zip(SEARCH_PARAMS, x)}
     design = Design('search', boxes=(('head1', (v['head_w_m'], 1.5 * v['head_w_m'], 0.02),
                                       v['head_z_m']),),
@@ -243,14 +241,14 @@ def _search_rollout(scene, x) -> dict:
 
 
 def search(args) -> int:
-    from physics_second_winding import Scene, cem
     scene = Scene()
     # from a second head of 3.75 x 5.6 cm at 12 cm, no move between, the nominal plunge again
     nominal = {'head_w_m': 0.0375, 'head_z_m': 0.12, 'tilt_deg': 0.0, 'dz_m': 0.0,
                'move_s': 1.5, **{k: getattr(scene.plunge, k) for k in (
                    'roll_deg', 'roll_at_deg', 'hand_m', 'lean_deg', 'push_m', 'roll2_deg')}}
     mean = np.array([2 * (nominal[n] - lo) / (hi - lo) - 1 for n, lo, hi in SEARCH_PARAMS])
-    return cem(args, lambda x: _search_rollout(scene, x), mean, 0.5)
+    return cem(lambda x: _search_rollout(scene, x), mean, 0.5, args.out, args.seed,
+               args.iterations, args.population)
 
 
 def main(argv=None) -> int:

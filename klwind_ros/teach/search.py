@@ -1,0 +1,285 @@
+"""What the manoeuvre searches share (``bench/studies/physics_*.py``): the motion families'
+parameters, a rollout's score, the band-round-the-arm check, the plunge's scene, running a
+joint path in a band world, and the cross-entropy method.
+
+A search draws parameters in [-1, 1] (:func:`values_of` maps them to a family's ranges), runs
+the motion in the physics world, and scores it by :func:`score_of`: the band's GLI with the
+object at the end, less penalties for the events, and 0 if the band went round the arm
+(:func:`around_arm`). Hooked, the GLI is about 0.87 to 0.93; one winding about 1.85, two about
+2.9. The plunge found this way is :mod:`.plunge` (``docs/physics_world.md``).
+:func:`run_sequence` runs plunges and valves in a row on a variant of the object at any band
+resolution (the convergence studies).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.band.gli import gli
+from ..core.band.physics import PhysicsDiverged, PhysicsWorld, tool_peg
+from ..core.band.scene import load_scene
+from ..core.band.world import advance
+from ..core.robot.kinematics import BaxterKinematics
+from ..files import config_path, load_poses
+from . import plunge as pl
+from . import plunge_teacher as pt
+from .moves import holding_pose, ik_path
+from .plunge import RATE_HZ, load_plunge, load_winding, plunge_poses
+
+#: the physics teacher's share of the URDF speed limits (teach/plunge_teacher.py)
+SPEED_MARGIN = 0.45
+#: band nodes this near the object's axis count as on it (:func:`where_along`), m
+NEAR_AXIS_M = 0.03
+
+
+#: the pose family: (name, low, high) of each parameter, in degrees, seconds and metres
+POSE_PARAMS = (('twist_deg', -200.0, 200.0), ('twist_s', 0.5, 2.0),
+               ('twist_pivot_m', -0.25, 0.16),
+               ('flip_deg', -200.0, 200.0), ('flip_s', 0.5, 2.0), ('flip_pivot_m', -0.25, 0.16),
+               ('flip_dz_m', -0.12, 0.05),
+               ('spin_deg', -200.0, 200.0), ('spin_s', 0.5, 2.0), ('spin_pivot_m', -0.25, 0.16),
+               ('back_s', 0.5, 2.0))
+
+
+#: the stir family: the object pointed down the band line at the tool and stirred round a
+#: cone whose axis leans toward one of the fork's pegs, so that (in the object's frame) one
+#: strand goes round it and the other does not
+STIR_PARAMS = (('tilt_deg', 3.0, 45.0), ('lean_deg', -30.0, 30.0), ('phase_deg', -180.0, 180.0),
+               ('turn_deg', -540.0, 540.0), ('turn_s', 1.0, 4.0), ('hand_m', 0.18, 0.34),
+               ('enter_s', 0.8, 2.5), ('leave_s', 0.8, 2.5))
+
+
+#: the plunge family: the object pointed down the band line at the tool (the band slides to
+#: the collar), rolled about its own axis (the strands cross between collar and tool), pushed
+#: down so its head goes through the crossing, rolled again, and brought back up and level
+PLUNGE_PARAMS = (('hand_m', 0.20, 0.42), ('roll_deg', -270.0, 270.0), ('roll_s', 0.5, 2.5),
+                 ('push_m', 0.0, 0.20), ('push_s', 0.5, 2.5), ('roll2_deg', -270.0, 270.0),
+                 ('roll2_s', 0.5, 2.5), ('enter_s', 0.8, 2.5), ('leave_s', 0.8, 2.5),
+                 ('lean_deg', -40.0, 40.0), ('roll_at_deg', -33.0, 327.0))
+
+
+def family_params(family: str):
+    """(name, low, high) of each parameter of a family: pose, stir, plunge or second (the
+    second plunge's are the plunge's)."""
+    return {'pose': POSE_PARAMS, 'stir': STIR_PARAMS, 'plunge': PLUNGE_PARAMS,
+            'second': PLUNGE_PARAMS}[family]
+
+
+def values_of(family: str, params) -> dict:
+    """The family's parameters by name, from ``params`` in [-1, 1] (clipped there)."""
+    p = np.clip(np.asarray(params, dtype=float), -1.0, 1.0)
+    return {name: lo + (x + 1.0) * 0.5 * (hi - lo) for (name, lo, hi), x in
+            zip(family_params(family), p)}
+
+
+#: the right arm from the gripper to the shoulder mount (URDF frames)
+ARM_CHAIN = ('right_gripper', 'right_hand_link', 'right_wrist', 'right_lower_forearm',
+             'right_lower_elbow', 'right_upper_shoulder', 'right_arm_mount')
+
+
+def score_of(end_gli: float, events: list, illegal: bool, ik_error) -> float:
+    """A rollout's score (the module docstring): its end GLI, 0 if the band went round the
+    arm (``illegal``), less the penalties for its events; appends 'ik_miss' to ``events``
+    when the IK error (m, rad) is beyond 5 mm or 0.05 rad."""
+    score = 0.0 if illegal else end_gli
+    score -= 1.0 if 'collision' in events else 0.0
+    score -= 0.5 if {'contact_loss', 'off_rod', 'diverged'} & set(events) else 0.0
+    if ik_error[0] > 0.005 or ik_error[1] > 0.05:
+        # graded, so that the search can climb back into the arm's reach
+        events.append('ik_miss')
+        score -= min(2.0, 1.0 + ik_error[0] / 0.05 + ik_error[1] / 0.5)
+    return score
+
+
+def around_arm(kin, q, left, band) -> float:
+    """The band's GLI with the right arm's chain (gripper, wrist, forearm, elbow, shoulder,
+    down to the floor): leaving 0 means the band went round the arm, over the held end, which
+    winds the robot, not the object."""
+    chain = np.array([f[:3, 3] for f in kin.frame_poses(ARM_CHAIN, right=q, left=left)])
+    chain = np.vstack([chain, chain[-1] - [0.0, 0.0, 2.0]])
+    return gli(band, chain, closed_a=True)
+
+
+class Scene:
+    """Kinematics, the holding (home) pose, the tool's peg, the plunge's physics and plunge."""
+
+    def __init__(self) -> None:
+        self.kin = BaxterKinematics()
+        poses = load_poses()
+        self.left = np.array(poses['left_hold'])
+        self.q0 = holding_pose(self.kin, 0.30, self.left, np.array(poses['start_right']))
+        self.geom = load_scene(config_path('scene.yaml'))
+        self.physics, self.plunge = load_plunge(config_path('plunge.yaml'),
+                                                config_path('scene.yaml'))
+        self.home, left_pose = self.kin.gripper_poses(self.q0, self.left)
+        self.peg, self.axis = tool_peg(left_pose, self.physics.peg_offset_m,
+                                       self.physics.peg_axis)
+
+    def path(self, poses, q_from=None):
+        return ik_path(self.kin, self.q0 if q_from is None else q_from, poses,
+                       rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
+
+    def plunges(self, plunges, from_pose=None):
+        """Gripper poses of plunges in a row from ``from_pose`` (default: home) by way of
+        home."""
+        return plunge_poses(plunges, self.home if from_pose is None else from_pose, self.peg,
+                            self.axis, self.geom, self.home)
+
+
+def where_along(state) -> dict[int, int]:
+    """Band nodes within NEAR_AXIS_M of the object's axis, per whole cm from its held end."""
+    u = state.rod[-1] - state.rod[0]
+    u = u / np.linalg.norm(u)
+    d = state.band - state.rod[0]
+    a = d @ u
+    near = np.linalg.norm(d - a[:, None] * u, axis=1) < NEAR_AXIS_M
+    cm, counts = np.unique(np.floor(a[near] * 100).astype(int), return_counts=True)
+    return dict(zip(cm.tolist(), counts.tolist()))
+
+
+def run_path(scene, world, times, path, t0=0.0, check_arm=True):
+    """Run the joints ``path`` at ``times`` (+ ``t0``) in ``world``: (GLI per step, events,
+    largest band-arm GLI, (first state, last state))."""
+    glis, events, arm, state, first = [], [], 0.0, None, None
+    try:
+        for k, (t, q) in enumerate(zip(times, path)):
+            state = advance(world, scene.kin, q, scene.left, t0 + t)
+            first = state if first is None else first
+            glis.append(state.gli)
+            events += state.events
+            if check_arm and k % 10 == 0:
+                arm = max(arm, abs(around_arm(scene.kin, q, scene.left, state.band)))
+    except PhysicsDiverged:
+        events.append('diverged')
+    return np.array(glis), events, arm, (first, state)
+
+
+def cem(rollout, mean, std0: float, out: Path, seed: int, iterations: int,
+        population: int) -> int:
+    """The cross-entropy method from ``mean`` (parameters in [-1, 1]): ``population``
+    rollouts an iteration (``rollout(x)`` returns a dict with ``score``, ``gli_end`` and
+    ``events``), the best 4 refit the Gaussian (smoothed 0.7 / 0.3); every rollout logged to
+    ``out/rollouts.jsonl``, the best to ``out/best.json``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    std = np.full(len(mean), std0)
+    best = None
+    t_start = time.monotonic()
+    with (out / 'rollouts.jsonl').open('a') as log:
+        for it in range(iterations):
+            pop = np.clip(mean + std * rng.standard_normal((population, len(mean))), -1, 1)
+            results = []
+            for x in pop:
+                r = {'iteration': it, **rollout(x), 'params': x.tolist()}
+                log.write(json.dumps(r) + '\n')
+                log.flush()
+                results.append(r)
+                if best is None or r['score'] > best['score']:
+                    best = r
+            order = np.argsort([-r['score'] for r in results])[:4]
+            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
+            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
+            print(f'iteration {it + 1}/{iterations}: best {results[order[0]]["score"]:.3f} '
+                  f'(GLI {results[order[0]]["gli_end"]:.3f}), overall {best["score"]:.3f}, '
+                  f'{time.monotonic() - t_start:.0f} s', flush=True)
+    (out / 'best.json').write_text(json.dumps(best, indent=1))
+    print(f'best: score {best["score"]}, GLI {best["gli_end"]}, events {best["events"]}; '
+          f'{out / "rollouts.jsonl"}')
+    return 0
+
+
+#: what :func:`sequence_setup` loads, once a process
+_SEQUENCE_SETUP: dict = {}
+
+
+def sequence_setup() -> dict:
+    """Kinematics, config/plunge.yaml's physics and manoeuvre, the left arm, the home."""
+    if not _SEQUENCE_SETUP:
+        kin = BaxterKinematics()
+        physics, winding = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+        left = np.asarray(load_poses()['left_hold'], dtype=float)
+        home = pt.home_pose(kin, left, np.asarray(load_poses()['start_right'], dtype=float))
+        _SEQUENCE_SETUP.update(kin=kin, physics=physics, winding=winding, left=left,
+                               home=home, geom=load_scene(config_path('scene.yaml')))
+    return _SEQUENCE_SETUP
+
+
+def where_text(state) -> str:
+    """:func:`where_along` as text, 'cm:nodes ...'."""
+    return ' '.join(f'{k}:{v}' for k, v in where_along(state).items())
+
+
+def _sequence_world(case: dict, physics):
+    twist = case.get('part_twist_deg')
+    if twist is None:
+        return PhysicsWorld(sequence_setup()['geom'], physics, case.get('start', 'hooked'))
+
+    class Turned(PhysicsWorld):
+        """The object's boxes turned about its axis (the object held turned)."""
+
+        def _xml(self, points, spread_local):
+            xml = super()._xml(points, spread_local)
+            for part in ('object_collar', 'object_blade', 'object_head'):
+                xml = xml.replace(f'<geom name="{part}" type="box"',
+                                  f'<geom name="{part}" euler="0 0 {twist}" type="box"')
+            return xml
+    return Turned(sequence_setup()['geom'], physics, case.get('start', 'hooked'))
+
+
+def run_sequence(case: dict) -> dict:
+    """Plunges, valves and homes in a row on a variant of the physics object, at a band
+    resolution: one case of ``bench/studies/physics_sequences.py`` (its docstring says what a
+    case holds and what comes back)."""
+    s = sequence_setup()
+    kin, left, geom = s['kin'], s['left'], s['geom']
+    home = s['home'] if not case.get('home_m') else holding_pose(kin, case['home_m'], left,
+                                                                 s['home'])
+    nodes, step_ms = case['res'].split('@')
+    physics = dataclasses.replace(s['physics'], nodes=int(nodes),
+                                  timestep_s=float(step_ms) * 1e-3, **case.get('physics', {}))
+    world = _sequence_world(case, physics)
+    grip, left_pose = kin.gripper_poses(home, left)
+    peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
+    state = advance(world, kin, home, left, 0.0)
+    out = [('start', round(state.gli, 3), where_text(state))]
+    q, t0, events, end, w2, hands = home, 0.0, set(), grip, -np.inf, [state.hand_distance_m]
+    wall = time.perf_counter()
+    try:
+        for kind, over in case['steps']:
+            if kind == 'home':          # the next plunges settle at, and return to, this home
+                home = holding_pose(kin, over['hand_m'], left, q)
+                grip = kin.gripper_poses(home, left)[0]
+                continue
+            if kind == 'plunge':
+                poses = pl.plunge_poses(dataclasses.replace(s['winding'].first, **over), end,
+                                        peg, axis, geom, grip)
+            else:
+                poses = pl.valve_poses(dataclasses.replace(s['winding'].valve, **over), end,
+                                       geom)
+            times, path, _ = ik_path(kin, q, poses, rate_hz=100.0, speed_margin=0.45)
+            worst, _ = pl.ik_errors(kin, path, poses, left)
+            if case.get('w2cap') is not None:
+                capped = np.minimum(path[:, 6], case['w2cap'])
+                padded = np.concatenate([np.full(5, capped[0]), capped, np.full(5, capped[-1])])
+                path = path.copy()
+                path[:, 6] = np.convolve(padded, np.ones(11) / 11, 'valid')
+            for t, qq in zip(times, path):
+                state = advance(world, kin, qq, left, t0 + 1e-3 + t)
+                events |= set(state.events)
+                hands.append(state.hand_distance_m)
+            w2 = max(w2, float(path[:, 6].max()))
+            q, t0 = path[-1], t0 + 1e-3 + times[-1]
+            end = np.eye(4)
+            end[:3, 3], end[:3, :3] = poses[-1]
+            out.append((kind, round(state.gli, 3), where_text(state), round(worst[0] * 1e3, 2)))
+    except PhysicsDiverged as exc:
+        out.append(('diverged', str(exc)))
+    return {'name': case.get('name', ''), 'res': case['res'], 'steps': out,
+            'events': sorted(events), 'w2max': round(w2, 3),
+            'hand_m': [round(min(hands), 4), round(max(hands), 4)],
+            'wall_s': round(time.perf_counter() - wall, 1), 'simulated_s': round(t0, 1)}
