@@ -48,6 +48,7 @@ The nodes run in a private ROS domain (not the one of any robot on the network) 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import sys
@@ -100,6 +101,11 @@ PHYSICS_STATES = PROFILES['physics'].states
 PHYSICS_ROBUSTNESS = tuple((c, f'{PROFILES["physics"].robustness_windings}:'
                             + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
 CROSS_WORLD_CASE = '2:0.35'
+#: closed-loop cases over DDS at a time, per world: one on 2 cores. A physics case's planner
+#: and mock_baxter each take about 0.4 of a core, its recorder 0.13: two cases at once took
+#: the physics job from 8:25 to 6:09 and turned three grid rows into misses, the planners
+#: falling behind their ticks (1,867 of 2,001 commands; docs/performance.md)
+PARALLEL_CASES = {'kinematic': 1, 'physics': 1}
 #: --world physics: the row whose GLI feedback is the band estimator's (the profile's count)
 ESTIMATOR_CASE = f'{PROFILES["physics"].robustness_windings}:0.35'
 BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
@@ -186,7 +192,10 @@ class Job:
 
     def case(self, name: str, condition: str, case: str, model_path: Path,
              model: model_file.TrainedModel, start_right, mock_params=None,
-             planner_params=None, estimator: bool = False) -> CaseResult:
+             planner_params=None, estimator: bool = False, env: dict | None = None,
+             watcher: Watcher | None = None) -> CaseResult:
+        """One closed-loop case over DDS, in the job's ROS domain (or ``env``'s, with its
+        ``watcher``: cases run side by side each in a domain of its own)."""
         windings, hand_ref = parse_case(case)
         if windings == 2 and model.levels.get('double') is None:
             print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}): not run, '
@@ -202,19 +211,19 @@ class Job:
             seconds = max(seconds, profile.two_winding_case_s)
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
               '...', flush=True)
-        bag = closed_loop(model_path, self.out, name, self.env, seconds, start_right,
+        bag = closed_loop(model_path, self.out, name, env or self.env, seconds, start_right,
                           {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
-                          {**self.world_params, **(mock_params or {})}, self.watcher,
-                          estimator)
+                          {**self.world_params, **(mock_params or {})},
+                          watcher or self.watcher, estimator)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
                                self.config.velocity_scale, self.geom, self.kin)
         if estimator:
             result.estimator_within, result.estimator_published = estimator_agreement(
                 bag, ESTIMATOR_BAND, self.geom, self.kin)
-            print(f'    the estimator\'s GLI within 0.15 of the physics band\'s: '
+            print(f'    {name}: the estimator\'s GLI within 0.15 of the physics band\'s: '
                   f'{result.estimator_within:.0%} of its polygons (it published for '
                   f'{result.estimator_published:.0%} of the joint states)', flush=True)
-        print(f'    -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
+        print(f'    {name} -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
               f'(|w_T - w_ref| {result.gli_error:.3f}), hand distance RMSE '
               f'{100 * result.hand_rmse_m:.1f} cm: {result.verdict}', flush=True)
         return result
@@ -271,26 +280,68 @@ class Job:
             proc.terminate()
             proc.wait(30)
 
-    def cross_world_case(self) -> CaseResult:
-        """The cross-world row: the model of the kinematic demonstrations (trained here, the
-        kinematic planner settings), from their start pose, against the physics band."""
+    def cross_world_case(self) -> dict:
+        """The cross-world row (:meth:`case`'s arguments): the model of the kinematic
+        demonstrations (trained here, the kinematic planner settings), from their start pose,
+        against the physics band."""
         path = self.out / 'model_kinematic.npz'
         print(f'  cross-world: training on the {len(DEMOS)} kinematic demonstrations -> {path}',
               flush=True)
         model = self.train(DEMOS, path, TrainerConfig.states)
         start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
-        return self.case(f'robust_{len(PHYSICS_ROBUSTNESS)}',
-                         'cross-world: the model of the kinematic demonstrations',
-                         CROSS_WORLD_CASE, path, model, start)
+        return dict(name=f'robust_{len(PHYSICS_ROBUSTNESS)}',
+                    condition='cross-world: the model of the kinematic demonstrations',
+                    case=CROSS_WORLD_CASE, model_path=path, model=model, start_right=start)
 
     def estimator_case(self, path: Path, model: model_file.TrainedModel,
-                       start_right) -> CaseResult:
-        """The robustness row of a real Baxter's feedback: the planner's GLI from the
-        ``band_estimator`` node (joint states alone), not from mock_baxter's band, which
-        still decides the winding count reported."""
-        return self.case(f'robust_{len(PHYSICS_ROBUSTNESS) + 1}',
-                         'GLI feedback from band_estimator (joints only)', ESTIMATOR_CASE,
-                         path, model, start_right, estimator=True)
+                       start_right) -> dict:
+        """The robustness row of a real Baxter's feedback (:meth:`case`'s arguments): the
+        planner's GLI from the ``band_estimator`` node (joint states alone), not from
+        mock_baxter's band, which still decides the winding count reported."""
+        return dict(name=f'robust_{len(PHYSICS_ROBUSTNESS) + 1}',
+                    condition='GLI feedback from band_estimator (joints only)',
+                    case=ESTIMATOR_CASE, model_path=path, model=model,
+                    start_right=start_right, estimator=True)
+
+    def cases(self, tasks: list[dict], parallel: int = 1) -> list[CaseResult]:
+        """The closed-loop cases ``tasks`` (:meth:`case`'s arguments each), ``parallel`` at a
+        time, each at a time in a ROS domain of its own (the job's, then others 20 apart),
+        results in the order given."""
+        if parallel <= 1 or len(tasks) <= 1:
+            return [self.case(**t) for t in tasks]
+        import queue
+        import threading
+        todo: queue.Queue = queue.Queue()
+        for k, t in enumerate(tasks):
+            todo.put((k, t))
+        results: list = [None] * len(tasks)
+        errors: list = []
+        domain = int(self.env['ROS_DOMAIN_ID'])
+
+        def worker(slot: int) -> None:
+            # slot 0: the job's domain and watcher (the caller waits, it does not spin it)
+            env = self.env if slot == 0 else node_env(150 + (domain - 150 + 20 * slot) % 80,
+                                                      self.out / 'ros_log')
+            try:
+                with (contextlib.nullcontext(self.watcher) if slot == 0 and self.watcher
+                      else Watcher(env)) as watcher:
+                    while not errors:
+                        try:
+                            k, t = todo.get_nowait()
+                        except queue.Empty:
+                            return
+                        results[k] = self.case(**t, env=env, watcher=watcher)
+            except Exception as exc:            # noqa: BLE001 (raised below, in order)
+                errors.append(exc)
+        threads = [threading.Thread(target=worker, args=(slot,), daemon=True)
+                   for slot in range(min(parallel, len(tasks)))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        if errors:
+            raise errors[0]
+        return results
 
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set (taught and recorded in the
@@ -354,6 +405,10 @@ def main(argv=None) -> int:
                         '(the trainer\'s --interpolate; 0: none)')
     parser.add_argument('--domain-id', type=int, help='ROS domain for the nodes '
                         '(default: a private one)')
+    parser.add_argument('--parallel-cases', type=int, default=None, metavar='N',
+                        help='closed-loop cases over DDS run N at a time, each in a ROS domain '
+                        'of its own (default 1: on 2 cores two at once let the planners fall '
+                        'behind their ticks; for more cores)')
     args = parser.parse_args(argv)
     try:
         cases = [(c, *parse_case(c)) for c in args.cases]
@@ -371,6 +426,12 @@ def main(argv=None) -> int:
         args.seconds = PROFILES[args.world].case_s
     if args.states is None:
         args.states = PROFILES[args.world].states
+    if args.parallel_cases is None:
+        args.parallel_cases = PARALLEL_CASES[args.world]
+    if not 1 <= args.parallel_cases <= 3:
+        print(f'error: --parallel-cases: {args.parallel_cases} is not 1, 2 or 3',
+              file=sys.stderr)
+        return 2
     out = args.out or Path('out') / datetime.datetime.now().strftime('main_%Y%m%d_%H%M%S')
     if out.exists() and any(out.iterdir()):
         print(f'error: {out}: exists and is not empty, not overwriting it', file=sys.stderr)
@@ -419,22 +480,31 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
         return 2
     start = bagio.read_joint_states(demos[0], RIGHT_ARM).position[0].tolist()
     with Watcher(job.env) as job.watcher:
-        print(f'\n[3/{stages}] the paper\'s grid: planner and mock_baxter in closed loop',
+        grid = [dict(name=f'closed_loop_w{w}_H{h:.2f}', condition='grid', case=c,
+                     model_path=path, model=model, start_right=start) for c, w, h in cases]
+        rows_r = PHYSICS_ROBUSTNESS if job.physics else ROBUSTNESS
+        robust_tasks = [dict(name=f'robust_{k}', condition=condition, case=case,
+                             model_path=path, model=model, start_right=start,
+                             mock_params=mock_params)
+                        for k, (condition, case, mock_params) in enumerate(rows_r)]
+        if args.robustness and job.physics:
+            robust_tasks += [job.cross_world_case(), job.estimator_case(path, model, start)]
+        together = f', {args.parallel_cases} at a time' if args.parallel_cases > 1 else ''
+        print(f'\n[3/{stages}] the paper\'s grid: planner and mock_baxter in closed loop'
+              + together + (' (and the robustness rows with them)'
+                            if args.robustness and args.parallel_cases > 1 else ''),
               flush=True)
-        results = [job.case(f'closed_loop_w{w}_H{h:.2f}', 'grid', c, path, model, start)
-                   for c, w, h in cases]
-        robust = []
-        if args.robustness:
-            print(f'\n[4/{stages}] robustness', flush=True)
-            rows_r = PHYSICS_ROBUSTNESS if job.physics else ROBUSTNESS
-            for k, (condition, case, mock_params) in enumerate(rows_r):
-                robust.append(job.case(f'robust_{k}', condition, case, path, model, start,
-                                       mock_params))
-            if job.physics:
-                robust.append(job.cross_world_case())
-                robust.append(job.estimator_case(path, model, start))
-            else:
-                robust.append(job.other_seed_case())
+        if args.parallel_cases > 1 and args.robustness:
+            done = job.cases(grid + robust_tasks, args.parallel_cases)
+            results, robust = done[:len(grid)], done[len(grid):]
+        else:
+            results = job.cases(grid, args.parallel_cases)
+            robust = []
+            if args.robustness:
+                print(f'\n[4/{stages}] robustness', flush=True)
+                robust = job.cases(robust_tasks, args.parallel_cases)
+        if args.robustness and not job.physics:
+            robust.append(job.other_seed_case())
     baseline_table = None
     if args.baselines:
         print(f'\n[{stages - 1}/{stages}] baselines: the KL policy beside replaying the nearest '

@@ -8,11 +8,11 @@ import sys
 from conftest import REPO
 
 
-def pipeline(out, states, case, seconds):
+def pipeline(out, states, case, seconds, *more):
     return subprocess.run(
         [sys.executable, '-m', 'klwind_ros.pipeline', '--out', str(out), '--states',
-         str(states), '--cases', case, '--no-robustness', '--no-baselines', '--seconds',
-         str(seconds)],
+         str(states), '--cases', *case.split(), '--no-robustness', '--no-baselines',
+         '--seconds', str(seconds), *more],
         capture_output=True, text=True, timeout=600, cwd=REPO)
 
 
@@ -77,10 +77,16 @@ def check_bag_tool_score(out, row, tmp_path):
 
 
 def test_a_case_that_misses_its_targets_fails_the_job(tmp_path):
-    """A 2 s run cannot wind twice: the job reports the miss and exits 1."""
+    """A 2 s run cannot wind: the job reports the misses and exits 1. The two cases run side
+    by side (``--parallel-cases 2``, each in a ROS domain of its own: one mock's joint states
+    heard by the other's planner would show as commands in both bags), their rows in the
+    order asked."""
     out = tmp_path / 'main'
-    result = pipeline(out, 300, '2:0.35', 2)
+    result = pipeline(out, 300, '2:0.35 1:0.35', 2, '--parallel-cases', '2')
     assert result.returncode == 1, result.stdout[-3000:] + result.stderr[-3000:]
-    row, = json.loads((out / 'results.json').read_text())
-    assert not row['meets_targets'] and row['verdict'].startswith('short: ')
-    assert 'Short of them: closed_loop_w2_H0.35.' in result.stdout
+    rows = json.loads((out / 'results.json').read_text())
+    assert [r['name'] for r in rows] == ['closed_loop_w2_H0.35', 'closed_loop_w1_H0.35']
+    for row in rows:
+        assert not row['meets_targets'] and row['verdict'].startswith('short: ')
+        assert 150 <= row['commands'] <= 320, row['commands']       # 2 s at 100 Hz, one planner
+    assert 'Short of them: closed_loop_w2_H0.35, closed_loop_w1_H0.35.' in result.stdout
