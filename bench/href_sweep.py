@@ -7,7 +7,9 @@ can reach, for the KL policy and the replay baselines (issue 11).
 Core closed loop (the planner's controller, the mock's arm, the kinematic winding world, 13 s
 from the demonstrations' start) for one and two windings at each H_ref. Per controller and
 winding count: how many H_ref end with the intended count, and the hand-distance RMSE (the
-issue's target: <= 1.5 cm at every H_ref in range). The figure plots the median hand
+issue's target: <= 1.5 cm at every H_ref in range), and from the first tick within 1 cm of
+H_ref (after the approach), the approach's duration beside the shortest the joints' velocity
+limits allow (:func:`fastest_approach_s`). The figure plots the median hand
 distance of the last 3 s against H_ref, with the diagonal.
 
 For reference, the teacher: each demonstration's own hand-distance RMSE over the same 13 s
@@ -68,6 +70,25 @@ def run_one(args) -> dict:
                 hand_ref)), 'final_hand_m': float(np.median(tail)),
             'approach_s': float(run.t_s[near[0]]) if len(near) else float('nan'),
             'rmse_after_approach_m': float(np.sqrt(np.mean((after - hand_ref) ** 2)))}
+
+
+def fastest_approach_s(hand_refs, velocity_scale: float) -> np.ndarray:
+    """The shortest approach the velocity limits allow, s, per H_ref: the hand distance to
+    cover from the start pose (config/poses.yaml, the runs' start) to within 1 cm of H_ref,
+    at the largest rate the right arm's joints give at the start, sum_i |dH/dq_i| v_i (the
+    joint speeds ``velocity_scale`` x the URDF's; first order: the Jacobian of the start)."""
+    from klwind_ros.core.robot.kinematics import BaxterKinematics
+    from klwind_ros.files import load_poses
+    kin = BaxterKinematics()
+    poses = load_poses()
+    q0, left = np.asarray(poses['start_right'], float), np.asarray(poses['left_hold'], float)
+    h0 = kin.hand_distance(q0, left)
+    step = 1e-6
+    grad = np.array([(kin.hand_distance(q0 + step * e, left)
+                      - kin.hand_distance(q0 - step * e, left)) / (2 * step)
+                     for e in np.eye(7)])
+    rate = float(np.abs(grad) @ (kin.arm_limits('right').velocity * velocity_scale))
+    return np.maximum(np.abs(np.asarray(hand_refs, float) - h0) - 0.01, 0.0) / rate
 
 
 def teacher_reference(demos, rate_hz: float, seconds: float = 13.0) -> list[dict]:
@@ -137,15 +158,18 @@ def main() -> int:
     print(f'{time.monotonic() - t0:.0f} s\n')
     print('| controller | windings | H_ref with the intended count | RMSE <= 1.5 cm | RMSE '
           'median / worst (cm) | worst H_ref | final error median / worst (cm) | final '
-          'within 1 cm | approach median / worst (s) | RMSE after the approach median / '
-          'worst (cm) |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+          'within 1 cm | approach median / worst (s) | the fastest the velocity limits allow '
+          'median / worst (s) | RMSE after the approach median / worst (cm) |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    fastest = dict(zip(refs.tolist(), fastest_approach_s(
+        refs, PlannerConfig(**settings).velocity_scale).tolist()))
     for kind in kinds:
         for w in (1, 2):
             rows = [r for r in results if r['controller'] == kind and r['windings'] == w]
             rmse = np.array([r['hand_rmse_m'] for r in rows]) * 100
             final = np.array([abs(r['final_hand_m'] - r['H_ref_m']) for r in rows]) * 100
             approach = np.array([r['approach_s'] for r in rows])
+            least = np.array([fastest[r['H_ref_m']] for r in rows])
             after = np.array([r['rmse_after_approach_m'] for r in rows]) * 100
             worst = rows[int(np.argmax(rmse))]
             print(f'| {kind} | {w} | {sum(r["reached"] == w for r in rows)} of {len(rows)} | '
@@ -155,6 +179,7 @@ def main() -> int:
                   f'{int(np.sum(final <= 1.0))} of {len(rows)} | '
                   f'{np.nanmedian(approach):.1f} / {np.nanmax(approach):.1f}'
                   f'{"" if np.all(np.isfinite(approach)) else " (some never)"} | '
+                  f'{np.median(least):.2f} / {least.max():.2f} | '
                   f'{np.median(after):.1f} / {after.max():.1f} |')
     rate_hz = float(model.header['rate_hz'])
     teacher = teacher_reference(demos, rate_hz)
