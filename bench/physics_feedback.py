@@ -2,6 +2,7 @@
 
   python bench/physics_feedback.py [--bags bags/physics] [--model M] [--H-ref 0.35]
       [--only TEXT] [--noise-seeds N] [--seconds 25] [--restart-s 1] [--set NAME=VALUE ...]
+      [--tug-at 9 12]
 
 The planner on a model of the physics demonstrations (trained here with the trainer's
 defaults unless --model), config/planner_physics.yaml's settings, one winding, in the core
@@ -49,6 +50,9 @@ def main(argv=None) -> int:
                    'feedback on without it)')
     p.add_argument('--set', nargs='+', default=[], metavar='NAME=VALUE',
                    help='planner settings beside config/planner_physics.yaml\'s')
+    p.add_argument('--tug-at', nargs='+', type=float, default=[9.0, 12.0], metavar='S',
+                   help='the tug rows: the outer turn tugged off at these times, s (default 9 '
+                   'and 12)')
     args = p.parse_args(argv)
 
     from klwind_ros.core.band.physics import BandTug
@@ -70,10 +74,8 @@ def main(argv=None) -> int:
     conditions = {
         'pushed at 6 s (mid-plunge)': (Disturbance(push_at_s=6.0, push_rad=PUSH_RAD), physics,
                                        'hooked'),
-        'outer turn tugged off at 9 s (15 N, 0.5 s)': (Disturbance(), physics, 'hooked',
-                                                       BandTug(at_s=9.0)),
-        'outer turn tugged off at 12 s (15 N, 0.5 s)': (Disturbance(), physics, 'hooked',
-                                                        BandTug(at_s=12.0)),
+        **{f'outer turn tugged off at {at:g} s (15 N, 0.5 s)': (
+            Disturbance(), physics, 'hooked', BandTug(at_s=at)) for at in args.tug_at},
         'pushed at 9 s': (Disturbance(push_at_s=9.0, push_rad=PUSH_RAD), physics, 'hooked'),
         'friction 0.5': (Disturbance(), dataclasses.replace(physics, friction=0.5), 'hooked'),
         'band already wound once': (Disturbance(), physics, 'wound1'),
