@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     from klwind_ros.core.robot.joints import RIGHT_ARM
     from klwind_ros.data import bagio, model_file
     from klwind_ros.job.processes import Watcher
-    from klwind_ros.pipeline import CASE_SECONDS, PHYSICS_DEMOS, PHYSICS_ROBUSTNESS, Job
+    from klwind_ros.job.main_job import CASE_SECONDS, PHYSICS_DEMOS, PHYSICS_ROBUSTNESS, Job
     rows = [r for r in PHYSICS_ROBUSTNESS if args.row in r[0]]
     if not rows:
         print(f'error: --row {args.row!r}: no robustness row has it '

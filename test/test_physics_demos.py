@@ -183,10 +183,10 @@ def test_a_one_winding_model_keeps_no_two_winding_level_and_the_planner_refuses_
 @pytest.fixture(scope='module')
 def physics_paper_model(tmp_path_factory):
     """The model the main job's --world physics trains: the trainer's defaults but its states
-    (pipeline.PHYSICS_STATES, 6000) on the ten physics demonstrations (about 1 min)."""
+    (job.main_job.PHYSICS_STATES, 6000) on the ten physics demonstrations (about 1 min)."""
     from klwind_ros.data import model_file
     from klwind_ros.data.training import TrainerConfig, train
-    from klwind_ros.pipeline import PHYSICS_STATES
+    from klwind_ros.job.main_job import PHYSICS_STATES
     model = train([BAGS / n for n in NAMES], TrainerConfig(states=PHYSICS_STATES),
                   log=lambda line: None)
     path = tmp_path_factory.mktemp('physics_paper_model') / 'model.npz'
@@ -267,7 +267,7 @@ def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_m
     limits, and the hand within 1 cm of H_ref at the end."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.teach.plunge import load_plunge
-    from klwind_ros.pipeline import TWO_WINDING_PHYSICS_S
+    from klwind_ros.job.main_job import TWO_WINDING_PHYSICS_S
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
     config = physics_config(windings=2, H_ref=0.30)

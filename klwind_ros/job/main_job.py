@@ -1,0 +1,316 @@
+"""The main job's settings and its state (:class:`Job`): the cases it runs over DDS, how it
+records, trains and scores them. The command line and the stages' order are
+:mod:`klwind_ros.pipeline`'s."""
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.band.levels import levels_text
+from ..core.band.scene import load_scene
+from ..core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
+from ..core.robot.joints import RIGHT_ARM
+from ..core.robot.kinematics import BaxterKinematics
+from ..data import bagio, model_file
+from ..data.band_series import BandSeries, read_band_series
+from ..files import config_path
+from ..data.profiles import load_profiles, world_profile
+from ..data.training import TrainerConfig, train
+from .cases import CaseResult, estimator_agreement, evaluate_case, parse_case, refused_case
+from .processes import ESTIMATOR_BAND, Watcher, closed_loop, node_env, record_replay
+
+REPO = Path(__file__).resolve().parents[2]
+#: the world profiles (config/profiles.yaml): what belongs to each world's demonstrations
+PROFILES = load_profiles()
+DEMOS = PROFILES['kinematic'].demo_bags(REPO)
+#: the physics demonstrations (issue 16): five wind once with the plunge, five twice
+PHYSICS_DEMOS = PROFILES['physics'].demo_bags(REPO)
+GRID = ('1:0.20', '2:0.20', '1:0.35', '2:0.35', '1:0.45', '2:0.45')
+PUSH_RAD = [0.15, 0.0, 0.0, -0.10, 0.0, 0.0, 0.0]
+#: Robustness rows (condition, case, mock_baxter parameters); the row with a demonstration
+#: set from another seed is made separately (it needs its own demonstrations and model).
+ROBUSTNESS = (
+    ('joint-state noise 5 mrad', '2:0.35', {'position_noise_rad': 0.005}),
+    ('command latency 30 ms', '2:0.35', {'command_latency_s': 0.03}),
+    ('held-out H_ref 0.30 m', '2:0.30', {}),
+    ('pushed at 4 s (s0 +0.15, e1 -0.10 rad)', '2:0.35',
+     {'push_at_s': 4.0, 'push_rad': PUSH_RAD}),
+)
+OTHER_SEED = 100
+#: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
+CASE_SECONDS = {name: p.case_s for name, p in PROFILES.items()}
+#: --world physics, two windings: a case runs this long (config/profiles.yaml says why)
+TWO_WINDING_PHYSICS_S = PROFILES['physics'].two_winding_case_s
+#: --world physics: latent states (config/profiles.yaml says why 6000)
+PHYSICS_STATES = PROFILES['physics'].states
+#: --world physics: the robustness rows ask for the profile's count (one, to keep the time)
+PHYSICS_ROBUSTNESS = tuple((c, f'{PROFILES["physics"].robustness_windings}:'
+                            + case.split(':')[1], p) for c, case, p in ROBUSTNESS)
+CROSS_WORLD_CASE = '2:0.35'
+#: closed-loop cases over DDS at a time, per world: one on 2 cores. A physics case's planner
+#: and mock_baxter each take about 0.4 of a core, its recorder 0.13: two cases at once took
+#: the physics job from 8:25 to 6:09 and turned three grid rows into misses, the planners
+#: falling behind their ticks (1,867 of 2,001 commands; docs/performance.md)
+PARALLEL_CASES = {'kinematic': 1, 'physics': 1}
+#: --world physics: the row whose GLI feedback is the band estimator's (the profile's count)
+ESTIMATOR_CASE = f'{PROFILES["physics"].robustness_windings}:0.35'
+BASELINE_NOTE = ('replay: the demonstration nearest H_ref played open loop, cut at its '
+                 'one-winding plateau for one winding; replay-closed-loop: the same, tracked')
+
+
+def plot_demo(series: BandSeries, title: str, path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    joints = series.joints
+    t_joint = (joints.stamp_ns - series.stamp_ns[0]) * 1e-9
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    axes[0].plot(series.t_s, series.gli, color='tab:blue')
+    axes[0].set_ylabel('GLI')
+    axes[0].set_title(f'{title}: a) GLI, b) hand distance, c) right arm')
+    axes[1].plot(series.t_s, series.hand_distance_m, color='tab:red')
+    axes[1].set_ylabel('hand distance (m)')
+    for j, name in enumerate(RIGHT_ARM):
+        axes[2].plot(t_joint, joints.position[:, j], label=name)
+    axes[2].set_ylabel('joint position (rad)')
+    axes[2].set_xlabel('time (s)')
+    axes[2].legend(ncol=4, fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+class Job:
+    """The main job's state: where it writes, the ROS domain of its nodes, the scene."""
+
+    def __init__(self, out: Path, domain_id, seconds: float, states: int,
+                 world: str = 'kinematic', rate_hz: float = TrainerConfig.rate_hz,
+                 interpolate: int = 0) -> None:
+        self.out, self.seconds, self.states, self.world = out, seconds, states, world
+        self.rate_hz, self.interpolate = rate_hz, interpolate
+        self.env = node_env(domain_id, out / 'ros_log')
+        self.geom = load_scene(config_path('scene.yaml'))
+        self.kin = BaxterKinematics()
+        # the planner's tick settings kept in seconds at the model rate
+        self.config = PlannerConfig().scaled_to(rate_hz)
+        # a faster model is controlled at 100 Hz: the planner node cannot tick at 1 kHz
+        # (docs/performance.md), and each tick advances the policy by the model ticks elapsed
+        self.ticks = ({} if rate_hz == DEFAULT_RATE_HZ else
+                      {**{name: getattr(self.config, name) for name in TICK_SETTINGS},
+                       'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
+        self.watcher: Watcher | None = None
+        self.profile = world_profile(world)
+        self.physics = self.profile.world == 'physics'
+        # mock_baxter's world: the profile's (for physics the bladed object and the fork);
+        # the planner's settings come with the model (its header's profile), as they do for
+        # `planner -p model:=M`
+        self.world_params = {'world': self.profile.world}
+        if self.profile.physics_file:
+            self.world_params['physics_file'] = str(config_path(self.profile.physics_file))
+
+    def train(self, bags, path: Path, states: int | None = None) -> model_file.TrainedModel:
+        # the bags read over the cores (training.load_demos; the model is the same)
+        model = train(bags, TrainerConfig(states=states or self.states, rate_hz=self.rate_hz,
+                                          interpolate=self.interpolate),
+                      log=lambda line: print(line, flush=True), workers=os.cpu_count() or 1)
+        model_file.save(model, path)
+        print(f'      model: {path} ({model.n_states} states, GLI levels '
+              f'{levels_text(model.levels)})', flush=True)
+        return model
+
+    def record(self, demo: Path) -> tuple:
+        """Stage 1 for one demonstration: replay, record, compare."""
+        name = f'recorded_{demo.name}'
+        bag = record_replay(demo, self.out, name, self.env, timeout_s=120,
+                            recorder_params={'topics': [bagio.BAND_TOPIC]},
+                            mock_params={'wait_for_topics': [bagio.BAND_TOPIC],
+                                         **self.world_params})
+        source = bagio.read_joint_states(demo, RIGHT_ARM)
+        got = bagio.read_joint_states(bag, RIGHT_ARM)
+        same = (len(got.position) == len(source.position)
+                and np.array_equal(got.position, source.position))
+        series = read_band_series(bag, self.geom, self.kin)
+        plot = self.out / f'{demo.name}_gli_hand_distance.png'
+        plot_demo(series, demo.name, plot)
+        return demo.name, len(got.position), len(source.position), same, series, plot
+
+    def case(self, name: str, condition: str, case: str, model_path: Path,
+             model: model_file.TrainedModel, start_right, mock_params=None,
+             planner_params=None, estimator: bool = False, env: dict | None = None,
+             watcher: Watcher | None = None) -> CaseResult:
+        """One closed-loop case over DDS, in the job's ROS domain (or ``env``'s, with its
+        ``watcher``: cases run side by side each in a domain of its own)."""
+        windings, hand_ref = parse_case(case)
+        if windings == 2 and model.levels.get('double') is None:
+            print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}): not run, '
+                  'the demonstrations wind once (the planner refuses two)', flush=True)
+            return refused_case(name, condition, windings, hand_ref,
+                                'not demonstrated: no two-winding level')
+        planner = planner_params or {}
+        seconds = self.seconds
+        # a two-winding case runs longer where the model's profile says so (the physics
+        # demonstrations take twice as long to wind twice; not the cross-world row's model)
+        profile = model.profile
+        if windings == 2 and profile.two_winding_case_s > profile.case_s:
+            seconds = max(seconds, profile.two_winding_case_s)
+        print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
+              '...', flush=True)
+        bag = closed_loop(model_path, self.out, name, env or self.env, seconds, start_right,
+                          {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
+                          {**self.world_params, **(mock_params or {})},
+                          watcher or self.watcher, estimator)
+        result = evaluate_case(bag, name, condition, windings, hand_ref, model,
+                               self.config.velocity_scale, self.geom, self.kin)
+        if estimator:
+            result.estimator_within, result.estimator_published = estimator_agreement(
+                bag, ESTIMATOR_BAND, self.geom, self.kin)
+            print(f'    {name}: the estimator\'s GLI within 0.15 of the physics band\'s: '
+                  f'{result.estimator_within:.0%} of its polygons (it published for '
+                  f'{result.estimator_published:.0%} of the joint states)', flush=True)
+        print(f'    {name} -> {result.windings_reached} windings, GLI {result.gli_final:.3f} '
+              f'(|w_T - w_ref| {result.gli_error:.3f}), hand distance RMSE '
+              f'{100 * result.hand_rmse_m:.1f} cm: {result.verdict}', flush=True)
+        return result
+
+    def baselines(self, model, start) -> str:
+        """The baseline table; also baselines.json in the output folder."""
+        import json
+
+        from ..data.training_data import demo_tracks
+        from .baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table
+        demos = demo_tracks(self.profile.demo_bags(REPO), float(model.header['rate_hz']),
+                            self.geom, self.kin)
+        physics = self.profile.physics()
+        conditions = PHYSICS_CONDITIONS if self.profile.baselines == 'physics' else CONDITIONS
+        rows = compare(model, demos, start, conditions,
+                       CASE_SECONDS[self.world], kin=self.kin,
+                       progress=lambda r: print(
+                           f'  {r.condition} {r.windings_wanted}:{r.hand_ref_m:.2f}: '
+                           + ', '.join(f'{k} {v[0]} windings, {100 * v[2]:.1f} cm'
+                                       for k, v in r.results.items()), flush=True),
+                       world=self.world_params['world'], physics=physics,
+                       settings=model.profile.planner)
+        (self.out / 'baselines.json').write_text(json.dumps(
+            [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
+              'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],
+                              'events': r.events.get(k, [])}
+                          for k, v in r.results.items()}} for r in rows], indent=1) + '\n')
+        return table(rows)
+
+    def start_other_seed(self) -> None:
+        """Teach and record the demonstration set of the seed-100 row in the background
+        (``python -m klwind_ros.demos --seed OTHER_SEED``, in a ROS domain of its own, at a
+        lower priority): it is CPU work and DDS traffic that the closed-loop stages, paced by
+        the clock, leave room for, and it was the longest stage of the job (docs/
+        performance.md)."""
+        import subprocess
+        folder = self.out / f'demos_seed{OTHER_SEED}'
+        domain = int(self.env['ROS_DOMAIN_ID'])
+        env = node_env(150 + (domain - 150 + 40) % 80, self.out / 'ros_log')
+        self.other_log = self.out / f'demos_seed{OTHER_SEED}.log'
+        print(f'  in the background: demonstrations from seed {OTHER_SEED} -> {folder} '
+              f'(ROS domain {env["ROS_DOMAIN_ID"]}, log {self.other_log})', flush=True)
+        with open(self.other_log, 'w') as log:
+            self.other_proc = subprocess.Popen(
+                [sys.executable, '-m', 'klwind_ros.demos', '--out', str(folder), '--seed',
+                 str(OTHER_SEED), '--domain-id', env['ROS_DOMAIN_ID']],
+                stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO,
+                preexec_fn=lambda: os.nice(10))
+
+    def stop_other_seed(self) -> None:
+        proc = getattr(self, 'other_proc', None)
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            proc.wait(30)
+
+    def cross_world_case(self) -> dict:
+        """The cross-world row (:meth:`case`'s arguments): the model of the kinematic
+        demonstrations (trained here, the kinematic planner settings), from their start pose,
+        against the physics band."""
+        path = self.out / 'model_kinematic.npz'
+        print(f'  cross-world: training on the {len(DEMOS)} kinematic demonstrations -> {path}',
+              flush=True)
+        model = self.train(DEMOS, path, TrainerConfig.states)
+        start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
+        return dict(name=f'robust_{len(PHYSICS_ROBUSTNESS)}',
+                    condition='cross-world: the model of the kinematic demonstrations',
+                    case=CROSS_WORLD_CASE, model_path=path, model=model, start_right=start)
+
+    def estimator_case(self, path: Path, model: model_file.TrainedModel,
+                       start_right) -> dict:
+        """The robustness row of a real Baxter's feedback (:meth:`case`'s arguments): the
+        planner's GLI from the ``band_estimator`` node (joint states alone), not from
+        mock_baxter's band, which still decides the winding count reported."""
+        return dict(name=f'robust_{len(PHYSICS_ROBUSTNESS) + 1}',
+                    condition='GLI feedback from band_estimator (joints only)',
+                    case=ESTIMATOR_CASE, model_path=path, model=model,
+                    start_right=start_right, estimator=True)
+
+    def cases(self, tasks: list[dict], parallel: int = 1) -> list[CaseResult]:
+        """The closed-loop cases ``tasks`` (:meth:`case`'s arguments each), ``parallel`` at a
+        time, each at a time in a ROS domain of its own (the job's, then others 20 apart),
+        results in the order given."""
+        if parallel <= 1 or len(tasks) <= 1:
+            return [self.case(**t) for t in tasks]
+        import queue
+        import threading
+        todo: queue.Queue = queue.Queue()
+        for k, t in enumerate(tasks):
+            todo.put((k, t))
+        results: list = [None] * len(tasks)
+        errors: list = []
+        domain = int(self.env['ROS_DOMAIN_ID'])
+
+        def worker(slot: int) -> None:
+            # slot 0: the job's domain and watcher (the caller waits, it does not spin it)
+            env = self.env if slot == 0 else node_env(150 + (domain - 150 + 20 * slot) % 80,
+                                                      self.out / 'ros_log')
+            try:
+                with (contextlib.nullcontext(self.watcher) if slot == 0 and self.watcher
+                      else Watcher(env)) as watcher:
+                    while not errors:
+                        try:
+                            k, t = todo.get_nowait()
+                        except queue.Empty:
+                            return
+                        results[k] = self.case(**t, env=env, watcher=watcher)
+            except Exception as exc:            # noqa: BLE001 (raised below, in order)
+                errors.append(exc)
+        threads = [threading.Thread(target=worker, args=(slot,), daemon=True)
+                   for slot in range(min(parallel, len(tasks)))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        if errors:
+            raise errors[0]
+        return results
+
+    def other_seed_case(self) -> CaseResult:
+        """The robustness row with another demonstration set (taught and recorded in the
+        background since :meth:`start_other_seed`): train on it and run 2:0.35."""
+        folder = self.out / f'demos_seed{OTHER_SEED}'
+        print(f'  demonstrations from seed {OTHER_SEED}: waiting for the background job ...',
+              flush=True)
+        t0 = time.monotonic()
+        code = self.other_proc.wait()
+        if code != 0:
+            raise RuntimeError(f'the demonstrations from seed {OTHER_SEED} failed (exit '
+                               f'{code}), see {self.other_log}')
+        print(f'    ready ({time.monotonic() - t0:.0f} s of waiting); '
+              + self.other_log.read_text().strip().splitlines()[-1], flush=True)
+        bags = sorted(folder.glob('demo_*'))
+        path = self.out / f'model_seed{OTHER_SEED}.npz'
+        model = self.train(bags, path)
+        start = bagio.read_joint_states(bags[0], RIGHT_ARM).position[0].tolist()
+        return self.case(f'robust_{len(ROBUSTNESS)}', f'demonstrations from seed {OTHER_SEED}',
+                         '2:0.35', path, model, start)
+
+
