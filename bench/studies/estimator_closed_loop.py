@@ -2,7 +2,7 @@
 planner fed by it instead of the world's band (issue 33, deliver 2 and 3).
 
   .venv/bin/python bench/studies/estimator_closed_loop.py [--model M] [--out out/estimator]
-      [--workers 2]
+      [--workers 2] [--band NODES TIMESTEP_S]
 
 Every physics condition of the sweep (``all``: the grid, one and two windings x 0.20, 0.35,
 0.45 m, and the physics baseline conditions), each twice in the core closed loop
@@ -52,12 +52,17 @@ def _config(model, c):
                                H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
 
 
-def one(model_path: str, index: int, feedback: str) -> dict:
-    """Condition ``index`` of the physics sweep's list with ``feedback``: outcome and the
-    estimator's agreement with the physics band over the run."""
+def one(model_path: str, index: int, feedback: str, band: tuple | None = None) -> dict:
+    """Condition ``index`` of the physics sweep's list with ``feedback`` (and ``band``, (nodes,
+    timestep_s) in place of the profile's): outcome and the estimator's agreement with the
+    physics band over the run."""
+    import dataclasses
     model = model_file.load(model_path)
     c = SweepSpec(world='physics', conditions=('all',)).condition_list()[index]
     profile = model.profile
+    if band is not None:
+        profile = dataclasses.replace(profile, physics=dataclasses.replace(
+            profile.physics, nodes=band[0], timestep_s=band[1]))
     start = np.asarray(bagio.read_joint_states(model.header['data'][0]['bag'], RIGHT_ARM)
                        .position[0], dtype=float) + np.array(c.start_offset)
     run, ctrl = run_model(model, _config(model, c), profile.case_seconds(c.windings),
@@ -102,7 +107,10 @@ def main(argv=None) -> int:
     parser.add_argument('--model', type=Path, help='a physics model (.npz)')
     parser.add_argument('--out', type=Path, default=REPO / 'out' / 'estimator')
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--band', nargs=2, type=float, metavar=('NODES', 'TIMESTEP_S'),
+                        help='the physics band at this resolution (default: the profile\'s)')
     args = parser.parse_args(argv)
+    band = None if args.band is None else (int(args.band[0]), float(args.band[1]))
     args.out.mkdir(parents=True, exist_ok=True)
     model = args.model
     if model is None:
@@ -111,11 +119,12 @@ def main(argv=None) -> int:
         model = Path(train_model('physics', states, 0, None,
                                  str(args.out / f's{states}_seed0.npz')))
     n = len(SweepSpec(world='physics', conditions=('all',)).condition_list())
-    jobs = [(str(model), i, f.value) for i in range(n) for f in Feedback]
+    jobs = [(str(model), i, f.value, band) for i in range(n) for f in Feedback]
     with ProcessPoolExecutor(args.workers) as pool:
         runs = list(pool.map(one, *zip(*jobs)))
     (args.out / 'runs.json').write_text(json.dumps(runs))
-    print(f'model {model}; physics as in its profile')
+    print(f'model {model}; physics as in its profile'
+          + (f', the band {band[0]} nodes at {band[1] * 1e3:g} ms' if band else ''))
     print('| condition | case | feedback | windings | abs(w_T - w_ref) | RMSE (cm) | events '
           '| estimator within 0.15: all ticks / published | published | worst, last second '
           '| count (true / estimated) |')
