@@ -49,8 +49,10 @@ def main(argv=None) -> int:
         if args.workers is not None and args.workers < 1:
             raise ValueError(f'--workers {args.workers}: at least 1')
         spec = load_spec(args.spec)
+        command = ' '.join(['python -m klwind_ros.sweep', str(args.spec), '--out',
+                            str(args.out)])
         results = run(spec, args.out, args.address, args.workers,
-                      log=lambda line: print(line, flush=True))
+                      log=lambda line: print(line, flush=True), command=command)
     except (ValueError, OSError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -31,6 +31,7 @@ from ..core.control.baselines import ControllerKind
 from ..core.control.config import PlannerConfig, names as planner_names
 from ..core.simulation import Feedback
 from .baselines import CONDITIONS, PHYSICS_CONDITIONS, Condition
+from .provenance import provenance
 
 #: what ``conditions:`` may name besides single conditions: every grid case, or all
 CONDITION_SETS = ('grid', 'all')
@@ -223,12 +224,16 @@ def run_cell(model_path: str, cell: Cell, settings: dict, seconds: float | None,
 
 
 def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | None = None,
-        log=print) -> list[dict]:
+        log=print, command: str | None = None) -> list[dict]:
     """Run ``spec`` into ``out`` on a Dask cluster (``address``, or a local one of
     ``workers`` processes, default one per core); returns every cell's result, in the spec's
-    order. Models and cells already in ``out`` are not run again."""
+    order. Models and cells already in ``out`` are not run again. ``out/run.json`` says
+    where the figures come from (:func:`.provenance.provenance`, the ``command``, the
+    seconds of this invocation and how many cells it ran)."""
     from distributed import Client, LocalCluster, as_completed
     out = Path(out)
+    started = time.monotonic()
+    meta = provenance()
     (out / 'models').mkdir(parents=True, exist_ok=True)
     (out / 'cells').mkdir(exist_ok=True)
     spec_file = out / 'spec.json'
@@ -283,6 +288,9 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
     results = [done[c.key] for c in todo]
     _write_json(out / 'sweep.json', results)
     (out / 'sweep.md').write_text(matrix(results) + '\n\n' + table(results) + '\n')
+    _write_json(out / 'run.json', {**meta, 'kind': 'sweep', 'command': command,
+                                   'seconds': round(time.monotonic() - started, 1),
+                                   'cells_run': len(left), 'cells': len(todo)})
     return results
 
 
