@@ -147,6 +147,22 @@ def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
              run.hand_rmse_m(c.hand_ref_m)), sorted({e for _, e in run.events}))
 
 
+def to_json(rows: list[BaselineRow]) -> list[dict]:
+    """The rows as baselines.json holds them."""
+    return [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
+             'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],
+                             'events': r.events.get(k, [])} for k, v in r.results.items()}}
+            for r in rows]
+
+
+def from_json(data: list[dict]) -> list[BaselineRow]:
+    """:func:`to_json`'s rows back (the docs' tables are rendered from baselines.json)."""
+    return [BaselineRow(d['condition'], d['windings'], d['H_ref_m'],
+                        {k: (v['windings_reached'], v['gli_error'], v['hand_rmse_m'])
+                         for k, v in d['results'].items()},
+                        {k: v['events'] for k, v in d['results'].items()}) for d in data]
+
+
 def table(rows: list[BaselineRow]) -> str:
     """The markdown table; with an events column (per controller) where any run had one."""
     with_events = any(any(r.events.values()) for r in rows)

@@ -94,6 +94,18 @@ class CaseResult:
         d.update(meets_targets=self.meets_targets, verdict=self.verdict)
         return {k: None if isinstance(v, float) and v != v else v for k, v in d.items()}
 
+    @classmethod
+    def from_dict(cls, d: dict) -> 'CaseResult':
+        """The case back from :meth:`to_dict` (without its series): the docs' tables are
+        rendered from results.json (:mod:`.results_doc`). Missing numbers (None) are NaN."""
+        names = {f.name for f in dataclasses.fields(cls)} - {'series'}
+        unknown = set(d) - names - {'meets_targets', 'verdict'}
+        if unknown:
+            raise ValueError(f'a case record with unknown keys: {", ".join(sorted(unknown))}')
+        floats = ('w_ref', 'gli_final', 'gli_error', 'hand_rmse_m')
+        return cls(**{k: float('nan') if k in floats and d[k] is None else d[k]
+                      for k in names if k in d})
+
 
 def refused_case(name: str, condition: str, windings: int, hand_ref: float,
                  reason: str) -> CaseResult:

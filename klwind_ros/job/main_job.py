@@ -184,7 +184,7 @@ class Job:
         import json
 
         from ..data.training_data import demo_tracks
-        from .baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table
+        from .baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table, to_json
         demos = demo_tracks(self.profile.demo_bags(REPO), float(model.header['rate_hz']),
                             self.geom, self.kin)
         physics = self.profile.physics()
@@ -197,11 +197,7 @@ class Job:
                                        for k, v in r.results.items()), flush=True),
                        world=self.world_params['world'], physics=physics,
                        settings=model.profile.planner)
-        (self.out / 'baselines.json').write_text(json.dumps(
-            [{'condition': r.condition, 'windings': r.windings_wanted, 'H_ref_m': r.hand_ref_m,
-              'results': {k: {'windings_reached': v[0], 'gli_error': v[1], 'hand_rmse_m': v[2],
-                              'events': r.events.get(k, [])}
-                          for k, v in r.results.items()}} for r in rows], indent=1) + '\n')
+        (self.out / 'baselines.json').write_text(json.dumps(to_json(rows), indent=1) + '\n')
         return table(rows)
 
     def start_other_seed(self) -> None:

@@ -27,6 +27,31 @@ def table(results: list[CaseResult]) -> str:
     return '\n'.join(lines)
 
 
+def replay_record(name: str, recorded: int, source: int, identical: bool, series) -> dict:
+    """Stage 1's check of one demonstration (its :class:`BandSeries` as recorded), for
+    run.json and :func:`replay_table`."""
+    return {'name': name, 'recorded': recorded, 'source': source, 'identical': identical,
+            'band_samples': len(series.gli), 'gli_start': float(series.gli[0]),
+            'gli_end': float(series.gli[-1]),
+            'hand_min_m': float(series.hand_distance_m.min()),
+            'hand_max_m': float(series.hand_distance_m.max()), 'events': len(series.events)}
+
+
+def replay_table(records: list[dict]) -> str:
+    """Stage 1 as a Markdown table: each replayed demonstration recorded message by
+    message, and what its band did."""
+    lines = ['| demonstration | joint states recorded | identical | band samples | GLI start '
+             '-> end | winding levels reached | hand distance (m) | events |',
+             '|---|---|---|---|---|---|---|---|']
+    for r in records:
+        turns = int(round(r['gli_end'] - r['gli_start']))
+        lines.append(f'| {r["name"]} | {r["recorded"]} of {r["source"]} | '
+                     f'{"yes" if r["identical"] else "NO"} | {r["band_samples"]} | '
+                     f'{r["gli_start"]:.2f} -> {r["gli_end"]:.2f} | {turns} | '
+                     f'{r["hand_min_m"]:.2f}-{r["hand_max_m"]:.2f} | {r["events"]} |')
+    return '\n'.join(lines)
+
+
 def _first_events(r: CaseResult) -> str:
     return f' ({", ".join(r.event_names[:3])})' if r.event_names else ''
 

@@ -249,6 +249,8 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
     done = {c.key: json.loads((out / 'cells' / f'{c.key}.json').read_text())
             for c in todo if (out / 'cells' / f'{c.key}.json').exists()}
     left = [c for c in todo if c.key not in done]
+    model_keys = sorted({c.model for c in todo})
+    found = sum((out / 'models' / f'{key}.npz').exists() for key in model_keys)
     log(f'sweep {out}: {len(todo)} cells ({len(spec.states) * len(spec.seeds)} models x '
         f'{len(spec.condition_list())} conditions x {len(spec.controllers)} controllers), '
         f'{len(done)} done already, {len(left)} to run')
@@ -290,7 +292,8 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
     (out / 'sweep.md').write_text(matrix(results) + '\n\n' + table(results) + '\n')
     _write_json(out / 'run.json', {**meta, 'kind': 'sweep', 'command': command,
                                    'seconds': round(time.monotonic() - started, 1),
-                                   'cells_run': len(left), 'cells': len(todo)})
+                                   'cells_run': len(left), 'cells': len(todo),
+                                   'models': len(model_keys), 'models_found': found})
     return results
 
 
