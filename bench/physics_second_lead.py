@@ -1,6 +1,6 @@
 """Frames of the lead for a second physical winding (issue 16): the planner with its GLI
 feedback off, from the physics band started wound once, plunges again and ends at two
-windings' GLI (docs/results.md, "GLI feedback on and off").
+windings' GLI (docs/findings.md, "GLI feedback on and off").
 
   python bench/physics_second_lead.py --model M [--png docs/figures/physics_second_lead.png]
 

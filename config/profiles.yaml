@@ -27,7 +27,7 @@ profiles:
     # the core loop one winding at H_ref 0.35 and 0.40 m did not wind; both did at 4000).
     # Session 13's set stalled at 4000 and winds the whole grid at 6000. Not a plateau: over
     # ten models of 3000 to 8000 states and seeds 0 to 2, 4 wind every grid case in the core
-    # loop (docs/results.md, "How much the physics grid rests on its one model")
+    # loop (docs/results.md, "Twelve models per world")
     states: 6000
     case_s: 20.0                      # the demonstrations last 16 to 19 s, the horizon 17 s
     # two windings: the planner winds twice by 14 to 16 s in the core loop, and the hand then

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import sys
 import time
 from pathlib import Path
@@ -61,7 +62,10 @@ from .job.cases import TARGETS, parse_case
 from .job.main_job import (BASELINE_NOTE, GRID, OTHER_SEED, PARALLEL_CASES,
                            PHYSICS_ROBUSTNESS, PHYSICS_STATES, PROFILES, REPO, ROBUSTNESS, Job)
 from .job.processes import Watcher
-from .job.report import invariants, plot_cases, table, write_json
+from .core.band.levels import levels_text
+from .job import results_doc
+from .job.provenance import provenance
+from .job.report import invariants, plot_cases, replay_record, replay_table, table, write_json
 
 
 def main(argv=None) -> int:
@@ -109,7 +113,20 @@ def main(argv=None) -> int:
                         help='closed-loop cases over DDS run N at a time, each in a ROS domain '
                         'of its own (default 1: on 2 cores two at once let the planners fall '
                         'behind their ticks; for more cores)')
+    parser.add_argument('--docs', type=Path, metavar='PAGE',
+                        help='also rewrite the section main_<world> of PAGE (docs/results.md) '
+                        'from this run: its records copied to results/main_<world>/ beside the '
+                        'page, its figures to figures/ (python -m klwind_ros.results_page '
+                        'renders the page from them again)')
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    args.provenance = provenance()          # the tree the job ran, at its start
+    if args.docs is not None:
+        try:
+            results_doc.check_section(args.docs, f'main_{args.world}')
+        except ValueError as exc:
+            print(f'error: --docs: {exc}', file=sys.stderr)
+            return 2
     try:
         cases = [(c, *parse_case(c)) for c in args.cases]
     except ValueError as exc:
@@ -161,14 +178,8 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
               f'/robot/joint_states and /klwind/band (ROS domain {job.env["ROS_DOMAIN_ID"]}) '
               '...', flush=True)
         rows.append(job.record(demo))
-    print('\n| demonstration | joint states recorded | identical | band samples | GLI start '
-          '-> end | winding levels reached | hand distance (m) | events |')
-    print('|---|---|---|---|---|---|---|---|')
-    for name, n_got, n_src, same, s, _ in rows:
-        turns = int(round(s.gli[-1] - s.gli[0]))
-        print(f'| {name} | {n_got} of {n_src} | {"yes" if same else "NO"} | {len(s.gli)} | '
-              f'{s.gli[0]:.2f} -> {s.gli[-1]:.2f} | {turns} | {s.hand_distance_m.min():.2f}-'
-              f'{s.hand_distance_m.max():.2f} | {len(s.events)} |')
+    replay = [replay_record(*row[:5]) for row in rows]
+    print('\n' + replay_table(replay))
     path = out / 'model.npz'
     demos = job.profile.demo_bags(REPO)
     print(f'\n[2/{stages}] train: {len(demos)} shipped {args.world} demonstrations -> {path} '
@@ -234,7 +245,31 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
     for row in rows:
         print(f'  replay check: {out / ("recorded_" + row[0])}, {row[5]}')
     ok = all(row[3] for row in rows) and not missed
+    figures = [f.name for f in (fig6, fig7, *figs_robust) if f is not None]
+    _write_run(out, args, job, model, replay, figures, time.monotonic() - t0, 0 if ok else 1,
+               bool(baseline_table))
+    if args.docs is not None:
+        results_doc.publish(out, args.docs, f'main_{args.world}')
+        print(f'  {args.docs}: section main_{args.world} rewritten from {out}')
     return 0 if ok else 1
+
+
+def _write_run(out: Path, args, job: Job, model, replay: list, figures: list, seconds: float,
+               code: int, baselines: bool) -> None:
+    """run.json (what ran, from which commit, how long, stage 1's check: the records
+    :mod:`.job.results_doc` renders) and report.md (their Markdown)."""
+    meta = {**args.provenance, 'kind': results_doc.Kind.MAIN_JOB.value, 'world': args.world,
+            'command': ' '.join(['python -m klwind_ros.pipeline', *args.argv]),
+            'seconds': round(seconds, 1), 'exit': code, 'replay': replay, 'figures': figures,
+            'model': {'states': model.n_states, 'levels': levels_text(model.levels),
+                      'demonstrations': len(job.profile.demo_bags(REPO))}}
+    if baselines:
+        meta['baseline_note'] = BASELINE_NOTE
+    tmp = out / 'run.json.tmp'
+    tmp.write_text(json.dumps(meta, indent=1) + '\n')
+    tmp.replace(out / 'run.json')
+    (out / 'report.md').write_text(f'# The main job, {args.world} world\n\n'
+                                   + results_doc.render(out))
 
 
 if __name__ == '__main__':

@@ -22,6 +22,8 @@ paths). Progress is printed as cells finish; every model and cell is written to 
 is done, and the sweep started again with the same spec on DIR runs only what is missing.
 At the end DIR/sweep.md holds the table (and per model how many cells met the targets: the
 intended count, abs(w_T - w_ref) <= 0.15, no event but slip) and DIR/sweep.json every cell.
+With --docs PAGE the section sweep_<SPEC's file name> of PAGE (docs/results.md) is rewritten
+from the sweep's records (``python -m klwind_ros.results_page``).
 Exit 0 when every cell met them, 1 when some did not, 2 for bad input.
 """
 from __future__ import annotations
@@ -43,11 +45,18 @@ def main(argv=None) -> int:
     parser.add_argument('--address', help='a running Dask scheduler (default: a local cluster)')
     parser.add_argument('--workers', type=int, help='local cluster processes (default: one '
                         'per core)')
+    parser.add_argument('--docs', type=Path, metavar='PAGE',
+                        help='at the end, rewrite the section sweep_<SPEC\'s name> of PAGE '
+                        '(docs/results.md) from this sweep (python -m klwind_ros.results_page)')
     args = parser.parse_args(argv)
+    from .job import results_doc
     from .job.sweep import load_spec, run, table
+    section = f'sweep_{args.spec.stem}'
     try:
         if args.workers is not None and args.workers < 1:
             raise ValueError(f'--workers {args.workers}: at least 1')
+        if args.docs is not None:
+            results_doc.check_section(args.docs, section)
         spec = load_spec(args.spec)
         command = ' '.join(['python -m klwind_ros.sweep', str(args.spec), '--out',
                             str(args.out)])
@@ -58,6 +67,9 @@ def main(argv=None) -> int:
         return 2
     print('\n' + table(results))
     print(f'\n{args.out / "sweep.md"}, {args.out / "sweep.json"}')
+    if args.docs is not None:
+        results_doc.publish(args.out, args.docs, section)
+        print(f'{args.docs}: section {section} rewritten from {args.out}')
     return 0 if all(r['meets'] for r in results) else 1
 
 

@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     parser.add_argument('--interpolate', type=int, default=0, metavar='N',
                         help='add N blends of each pair of demonstrations neighbouring in hand '
                         'distance, each checked in the winding world (0: none; 2 puts states '
-                        'between the branches: docs/results.md, the H_ref sweep)')
+                        'between the branches: docs/findings.md, blends)')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                         help='processes that read the bags (default: one per core; the model '
                         'is the same with any number)')

@@ -59,7 +59,7 @@ def test_the_shift_never_moves_the_hand_away_from_the_target():
     distance now is never further from H_ref than the unshifted one: no shift while the
     belief is on the other side of H_ref from where it ends, the smaller correction while
     both are on one side, and the end's whole correction once they agree (a shift by the end
-    alone waited 3.5 s off H_ref on the sweep, docs/results.md)."""
+    alone waited 3.5 s off H_ref on the sweep, docs/findings.md)."""
     rng = np.random.default_rng(5)
     k, horizon, hand_ref, max_m = 6, 8, 0.30, 0.05
     for _ in range(200):

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 EXECUTABLES = ['planner', 'recorder', 'mock_baxter', 'preflight', 'band_estimator', 'trainer',
-               'bag_tool', 'simulate', 'demos', 'pipeline', 'sweep']
+               'bag_tool', 'simulate', 'demos', 'pipeline', 'sweep', 'results_page']
 
 
 @pytest.mark.parametrize('flag', ['--help', '-h'])

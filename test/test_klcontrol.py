@@ -454,8 +454,8 @@ def _stall_chain(n_chain: int = 30):
     explains every pose near 0 best), whose successors lie on both sides of it (two nearly
     still states at -0.03 and +0.02 rad, linked both ways) and lead on to a chain out to
     x 1 rad, where the terminal cost is lowest: the lookahead's average stays within 0.01 of
-    the arm's pose, a fixed point (docs/results.md, "How much the physics grid rests on its
-    one model")."""
+    the arm's pose, a fixed point (docs/findings.md, the precision-weighted
+    command)."""
     k = 3 + n_chain
     p = sp.lil_matrix((k, k))
     p[0, 0], p[0, 1], p[0, 2] = 0.5, 0.25, 0.25
@@ -493,8 +493,8 @@ def test_a_stall_is_left_by_following_the_policy(push_ticks):
 
 
 def _hub_chain(n_chain: int = 30):
-    """The stall measured on the physics models (docs/results.md, "A command rule without
-    the stall"): the arm at a sharp state A of a roll (x 0, 5 mrad), whose successor is a
+    """The stall measured on the physics models (docs/findings.md, the
+    precision-weighted command): the arm at a sharp state A of a roll (x 0, 5 mrad), whose successor is a
     hub H, a wide state (70 mrad) behind the arm that the EM made of several
     demonstrations' poses; H leads to a sharp state B ahead (on to a chain out to x 1 rad,
     where the terminal cost is lowest) and to a sharp dead end C behind. The expected pose

@@ -211,7 +211,7 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     than 0.5 rad at the wrist roll and came back level). And it winds early, with a third of
     the 17 s horizon to spare, and stays wound: H_ref is the start's own hand distance here,
     and with the GLI cost only at the end the policy held the arm still for 7 s and wound at
-    14.8 s, where any lag costs the winding (it did over DDS; docs/results.md). After the
+    14.8 s, where any lag costs the winding (it did over DDS; docs/findings.md, "The late plunge"). After the
     winding the hand ends within 1 cm of H_ref."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.teach.plunge import load_plunge
@@ -231,7 +231,7 @@ def test_the_planner_winds_the_physics_band_once_in_closed_loop(physics_paper_mo
     assert run.t_s[wound[0]] < config.seconds(ctrl.rate_hz) * 2 / 3, run.t_s[wound[0]]
     assert np.all(run.gli[wound[0]:] > level - 0.5)
     # after the plunge the hand goes to H_ref: the hand-distance shift, waiting for the
-    # winding (without it this run ends at a demonstration's 0.266 m; docs/results.md)
+    # winding (without it this run ends at a demonstration's 0.266 m; docs/findings.md)
     assert abs(np.median(run.hand_m[-300:]) - 0.30) < 0.01, np.median(run.hand_m[-300:])
 
 
@@ -359,8 +359,8 @@ def test_a_band_pulled_unwound_restarts_the_plunge(physics_paper_model):
     limits. Whether that plunge winds again is not asserted: after tugs at 9 to 14 s it winds
     at one time of six, with either command rule (the expected pose at 12 s, the
     precision-weighted one at 9 s), the two rules' plunges nearly the same motion: a property
-    of the band the tug leaves, not of the planner (docs/results.md, "A band pulled
-    unwound")."""
+    of the band the tug leaves, not of the planner (docs/findings.md, "A band
+    pulled unwound")."""
     from klwind_ros.core.band.physics import BandTug
     from klwind_ros.core.simulation import run_model
     from klwind_ros.teach.plunge import load_plunge

@@ -133,7 +133,7 @@ def test_bad_settings_name_the_setting(tmp_path, line, setting):
 
 def test_simulate_runs_in_the_physics_world(small_model):
     """The kinematic demonstrations' model against the physics band: whatever it does, the
-    command reports it (the cross-world row of docs/results.md)."""
+    command reports it (the cross-world row of the physics main job, docs/results.md)."""
     out = subprocess.run([sys.executable, '-m', 'klwind_ros.simulate', '--model',
                           str(small_model), '--windings', '1', '--H-ref', '0.30', '--seconds',
                           '2', '--world', 'physics', '--json'], capture_output=True, text=True,

@@ -12,13 +12,17 @@ def pipeline(out, states, case, seconds, *more):
     return subprocess.run(
         [sys.executable, '-m', 'klwind_ros.pipeline', '--out', str(out), '--states',
          str(states), '--cases', *case.split(), '--no-robustness', '--no-baselines',
-         '--seconds', str(seconds), *more],
+         '--seconds', str(seconds), *map(str, more)],
         capture_output=True, text=True, timeout=600, cwd=REPO)
 
 
 def test_reduced_pipeline_end_to_end(tmp_path):
     out = tmp_path / 'main'
-    result = pipeline(out, 800, '2:0.20', 12)
+    page = tmp_path / 'docs' / 'results.md'
+    page.parent.mkdir()
+    page.write_text('# Results\n\n<!-- generated: main_kinematic -->\nold\n'
+                    '<!-- end: main_kinematic -->\n\nprose stays\n')
+    result = pipeline(out, 800, '2:0.20', 12, '--docs', page)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     text = result.stdout
     assert '| demo_00 | 10026 of 10026 | yes |' in text
@@ -38,6 +42,33 @@ def test_reduced_pipeline_end_to_end(tmp_path):
                  'fig7_band_and_object.png', 'closed_loop_w2_H0.20'):
         assert (out / name).exists(), name
     check_bag_tool_score(out, row, tmp_path)
+    check_the_page(out, row, page)
+
+
+def check_the_page(out, row, page):
+    """The job wrote its section of the results page from this run's records (issue 35:
+    the page's tables are a fresh results.json's), and the page checker tells a table edited
+    by hand from its records."""
+    text = page.read_text()
+    assert 'old' not in text and text.endswith('prose stays\n')
+    meta = json.loads((page.parent / 'results' / 'main_kinematic' / 'run.json').read_text())
+    assert meta['kind'] == 'main_job' and meta['exit'] == 0 and 'commit' in meta
+    assert json.loads((page.parent / 'results' / 'main_kinematic' / 'results.json')
+                      .read_text()) == [row]
+    line, = [li for li in text.splitlines() if li.startswith('| closed_loop_w2_H0.20 |')]
+    cells = [c.strip() for c in line.strip('|').split('|')]
+    assert cells[2] == f'2 / {row["windings_reached"]}'
+    assert float(cells[4]) == round(row['gli_final'], 3)
+    assert float(cells[7]) == round(row['hand_rmse_m'], 3)
+    assert '| demo_00 | 10026 of 10026 | yes |' in text
+    assert (out / 'report.md').read_text().count(line) == 1
+    for name in meta['figures']:
+        assert (page.parent / 'figures' / f'main_kinematic_{name}').exists(), name
+    check = [sys.executable, '-m', 'klwind_ros.results_page', str(page), '--check']
+    assert subprocess.run(check, capture_output=True, cwd=REPO).returncode == 0
+    page.write_text(text.replace(line, line.replace(cells[4], f'{row["gli_final"] + 0.2:.3f}')))
+    result = subprocess.run(check, capture_output=True, text=True, cwd=REPO)
+    assert result.returncode == 1 and 'main_kinematic' in result.stdout
 
 
 def score(out, *args):

@@ -41,15 +41,8 @@ from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
 from klwind_ros.core.simulation import Feedback, run_model  # noqa: E402
 from klwind_ros.data import bagio, model_file  # noqa: E402
 from klwind_ros.files import load_poses  # noqa: E402
+from klwind_ros.job.baselines import condition_config  # noqa: E402
 from klwind_ros.job.sweep import SweepSpec, train_model  # noqa: E402
-
-
-def _config(model, c):
-    import dataclasses
-
-    from klwind_ros.core.control.config import PlannerConfig
-    return dataclasses.replace(PlannerConfig(), **model.profile.planner, windings=c.windings,
-                               H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
 
 
 def one(model_path: str, index: int, feedback: str, band: tuple | None = None) -> dict:
@@ -65,7 +58,8 @@ def one(model_path: str, index: int, feedback: str, band: tuple | None = None) -
             profile.physics, nodes=band[0], timestep_s=band[1]))
     start = np.asarray(bagio.read_joint_states(model.header['data'][0]['bag'], RIGHT_ARM)
                        .position[0], dtype=float) + np.array(c.start_offset)
-    run, ctrl = run_model(model, _config(model, c), profile.case_seconds(c.windings),
+    run, ctrl = run_model(model, condition_config(model, c, model.profile.planner),
+                          profile.case_seconds(c.windings),
                           world='physics', disturbance=c.disturbance, start_right=start,
                           band_start=c.band_start, physics=profile.physics,
                           feedback=feedback)

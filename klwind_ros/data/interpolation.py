@@ -1,7 +1,7 @@
 """Demonstrations interpolated between neighbouring ones: states between the branches.
 
 The planner's hand distance is a staircase over H_ref: each run ends at the hand distance of
-one demonstration (docs/results.md, the H_ref sweep), because the model has no states between
+one demonstration (docs/findings.md, blends), because the model has no states between
 the branches. Here each pair of demonstrations that are neighbours in winding hand distance
 gives blends: the two joint trajectories are aligned in time at the same landmarks (the start
 of the approach; each turn's start and end, where the GLI leaves a level and reaches the next)

@@ -1,7 +1,8 @@
 """The KL policy beside the replay baselines, condition by condition, in the core closed loop.
 
 One row per condition and controller: windings reached, abs(w_T - w_ref), hand-distance RMSE.
-The main job prints the table (stage "baselines"); docs/results.md keeps one.
+The main job prints the table (stage "baselines") and writes baselines.json; docs/results.md
+shows the main job's, rendered from it (:mod:`.results_doc`).
 """
 from __future__ import annotations
 
@@ -128,6 +129,13 @@ def _run(job: tuple) -> tuple:
                          demos, _CONTEXT['kin'], _CONTEXT['left'])
 
 
+def condition_config(model, c: Condition, settings: dict | None = None) -> PlannerConfig:
+    """The planner's settings for condition ``c`` on ``model``: its defaults with
+    ``settings`` changed, the condition's target, the ticks scaled to the model's rate."""
+    return dataclasses.replace(PlannerConfig(), **(settings or {}), windings=c.windings,
+                               H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
+
+
 def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
                   world: str = 'kinematic', physics=None, settings: dict | None = None,
                   demos=None, kin=None, left=None, feedback: str = 'world') -> tuple:
@@ -136,9 +144,7 @@ def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
     world's band or the band estimator, :class:`~klwind_ros.core.simulation.Feedback`):
     ((windings reached, abs(w_T - w_ref), hand RMSE m), the world's events, sorted). What
     :func:`compare` and the sweeps (:mod:`.sweep`) run for each of their cells."""
-    config = dataclasses.replace(PlannerConfig(), **(settings or {}), windings=c.windings,
-                                 H_ref=c.hand_ref_m).scaled_to(float(model.header['rate_hz']))
-    run, ctrl = run_model(model, config, seconds, world=world, disturbance=c.disturbance,
+    run, ctrl = run_model(model, condition_config(model, c, settings), seconds, world=world, disturbance=c.disturbance,
                           start_right=np.asarray(start_right, dtype=float)
                           + np.array(c.start_offset), left=left, kin=kin,
                           band_start=c.band_start, physics=physics, controller=kind,

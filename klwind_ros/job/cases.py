@@ -11,7 +11,7 @@ import numpy as np
 from .. import topics
 from ..core.control.controller import windings_at
 from ..data import bagio
-from ..data.band_series import read_band_series
+from ..data.band_series import BandSeries, read_band_series
 
 #: The targets of a case (issue 6): the intended winding count, these, no command outside
 #: the URDF limits.
@@ -117,11 +117,14 @@ def refused_case(name: str, condition: str, windings: int, hand_ref: float,
                       outside_limits=0, short=[reason])
 
 
-def estimator_agreement(bag: Path, topic: str, geom, kin) -> tuple[float, float]:
-    """The band estimator's polygons on ``topic`` in ``bag`` against the world's band: the
-    share whose GLI is within 0.15 of the world polygon's of the same joint state (stamp),
-    and the share of the world's polygons it published one for (none while pointing)."""
-    world = read_band_series(bag, geom, kin, skip_unpaired=True)
+def estimator_agreement(bag: Path, topic: str, geom, kin,
+                        world: BandSeries | None = None) -> tuple[float, float]:
+    """The band estimator's polygons on ``topic`` in ``bag`` against the world's band
+    (``world``: its series as :func:`evaluate_case` read it; None: read here): the share
+    whose GLI is within 0.15 of the world polygon's of the same joint state (stamp), and the
+    share of the world's polygons it published one for (none while pointing)."""
+    if world is None:
+        world = read_band_series(bag, geom, kin, skip_unpaired=True)
     est = read_band_series(bag, geom, kin, skip_unpaired=True, joints=world.joints,
                            topic=topic)
     index = {int(s): k for k, s in enumerate(world.stamp_ns)}
@@ -142,15 +145,16 @@ class Source(str, enum.Enum):
 
 
 def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref: float,
-                  model, velocity_scale: float, geom, kin, source: Source = Source.AUTO
-                  ) -> CaseResult:
+                  model, velocity_scale: float, geom, kin, source: Source = Source.AUTO,
+                  series: BandSeries | None = None) -> CaseResult:
     """The measures of one case, from its bag, from the planner's first command.
 
     With ``source`` WORLD (AUTO where the bag has them) the world's own topics: the recorded
     joint states carry the sensor noise of the noise row, and a GLI recomputed from them
     would too. With BAND (AUTO without them: a real run) the GLI of each recorded band
     polygon and the hand distance of the joint state paired with it; no events then
-    (nothing on a real robot reports slack or contact loss)."""
+    (nothing on a real robot reports slack or contact loss). ``series``: the bag's band
+    series if the caller has read it already."""
     levels = model.levels
     w_ref = levels['single' if windings == 1 else 'double']
     commands = list(bagio.iter_messages(bag, [topics.RIGHT_JOINT_COMMAND]))
@@ -164,7 +168,8 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
     if steps:
         first = min(first, min(s.log_time_ns - int((s.msg.data - 1) * 1e9 / rate_hz)
                                for s in steps[:50]))
-    series = read_band_series(bag, geom, kin, skip_unpaired=True)
+    if series is None:
+        series = read_band_series(bag, geom, kin, skip_unpaired=True)
     source = Source(source)
     recorded = bagio.summarize(bag)['topics']
     if source is Source.AUTO:

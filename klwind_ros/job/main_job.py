@@ -166,11 +166,12 @@ class Job:
                           {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
                           {**self.world_params, **(mock_params or {})},
                           watcher or self.watcher, estimator)
+        series = read_band_series(bag, self.geom, self.kin, skip_unpaired=True)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
-                               self.config.velocity_scale, self.geom, self.kin)
+                               self.config.velocity_scale, self.geom, self.kin, series=series)
         if estimator:
             result.estimator_within, result.estimator_published = estimator_agreement(
-                bag, ESTIMATOR_BAND, self.geom, self.kin)
+                bag, ESTIMATOR_BAND, self.geom, self.kin, series)
             print(f'    {name}: the estimator\'s GLI within 0.15 of the physics band\'s: '
                   f'{result.estimator_within:.0%} of its polygons (it published for '
                   f'{result.estimator_published:.0%} of the joint states)', flush=True)

@@ -135,7 +135,14 @@ def replace_section(text: str, name: str, body: str, where: str = 'the page') ->
 
 
 def sections(text: str) -> list[str]:
+    """The names of the page's sections, in order."""
     return [m.group('name') for m in SECTION.finditer(text)]
+
+
+def section_text(text: str, name: str) -> str | None:
+    """Section ``name``'s body in ``text`` (None: no such section)."""
+    return next((m.group('body') for m in SECTION.finditer(text) if m.group('name') == name),
+                None)
 
 
 def _records(doc: Path, name: str) -> Path:
@@ -165,7 +172,8 @@ def check_section(doc: Path, name: str) -> None:
         replace_section(text, name, '', str(doc))
 
 
-def _write(path: Path, text: str) -> None:
+def write_page(path: Path, text: str) -> None:
+    """``text`` to ``path`` atomically (a page is never left half written)."""
     tmp = path.with_name(path.name + '.tmp')
     tmp.write_text(text)
     tmp.replace(path)
@@ -201,5 +209,5 @@ def publish(folder: Path, doc: Path, name: str) -> Path:
         shutil.copyfile(folder / figure, figures / f'{name}_{figure}')
     text = replace_section(doc.read_text(), name, render(target, f'figures/{name}_'),
                            str(doc))
-    _write(doc, text)
+    write_page(doc, text)
     return doc

@@ -437,7 +437,7 @@ class BandTug:
     ``beyond_m`` from its held end (chosen when the tug begins; the default is the collar's
     far face, where a plunge leaves its new turn) are pulled along the object's axis toward
     its free end with ``force_n`` in all, shared evenly. Measured on the plunge's winding
-    (docs/results.md): 8 N over 0.5 s leaves it wound, 15 N pulls one turn off (GLI 1.80 ->
+    (docs/findings.md, "A band pulled unwound"): 8 N over 0.5 s leaves it wound, 15 N pulls one turn off (GLI 1.80 ->
     0.89, the band still round the object), 25 N over 1 s pulls the band off the object."""
 
     at_s: float

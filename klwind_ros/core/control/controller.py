@@ -343,7 +343,7 @@ class Controller:
         """Start the policy again once the measured GLI has stood for another winding count
         than the belief's for ``gli_restart_s``: the filter alone cannot follow a band that
         came unwound where every demonstration was wound (the joints outweigh the GLI, and no
-        state has that pose at that count; docs/results.md, "A band pulled unwound"). The
+        state has that pose at that count; docs/findings.md, "A band pulled unwound"). The
         restart's prior is the start distribution over the states at the measured count (all
         of them, evenly, if none starts there); nothing happens while no state is at it."""
         if self.executor.belief is None:

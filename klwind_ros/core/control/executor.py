@@ -29,7 +29,7 @@ velocities, 14):
    (70 mrad where the rest are 5) that gather the poses of several demonstrations; their
    means lie where no demonstration went, and where the prediction passes through one
    behind the arm the expected pose stands at the arm's own pose, a fixed point
-   (docs/results.md, "A command rule without the stall"). With equal spreads the two rules
+   (docs/findings.md, the precision-weighted command). With equal spreads the two rules
    are the same.
 3. Make it safe (:class:`CommandLimiter`): inside the URDF limits, no joint faster than its
    velocity limit times ``velocity_scale``, starting from the measured pose, and from it
@@ -39,8 +39,8 @@ velocities, 14):
    average over the states the policy may reach, and where those lie ahead of and behind the
    arm (a mesh of nearly still states where the demonstrations' rolls end at different
    angles) the average is the arm's own pose, by mass or by precision: the arm stands, the
-   filter keeps the belief where it was, and the command stays (docs/results.md, "How much
-   the physics grid rests on its one model"). Once the command has stayed within
+   filter keeps the belief where it was, and the command stays (docs/findings.md, the
+   precision-weighted command). Once the command has stayed within
    ``STALL_RANGE_RAD`` for ``stall_window_ticks`` while the belief's states expect a joint
    to move faster than ``STALL_SPEED_RAD_S``, the filter leaves the joints out for
    ``stall_push_ticks``: the belief follows the policy's own prediction (weighed by the
@@ -196,7 +196,7 @@ class LatentExecutor:
         also lags its command. Before a branch the arm then sits where only the earlier
         states explain it, the belief stays there and the command (an average over the
         branches ahead) stays too: a physics plunge stood still for 8 s, and in the kinematic
-        world some demonstrations' branches were never taken (docs/results.md).
+        world some demonstrations' branches were never taken (docs/findings.md, "The belief filter's spread").
     stall_push_ticks : control ticks the filter leaves the joints out once a stall is seen
         (0: never; see the module docstring, step 4).
     stall_window_ticks : control ticks the command must have stood still to be a stall.

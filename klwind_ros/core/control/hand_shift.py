@@ -3,7 +3,7 @@ the planner can end between the hand distances the demonstrations wound at (issu
 
 Why: the KL policy with per-state costs is a softmax over the demonstrations' branches, and
 the belief filter commits to one of them, so the final hand distance was a staircase on the
-demonstrations' ends (docs/results.md, "H_ref sweep"). What the branches share is the winding;
+demonstrations' ends (docs/findings.md, "The hand-distance shift"). What the branches share is the winding;
 what sets their hand distance is mostly where the object is held along the line between the
 hands. So the planner keeps the latent policy for the winding (which branch, when) and moves
 every state's joint positions by the joint change that translates the right gripper along the
@@ -17,7 +17,7 @@ from the hand distance the policy is expected to end at from the current belief 
 the shift corrects where the branch ends, but never moves the commanded hand away from H_ref
 (none while the branch is on the other side of H_ref from where it ends; the smaller of the
 two corrections while both are on one side; the end's at the end, where the two agree).
-Measured on the H_ref sweep (docs/results.md): correcting the end alone, two windings at
+Measured on the H_ref sweep (docs/findings.md): correcting the end alone, two windings at
 0.31 m waited 3.5 s at 0.277 m (the branch ending at 0.321 m sits near 0.287 m until its
 second turn); correcting the hand distance now alone sent 0.43 m to a lower branch. It is a
 continuum of states
@@ -27,7 +27,7 @@ the measured pose with the shift of the command ``lag`` ticks before (the arm re
 command about ``lookahead`` ticks after it is given, by the command rule's design): with the
 current shift instead, the first ticks' shift (2 to 5 cm at once) made the unmoved arm look
 like states a branch further and the belief went there (one winding at H_ref 0.22 m ended at
-0.240 instead of 0.221 m; docs/results.md). With a ``gate`` the shift is scaled by the
+0.240 instead of 0.221 m; docs/findings.md). With a ``gate`` the shift is scaled by the
 belief's mass on the gate's states: in the physics world the band is wound by a plunge at
 its own hand distance and the demonstrations move to theirs after it, so the shift waits for
 the winding there (from the start it stopped the plunge from winding).

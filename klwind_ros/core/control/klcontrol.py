@@ -29,7 +29,7 @@ def quadratic_costs(state_hand_distance_m: np.ndarray, state_gli: np.ndarray, ha
     """The paper's Eq. (6)-(7) per latent state: q = w_H (H_ref - H)^2, g = w_w (w_ref - w)^2,
     from the states' expected hand distance (m) and GLI; ``weight_gli_running`` > 0 adds
     w_r (w_ref - w)^2 to q, so every tick spent short of the target costs and the policy
-    no longer leaves the winding to the end of the horizon (docs/results.md, "The late plunge").
+    no longer leaves the winding to the end of the horizon (docs/findings.md, "The late plunge").
 
     ``gli_tolerance`` d > 0 takes max((w_ref - w)^2 - d^2, 0) for (w_ref - w)^2: every state
     within d of w_ref is as good as the target. The controller sets d to how near w_ref the
