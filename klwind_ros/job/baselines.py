@@ -144,7 +144,8 @@ def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
     world's band or the band estimator, :class:`~klwind_ros.core.simulation.Feedback`):
     ((windings reached, abs(w_T - w_ref), hand RMSE m), the world's events, sorted). What
     :func:`compare` and the sweeps (:mod:`.sweep`) run for each of their cells."""
-    run, ctrl = run_model(model, condition_config(model, c, settings), seconds, world=world, disturbance=c.disturbance,
+    run, ctrl = run_model(model, condition_config(model, c, settings), seconds, world=world,
+                          disturbance=c.disturbance,
                           start_right=np.asarray(start_right, dtype=float)
                           + np.array(c.start_offset), left=left, kin=kin,
                           band_start=c.band_start, physics=physics, controller=kind,
