@@ -299,7 +299,8 @@ def run(spec: SweepSpec, out: Path, address: str | None = None, workers: int | N
 
 def matrix(results: list[dict]) -> str:
     """Models down, cases across: the windings reached, ``!`` where the cell missed the
-    targets (short of the count, abs(w_T - w_ref) over 0.15, or an event but slip)."""
+    targets (short of the count, abs(w_T - w_ref) over 0.15, or an event but slip); the last
+    row counts the cells met per case."""
     columns = list(dict.fromkeys((r['condition'], r['windings_wanted'], r['H_ref_m'],
                                   r['controller']) for r in results))
     short = {'grid': 'grid', 'held-out H_ref': 'held-out'}
@@ -312,6 +313,12 @@ def matrix(results: list[dict]) -> str:
                  if c in mine else '' for c in columns]
         lines.append(f'| {model} | ' + ' | '.join(cells)
                      + f' | {sum(r["meets"] for r in mine.values())} of {len(mine)} |')
+    by_column = [[r for r in results
+                  if (r['condition'], r['windings_wanted'], r['H_ref_m'], r['controller']) == c]
+                 for c in columns]
+    lines.append('| **met** | ' + ' | '.join(f'{sum(r["meets"] for r in rs)} of {len(rs)}'
+                                             for rs in by_column)
+                 + f' | **{sum(r["meets"] for r in results)} of {len(results)}** |')
     return '\n'.join(lines)
 
 
