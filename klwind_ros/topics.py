@@ -21,6 +21,7 @@ GLI = 'klwind/gli'
 HAND_DISTANCE = 'klwind/hand_distance'
 WINDING = 'klwind/winding'
 TENSION = 'klwind/tension'
+OBJECT_COMPRESSION = 'klwind/object_compression'
 EVENTS = 'klwind/events'
 MARKERS = 'klwind/markers'
 

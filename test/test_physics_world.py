@@ -1,5 +1,6 @@
 """The physics world (MuJoCo band): it holds what it should, fails where physics fails, and
 tells the truth about it (issue 14)."""
+import dataclasses
 import subprocess
 import sys
 
@@ -119,7 +120,8 @@ def test_a_divergence_names_the_time_it_happened():
     ('band_mass_kg: 0', 'band_mass_kg'), ('band_ea_n: -1', 'band_ea_n'),
     ('timestep_s: 0.05', 'timestep_s'), ('nodes: 3', 'nodes'),
     ('object_shape: sphere', 'object_shape'), ('stiffness: 3', 'unknown physics settings'),
-    ('fork_width_m: -0.02', 'fork_width_m'),
+    ('fork_width_m: -0.02', 'fork_width_m'), ('soft_slats: 3', 'soft_slats'),
+    ('soft_span_m: [0.08, 0.02]', 'soft_span_m'), ('soft_crush_m: 0', 'soft_crush_m'),
 ])
 def test_bad_settings_name_the_setting(tmp_path, line, setting):
     scene = tmp_path / 'scene.yaml'
@@ -129,6 +131,47 @@ def test_bad_settings_name_the_setting(tmp_path, line, setting):
     result = run_node('mock_baxter', {'world': 'physics', 'scene_file': str(scene)}, tmp_path)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1 and setting in lines[0], result.stderr
+
+
+def soft_hold(hand_m: float, nodes: int, timestep_s: float, start: str = 'wound2',
+              slats: int = 8) -> list:
+    """The rod world with a soft section (issue 36), the band started ``start``, from 0.30 m to
+    ``hand_m`` over 2 s, then held 3 s."""
+    physics = dataclasses.replace(load_physics(config_path('scene.yaml')), soft_slats=slats,
+                                  nodes=nodes, timestep_s=timestep_s)
+    times, path = hand_distance_path(KIN, (0.30, hand_m), LEFT, SEED, hold_s=3.0)
+    return run(make_world('physics', GEOM, physics, start=start), times, path)
+
+
+@pytest.mark.parametrize('nodes,timestep_s', [(80, 0.0005), (96, 0.0005)])
+def test_a_soft_object_is_pressed_in_by_the_bands_tension(nodes, timestep_s):
+    """Issue 36: the band wound twice and held at 0.20 and at 0.45 m presses the soft
+    section's slats in the more, the tighter it is: its compression rises with the tension,
+    and the stiffness chosen from the tension's arithmetic (docs/physics_world.md, "A soft
+    object") crushes it at 0.45 m and not at 0.20 m. At the converged resolutions (at 48
+    nodes the starting band's settling crosses the limit too: the doc says so)."""
+    held = {h: soft_hold(h, nodes, timestep_s) for h in (0.20, 0.45)}
+    tension = {h: np.median([s.tension_n for s in st[-100:]]) for h, st in held.items()}
+    pressed = {h: np.median([s.object_compression_m for s in st[-100:]])
+               for h, st in held.items()}
+    events = {h: [e for s in st for e in s.events] for h, st in held.items()}
+    assert tension[0.45] > 2 * tension[0.20] > 0
+    assert pressed[0.45] > 1.4 * pressed[0.20] > 0.0008, pressed
+    limit = PhysicsSettings().soft_crush_m
+    assert max(s.object_compression_m for s in held[0.20]) < limit < pressed[0.45]
+    assert events[0.20] == [] and events[0.45] == ['crushed'], events
+    for st in held.values():                        # still wound twice
+        assert abs(st[-1].gli - 2.8) < 0.1
+
+
+def test_a_rigid_object_reports_no_compression_and_a_square_one_cannot_be_soft():
+    rigid = soft_hold(0.30, 48, 0.001, slats=0)
+    assert {s.object_compression_m for s in rigid} == {None}
+    physics = dataclasses.replace(load_physics(config_path('scene.yaml')), soft_slats=8,
+                                  object_shape='stick')
+    with pytest.raises(ValueError, match='a soft section needs a round shaft'):
+        run(make_world('physics', GEOM, physics), *hand_distance_path(
+            KIN, (0.30, 0.31), LEFT, SEED, seconds_per_leg=0.1, hold_s=0.0))
 
 
 def test_simulate_runs_in_the_physics_world(small_model):

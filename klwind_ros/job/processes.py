@@ -134,7 +134,7 @@ class Watcher:
 
 CLOSED_LOOP_TOPICS = tuple(topics.absolute(t) for t in (
     topics.BAND, topics.RIGHT_JOINT_COMMAND, topics.PLANNER_STEP, topics.GLI,
-    topics.HAND_DISTANCE, topics.EVENTS, topics.TENSION))
+    topics.HAND_DISTANCE, topics.EVENTS, topics.TENSION, topics.OBJECT_COMPRESSION))
 #: the band estimator's namespace in a closed loop that feeds the planner from it (the band
 #: topics without one are mock_baxter's)
 ESTIMATOR_NAMESPACE = '/estimator'

@@ -24,13 +24,14 @@ def _git(*args: str) -> str | None:
 
 def provenance() -> dict:
     """The commit (short hash; None outside a git clone), whether tracked files other than
-    the docs differ from it (``changed``: the docs are what runs publish into, not what they
-    measure), the date (UTC, ISO) and the machine's cores."""
+    the Markdown pages and the figures under docs/ differ from it (``changed``: those are what
+    runs publish into and people write beside, not what they measure), the date (UTC, ISO)
+    and the machine's cores."""
     commit = _git('rev-parse', '--short=7', 'HEAD')
     changed = None
     if commit is not None:
         changed = bool(_git('status', '--porcelain', '--untracked-files=no', '--', '.',
-                            ':(exclude)docs'))
+                            ':(exclude)docs', ':(exclude)*.md'))
     return {'commit': commit, 'changed': changed,
             'date': datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d'),
             'cores': os.cpu_count(), 'python': platform.python_version()}

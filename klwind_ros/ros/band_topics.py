@@ -6,9 +6,10 @@ Topics (relative names, see :mod:`klwind_ros.topics`; frame ``base``, the robot 
   serialized with zeroed padding so that recordings of it are reproducible;
 - ``klwind/object``: geometry_msgs/PolygonStamped, the object polyline (open, base to end);
 - ``klwind/gli``, ``klwind/hand_distance``: std_msgs/Float64 (GLI, hand distance in m);
-  ``klwind/winding`` (winding progress, turns) and ``klwind/tension`` (N) where the world
-  models them;
-- ``klwind/events``: std_msgs/String, 'slack' or 'contact_loss' when one occurs;
+  ``klwind/winding`` (winding progress, turns), ``klwind/tension`` (N) and
+  ``klwind/object_compression`` (the object's radial compression, m, where it has a soft
+  section) where the world models them;
+- ``klwind/events``: std_msgs/String, each event when it begins ('slack', 'crushed', ...);
 - ``klwind/markers``: visualization_msgs/MarkerArray, band (blue) and object (red) as in the
   paper's Fig. 7, for RViz.
 """
@@ -80,11 +81,12 @@ class WorldTopics:
         self._pub_hand = pub(Float64, topics.HAND_DISTANCE, qos_depth)
         self._pub_winding = pub(Float64, topics.WINDING, qos_depth)
         self._pub_tension = pub(Float64, topics.TENSION, qos_depth)
+        self._pub_compression = pub(Float64, topics.OBJECT_COMPRESSION, qos_depth)
         self._pub_events = pub(String, topics.EVENTS, qos_depth)
         self._pub_markers = pub(MarkerArray, topics.MARKERS, qos_depth)
         self.publishers = [self._pub_band, self._pub_object, self._pub_gli, self._pub_hand,
-                           self._pub_winding, self._pub_tension, self._pub_events,
-                           self._pub_markers]
+                           self._pub_winding, self._pub_tension, self._pub_compression,
+                           self._pub_events, self._pub_markers]
         # how fast the world runs against the time it simulates (a jammed physics band can
         # fall below real time, and the mock's joint states then come late)
         self._last_t_s: float | None = None
@@ -135,6 +137,8 @@ class WorldTopics:
             self._pub_winding.publish(Float64(data=state.winding_turns))
         if state.tension_n is not None:
             self._pub_tension.publish(Float64(data=state.tension_n))
+        if state.object_compression_m is not None:
+            self._pub_compression.publish(Float64(data=state.object_compression_m))
         self._pub_markers.publish(scene_markers(state.band, state.rod, stamp))
         for event in state.events:
             self.events_seen.append(event)

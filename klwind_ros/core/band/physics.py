@@ -10,7 +10,8 @@ orientations by slerp) over sub-steps of ``timestep_s``.
 
 The object (``object_shape``) is a rod, a box-section stick, a rod with a head on its free
 end, a headed rod or stick with a collar, the collared rod with a blade (a thin plate) between
-collar and head, or a spool (round collar and head); it lies along
+collar and head, or a spool (round collar and head); a round shaft may have a soft section
+(``soft_slats``: rigid slats on radial springs, a paper tube the band can crush); it lies along
 the scene's ``rod_direction`` in the right gripper frame. The tool is one peg, or with
 ``fork_width_m`` > 0 two pegs that spread the band (the world the plunge of
 :mod:`klwind_ros.teach.plunge` winds; ``config/plunge.yaml``).
@@ -27,6 +28,10 @@ itself (each reported once, when it begins):
 - ``collision``: the object or the tool was pushed off its gripper (the weld error exceeds
   ``weld_error_m`` or ``weld_error_rad``), i.e. a motion drove one body into another, or the
   two arms' collision geometry overlaps.
+- ``crushed`` (an object with a soft section, ``soft_slats`` > 0): the section's radial
+  compression (its slats' mean inward travel, ``object_compression_m`` of every state)
+  passed ``soft_crush_m``; it stays crushed. The slats stay elastic: the event is the
+  tube's failure, its dent is not modelled.
 
 It also measures the paper's 7-vertex contact polygon (Fig. 5: 3 vertices on the tool, 3 on the
 object, 1 in the middle of the returning strand) from the simulated contacts, and its GLI.
@@ -142,6 +147,17 @@ class PhysicsSettings:
     weld_error_m: float = 0.01
     weld_error_rad: float = 0.15
     wind_pitch_m: float = 0.008            # spacing of the turns of a wound start
+    # a soft section (issue 36; soft_slats 0: the object is rigid): the round shaft from
+    # soft_span_m[0] to soft_span_m[1] (from the rod base) is soft_slats rigid slats on radial
+    # springs round a thinner core, as a paper tube that the band's pressure can crush
+    soft_slats: int = 0
+    soft_span_m: tuple = (0.015, 0.075)
+    soft_slat_thickness_m: float = 0.003
+    soft_travel_m: float = 0.004           # how far a slat can be pressed in (to the core)
+    soft_stiffness_n_per_m: float = 3700.0  # each slat's radial spring
+    soft_damping_n_s_per_m: float = 10.0   # about critical for the slat mass and spring
+    soft_slat_mass_kg: float = 0.005
+    soft_crush_m: float = 0.002            # mean compression past which it is ``crushed``
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -159,6 +175,17 @@ class PhysicsSettings:
                 if axis is None or axis.shape != (3,) or not np.isfinite(axis).all() or \
                         np.linalg.norm(axis) < 1e-6:
                     raise ValueError(f'physics setting peg_axis: a 3-vector, got {value}')
+            elif f.name == 'soft_slats':
+                if not isinstance(value, int) or isinstance(value, bool) or \
+                        not (value == 0 or 6 <= value <= 32):
+                    raise ValueError(f'physics setting soft_slats: 0 (rigid) or an integer in '
+                                     f'[6, 32], got {value!r}')
+            elif f.name == 'soft_span_m':
+                span = _floats(value)
+                if span is None or span.shape != (2,) or not np.isfinite(span).all() or \
+                        not 0 <= span[0] < span[1]:
+                    raise ValueError(f'physics setting soft_span_m: two distances 0 <= from < '
+                                     f'to (m from the rod base), got {value}')
             elif f.name == 'nodes':
                 if not isinstance(value, int) or not 8 <= value <= 400:
                     raise ValueError(f'physics setting nodes: an integer in [8, 400], got '
@@ -198,7 +225,8 @@ def _floats(value) -> np.ndarray | None:
         return None
 
 
-_VECTOR_SETTINGS = ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis')
+_VECTOR_SETTINGS = ('head_size_m', 'collar_size_m', 'blade_size_m', 'peg_axis',
+                    'soft_span_m')
 
 
 def _settings_mapping(section: dict, source) -> dict:
@@ -503,7 +531,9 @@ class PhysicsWorld:
         tool_contact = contact + ' rgba="0.2 0.6 0.25 1"'
         obj_contact = contact + ' rgba="0.85 0.2 0.15 1"'   # the object (red, as in Fig. 7)
         section, head, collar, blade = SHAPE_PARTS[ObjectShape(s.object_shape)]
-        if section == 'round':
+        if s.soft_slats:
+            obj = self._soft_shaft(section, obj_contact, contact)
+        elif section == 'round':
             obj = [f'<geom name="object_rod" type="capsule" size="{g.rod_radius_m}" '
                    f'fromto="0 0 {g.rod_offset_m} 0 0 {g.rod_offset_m + g.rod_length_m}" '
                    f'{obj_contact}/>']
@@ -578,7 +608,7 @@ class PhysicsWorld:
     <flexcomp name="band" type="direct" dim="1" radius="{s.band_radius_m}"
               mass="{s.band_mass_kg}" point="{pts}" element="{elements}"
               rgba="0.15 0.35 1 1">
-      <contact {contact} selfcollide="auto"/>
+      <contact {contact} selfcollide="auto"{' conaffinity="3"' if s.soft_slats else ''}/>
       <edge stiffness="1" damping="{s.edge_damping}"/>
     </flexcomp>
   </worldbody>
@@ -588,6 +618,56 @@ class PhysicsWorld:
     <weld body1="left_target" body2="tool" solref="0.002 1"/>
   </equality>
 </mujoco>'''
+
+    def _soft_shaft(self, section: str, obj_contact: str, contact: str) -> list[str]:
+        """The round shaft with a soft section (``soft_slats`` > 0): rigid ends (a cylinder and
+        a sphere each, the capsule's surface), a core ``soft_slat_thickness_m`` +
+        ``soft_travel_m`` thinner between them, and round it the slats, each a thin box on a
+        radial slide joint with a spring (``soft_stiffness_n_per_m``), its outer face on the
+        rod's radius at rest. The slats touch the band only (contype 2, which only the band's
+        conaffinity has): not each other, the core they ride on, or the arms."""
+        s, g = self.settings, self.geom
+        if section != 'round':
+            raise ValueError(f'physics setting soft_slats: a soft section needs a round shaft, '
+                             f'not object_shape {s.object_shape}')
+        r, z0, z1 = g.rod_radius_m, g.rod_offset_m, g.rod_offset_m + g.rod_length_m
+        a, b = (z0 + v for v in s.soft_span_m)
+        core = r - s.soft_slat_thickness_m - s.soft_travel_m
+        if core < 0.2 * r or b > z1:
+            raise ValueError(f'physics settings soft_*: the slats ({s.soft_slat_thickness_m} m) '
+                             f'and their travel ({s.soft_travel_m} m) leave a core of {core:.4f} '
+                             f'm in a rod of radius {r} m (at least a fifth of it), and the span '
+                             f'must end on the rod (at most {g.rod_length_m} m)')
+        obj = [f'<geom name="object_rod" type="sphere" size="{r}" pos="0 0 {z0}" {obj_contact}/>',
+               f'<geom name="object_rod_tip" type="sphere" size="{r}" pos="0 0 {z1}" '
+               f'{obj_contact}/>',
+               f'<geom name="object_core" type="cylinder" size="{core} {0.5 * (b - a)}" '
+               f'pos="0 0 {0.5 * (a + b)}" {obj_contact}/>']
+        for name, lo, hi in (('object_rod_base', z0, a), ('object_rod_end', b, z1)):
+            if hi > lo:
+                obj.append(f'<geom name="{name}" type="cylinder" size="{r} {0.5 * (hi - lo)}" '
+                           f'pos="0 0 {0.5 * (lo + hi)}" {obj_contact}/>')
+        n, t = s.soft_slats, s.soft_slat_thickness_m
+        # slats a little narrower than the polygon's side, so that pressed in they stay apart
+        half_width = 0.95 * (r - t) * math.tan(math.pi / n)
+        half_z, mass = 0.5 * (b - a), s.soft_slat_mass_kg
+        inertia = mass * (half_width ** 2 + half_z ** 2) / 3
+        slat_contact = contact.replace('condim', 'contype="2" conaffinity="0" condim')
+        for k in range(n):
+            phi = 2 * math.pi * k / n
+            centre = (r - 0.5 * t) * np.array([math.cos(phi), math.sin(phi), 0.0])
+            centre[2] = 0.5 * (a + b)
+            obj.append(
+                f'<body name="object_slat{k}" pos="{_xyz(centre)}" '
+                f'quat="{math.cos(0.5 * phi):.9g} 0 0 {math.sin(0.5 * phi):.9g}">'
+                f'<joint name="object_slat{k}" type="slide" axis="1 0 0" '
+                f'stiffness="{s.soft_stiffness_n_per_m}" damping="{s.soft_damping_n_s_per_m}" '
+                f'range="{-s.soft_travel_m} {0.25 * s.soft_travel_m}" limited="true"/>'
+                f'<inertial pos="0 0 0" mass="{mass}" diaginertia="{inertia} {inertia} '
+                f'{inertia}"/>'
+                f'<geom name="object_slat{k}" type="box" size="{0.5 * t} {half_width} {half_z}" '
+                f'{slat_contact} rgba="0.95 0.75 0.4 1"/></body>')
+        return obj
 
     def _build(self, right_pose, left_pose, links) -> None:
         import mujoco
@@ -617,9 +697,13 @@ class PhysicsWorld:
         self._target_ids = np.array([self._mocap[n] for n in names])
         self._targets_whole = (len(names) == m.nmocap
                                and np.array_equal(self._target_ids, np.arange(m.nmocap)))
+        # a body's geoms and its children's (the soft section's slats are the object's)
         self._object_geoms, self._tool_geoms = (
-            {i for i in range(m.ngeom) if m.geom_bodyid[i] == self._ids[body]}
+            {i for i in range(m.ngeom) if m.body_rootid[m.geom_bodyid[i]] == self._ids[body]}
             for body in ('object', 'tool'))
+        self._slat_qpos = np.array([m.jnt_qposadr[mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_JOINT, f'object_slat{k}')] for k in range(s.soft_slats)],
+            dtype=int)
         self._side_geoms = {side: [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f'{n}_{j}')
                                    for n, (sd, prims) in self._links.items() if sd == side
                                    for j in range(len(prims))]
@@ -885,6 +969,13 @@ class PhysicsWorld:
             'collision': (weld_p > s.weld_error_m or weld_a > s.weld_error_rad
                           or self._arms_overlap()),
         }
+        compression = None
+        if s.soft_slats:
+            # the soft section's radial compression: how far its slats are pressed in, on
+            # average; crushed once past the limit, and so it stays (a crushed tube does not
+            # come back)
+            compression = float(np.mean(np.maximum(-d.qpos[self._slat_qpos], 0.0)))
+            conditions['crushed'] = 'crushed' in self._active or compression > s.soft_crush_m
         if len(on_object):
             base, u = rod_axis(right_pose, g)
             axial = float(np.mean((band[np.unique(on_object)] - base) @ u))
@@ -904,6 +995,6 @@ class PhysicsWorld:
         poly = self.contact_polygon(contacts, band) if self.report_contact_polygon else None
         return BandState(band=band, rod=rod, gli=value,
                          hand_distance_m=hand_distance(right_pose, left_pose), events=events,
-                         tension_n=tension,
+                         tension_n=tension, object_compression_m=compression,
                          contact_polygon=poly,
                          contact_gli=None if poly is None else gli(poly, rod, closed_a=True))

@@ -21,6 +21,8 @@ class BandState:
     events : compatibility events that began at this instant ('slack', 'contact_loss', ...).
     winding_turns : the kinematic world's winding progress (turns), None where not modelled.
     tension_n : band tension (N), None where not modelled.
+    object_compression_m : the object's radial compression (m) where it has a soft section,
+        else None.
     contact_polygon : (7, 3) the paper's contact polygon from simulated contacts, and
     contact_gli : its GLI with the object; None where not modelled or not in contact.
     """
@@ -32,5 +34,6 @@ class BandState:
     events: list[str] = field(default_factory=list)
     winding_turns: float | None = None
     tension_n: float | None = None
+    object_compression_m: float | None = None
     contact_polygon: np.ndarray | None = None
     contact_gli: float | None = None
