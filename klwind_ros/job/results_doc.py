@@ -91,6 +91,11 @@ def _render_main(meta: dict, cases: list[CaseResult], base, figures_prefix) -> s
            'The grid and the robustness rows, planner and mock_baxter in closed loop over DDS, '
            'each measured from its recording:', '', table(cases), '',
            invariants(cases, meta['world'])]
+    fed = [r for r in cases if r.estimator_within is not None]
+    out += [''] * bool(fed) + [f'{r.name}: the band estimator\'s GLI within {TARGETS["gli_error"]} of the world '
+            f'band\'s in {r.estimator_within:.0%} of its polygons; it published for '
+            f'{r.estimator_published:.0%} of the joint states (none while a plunge points the '
+            'object at the tool).' for r in fed]
     if base is not None:
         out += ['', 'The KL policy beside the replay baselines, in the core closed loop (the '
                 'same arm and world; ' + meta.get('baseline_note', '') + '):', '',
