@@ -25,7 +25,7 @@ profiles:
     # The set is three times the one-winding set's 8,700 samples (26,000: the two-winding
     # demonstrations are twice as long), and at 2000 the plunge is too coarse to follow (in
     # the core loop one winding at H_ref 0.35 and 0.40 m did not wind; both did at 4000).
-    # Session 13's set stalled at 4000 and winds the whole grid at 6000. Not a plateau: over
+    # The two-winding set of 2026-12-18 stalled at 4000 and winds the whole grid at 6000. Not a plateau: over
     # ten models of 3000 to 8000 states and seeds 0 to 2, 4 wind every grid case in the core
     # loop (docs/results.md, "Twelve models per world")
     states: 6000

@@ -42,8 +42,8 @@ GRIPPERS = ('l_gripper_l_finger_joint', 'r_gripper_l_finger_joint')
 RECORDER = {'log_time': 'header', 'compression': 'zstd', 'wait_for_all_topics': True,
             'topics': [BAND_TOPIC]}
 MOCK = {'restamp': False, 'wait_for_topics': [BAND_TOPIC]}
-#: Source bags are replayed this much faster than recorded (docs/performance.md: the same
-#: bytes as at 1; mock_baxter replays up to about 2.5 kHz on the 2-core machine).
+#: Source bags are replayed this much faster than recorded (the same bytes as at 1: the
+#: recorder logs header stamps; mock_baxter replays up to about 2.5 kHz on the 2-core machine).
 RATE_FACTOR = 2.0
 
 

@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 # Both ranges lie apart from job.processes.node_env's private default (150 to 229), which the
 # code under test takes when a test runs the demos CLI in-process or the main job as a
 # subprocess: with overlapping ranges one worker's job now and then shared the other worker's
-# domain and each heard the other's joint states (a CI run of session 13).
+# domain and each heard the other's joint states (a CI run of 2026-12-18).
 _WORKER = os.environ.get('PYTEST_XDIST_WORKER')
 if _WORKER:
     _RUN = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())

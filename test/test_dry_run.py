@@ -39,8 +39,8 @@ def test_the_planner_on_a_dry_topic_commands_and_the_arm_stays(nodes, small_mode
         # a planner that does not plan commands the measured pose: exactly 0 from the
         # noise-free mock. How far the plan gets in 300 ticks of a dry run depends on how the
         # band polygons and joint states interleave with its ticks (the belief filter takes
-        # both): 0.005 to 0.026 rad over 18 runs in session 18 (the expected pose as the
-        # command), 0.0013 to 0.012 over 9 in session 19 (the precision-weighted one: the arm
+        # both): 0.005 to 0.026 rad over 18 runs on 2026-12-24 (the expected pose as the
+        # command), 0.0013 to 0.012 over 9 later (the precision-weighted one: the arm
         # stands, and so does the belief), so the bound is well below both and above 0
         assert moved > 1e-4, 'the planner did not plan a motion'     # it does compute
         start = len(arm)

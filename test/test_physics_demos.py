@@ -85,7 +85,7 @@ def test_the_physics_teacher_is_not_laid_out_for_a_grid(recorded):
 def test_the_screening_refuses_a_plunge_that_did_not_wind():
     """A first roll of 210 deg (past the plateau where it winds, 175 to 195 deg at this hand
     height: docs/physics_world.md) leaves the band twisted, not wound (GLI about 0.9), and
-    the teacher's check says so. (Session 12's teacher seed 2 did that by its draws; since
+    the teacher's check says so. (The first two-winding teacher's seed 2 did that by its draws; since
     the rolls sit in their plateaus' middles no seed of the shipped set's does.)"""
     from klwind_ros.teach import plunge_teacher as pt
     from klwind_ros.teach.plunge import load_winding

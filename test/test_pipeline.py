@@ -121,3 +121,29 @@ def test_a_case_that_misses_its_targets_fails_the_job(tmp_path):
         assert not row['meets_targets'] and row['verdict'].startswith('short: ')
         assert 150 <= row['commands'] <= 320, row['commands']       # 2 s at 100 Hz, one planner
     assert 'Short of them: closed_loop_w2_H0.35, closed_loop_w1_H0.35.' in result.stdout
+
+
+def test_the_planners_parameters_are_built_as_its_config(tmp_path):
+    """Issue 35: a case's planner parameters come from a PlannerConfig (the node's starting
+    point, the model's profile on its defaults, with the row's settings and the target), not
+    from merged dicts: only what differs is passed, so the profile's settings stay the
+    model's; a faster model keeps the ticks' durations and is controlled at 100 Hz; a name
+    that is no setting, or a value out of range, fails in the job."""
+    from types import SimpleNamespace
+
+    import pytest
+
+    from klwind_ros.job.main_job import Job
+    model = SimpleNamespace(profile=SimpleNamespace(planner={'lookahead': 5, 'horizon': 1700}))
+    job = Job(tmp_path, None, 20.0, 300)
+    assert job.planner_parameters(model, 2, 0.35) == {'windings': 2, 'H_ref': 0.35}
+    assert job.planner_parameters(model, 1, 0.2, {'lookahead': 7, 'horizon': 1700}) == \
+        {'windings': 1, 'H_ref': 0.2, 'lookahead': 7}
+    fast = Job(tmp_path, None, 20.0, 300, rate_hz=1000.0)
+    assert fast.planner_parameters(model, 2, 0.35) == {
+        'windings': 2, 'H_ref': 0.35, 'horizon': 10000, 'settle_ticks': 1500,
+        'lookahead': 150, 'control_rate_hz': 100.0}
+    with pytest.raises(ValueError, match='lookahed: not a planner setting'):
+        job.planner_parameters(model, 1, 0.2, {'lookahed': 7})
+    with pytest.raises(ValueError, match='lookahead: -7 is outside'):
+        job.planner_parameters(model, 1, 0.2, {'lookahead': -7})

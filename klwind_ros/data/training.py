@@ -90,8 +90,8 @@ MIN_OCCUPANCY = 1e-3
 
 def state_features(hmm, X, lengths, gli, hand):
     """Expected samples, GLI and hand distance per state, from the posteriors of each
-    sequence in turn (all posteriors at once are N x K floats: too much at 1 kHz, see
-    docs/performance.md)."""
+    sequence in turn (all posteriors at once are N x K floats: too much at 1 kHz: 1.6 GB,
+    docs/findings.md)."""
     k = hmm.means_.shape[0]
     occupancy, gli_sum, hand_sum = np.zeros(k), np.zeros(k), np.zeros(k)
     start = 0

@@ -14,6 +14,7 @@ import numpy as np
 from ..core.band.levels import levels_text
 from ..core.band.scene import load_scene
 from ..core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
+from ..core.control.config import names as planner_names
 from ..core.robot.joints import RIGHT_ARM
 from ..core.robot.kinematics import BaxterKinematics
 from ..data import bagio, model_file
@@ -87,6 +88,13 @@ def plot_demo(series: BandSeries, title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def node_parameters(config: PlannerConfig, base: PlannerConfig, always=()) -> dict:
+    """The planner node's parameters that make a node starting from ``base`` run ``config``:
+    the settings whose values differ, and those named in ``always``."""
+    return {name: getattr(config, name) for name in planner_names()
+            if name in always or getattr(config, name) != getattr(base, name)}
+
+
 class Job:
     """The main job's state: where it writes, the ROS domain of its nodes, the scene."""
 
@@ -100,11 +108,6 @@ class Job:
         self.kin = BaxterKinematics()
         # the planner's tick settings kept in seconds at the model rate
         self.config = PlannerConfig().scaled_to(rate_hz)
-        # a faster model is controlled at 100 Hz: the planner node cannot tick at 1 kHz
-        # (docs/performance.md), and each tick advances the policy by the model ticks elapsed
-        self.ticks = ({} if rate_hz == DEFAULT_RATE_HZ else
-                      {**{name: getattr(self.config, name) for name in TICK_SETTINGS},
-                       'control_rate_hz': min(DEFAULT_RATE_HZ, rate_hz)})
         self.watcher: Watcher | None = None
         self.profile = world_profile(world)
         self.physics = self.profile.world == 'physics'
@@ -163,7 +166,7 @@ class Job:
         print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}), {seconds:g} s '
               '...', flush=True)
         bag = closed_loop(model_path, self.out, name, env or self.env, seconds, start_right,
-                          {**planner, 'windings': windings, 'H_ref': hand_ref, **self.ticks},
+                          self.planner_parameters(model, windings, hand_ref, planner),
                           {**self.world_params, **(mock_params or {})},
                           watcher or self.watcher, estimator)
         series = read_band_series(bag, self.geom, self.kin, skip_unpaired=True)
@@ -179,6 +182,24 @@ class Job:
               f'(|w_T - w_ref| {result.gli_error:.3f}), hand distance RMSE '
               f'{100 * result.hand_rmse_m:.1f} cm: {result.verdict}', flush=True)
         return result
+
+    def planner_parameters(self, model: model_file.TrainedModel, windings: int,
+                           hand_ref: float, settings: dict | None = None) -> dict:
+        """The planner node's parameters for one case, built as its config: what the node
+        starts from (its defaults under the model's profile) with ``settings`` (a row's own),
+        the case's target and, for a model faster than 100 Hz, the default tick settings kept
+        in seconds and a control rate of 100 Hz (the node cannot tick at 1 kHz,
+        docs/performance.md; each tick advances the policy by the model ticks elapsed). The
+        parameters are the settings that differ from where the node starts, and the target;
+        a name that is no planner setting, or a value out of range, fails here, not in a
+        node's log."""
+        base = PlannerConfig().replace(**model.profile.planner)
+        config = base
+        if self.rate_hz != DEFAULT_RATE_HZ:
+            config = config.replace(**{n: getattr(self.config, n) for n in TICK_SETTINGS},
+                                    control_rate_hz=min(DEFAULT_RATE_HZ, self.rate_hz))
+        config = config.replace(**(settings or {}), windings=windings, H_ref=hand_ref)
+        return node_parameters(config, base, always=('windings', 'H_ref'))
 
     def baselines(self, model, start) -> str:
         """The baseline table; also baselines.json in the output folder."""

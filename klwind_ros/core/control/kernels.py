@@ -40,7 +40,7 @@ def backward(indptr, indices, data, log_p, running_cost, terminal_cost, horizon,
     successors' z zero, or an infinite cost) gets z = 0, v = +inf; no NaN for finite or
     infinite costs. The log-domain kernel it replaced (one exp and one log per state and
     step, a log-sum-exp for the rows that underflowed) agrees to 1e-13 relative and took
-    1.3 to 1.7 times as long (bench/kl_backward_study.py, docs/performance.md)."""
+    1.7 to 2.5 times as long (bench/kl_backward.py, docs/performance.md)."""
     k = len(running_cost)
     q = np.asarray(running_cost, dtype=float)
     g = np.asarray(terminal_cost, dtype=float)
@@ -146,7 +146,8 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
                 e_now[i] = _ZERO_EXPONENT
                 continue
             if x >= _SMALLEST_NORMAL:
-                # frexp from the bits (14% of the pass as a call, docs/performance.md): x
+                # frexp from the bits (14% of the pass as a call; git show c876647:docs/
+                # performance.md, "Session 11"): x
                 # is normal here (the row's largest term is a product of mantissas >= 0.25)
                 buf[0] = x
                 b = bits[0]
