@@ -153,3 +153,19 @@ def test_the_readme_stays_short_and_its_links_resolve():
     targets = {m.split('#')[0] for m in re.findall(r'\]\(([^)#:]+[^)]*)\)', text)}
     missing = [t for t in targets if t and '://' not in t and not (REPO / t).exists()]
     assert not missing, missing
+
+
+def test_every_page_s_relative_links_resolve():
+    """The docs link each other and their figures; a page or figure moved or removed (the
+    results page's history went to git, its figures are now written by the runs) must not
+    leave a link that names nothing."""
+    import re
+    pages = [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md')),
+             REPO / 'bags' / 'README.md', REPO / 'bench' / 'studies' / 'README.md']
+    missing = []
+    for page in pages:
+        for link in re.findall(r'\]\(([^)\s]+)\)', page.read_text()):
+            target = link.split('#')[0]
+            if target and '://' not in target and not (page.parent / target).exists():
+                missing.append(f'{page.relative_to(REPO)}: {link}')
+    assert not missing, missing
