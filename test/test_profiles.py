@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 import yaml
 
+from klwind_ros.core.band.physics import physics_from_dict
+
 from klwind_ros.data import model_file
 from klwind_ros.data.profiles import load_profiles, model_profile
 
@@ -52,8 +54,13 @@ def test_the_trainer_writes_the_profile_of_the_world_its_bags_were_made_in(physi
     manifest = json.loads((REPO / 'bags' / 'physics' / 'demos.json').read_text())
     planner = yaml.safe_load((REPO / 'config' / 'planner_physics.yaml').read_text())
     assert header['name'] == header['world'] == 'physics'
-    # the physics the bags were made in (their manifest's), not whatever the config says now
-    assert header['physics'] == manifest['physics']
+    # the physics the bags were made in (their manifest's), not whatever the config says now:
+    # every setting the manifest names, as it names it; the header also spells out the
+    # defaults of settings added since the bags were made (a soft section, off)
+    assert {k: header['physics'][k] for k in manifest['physics']} == manifest['physics']
+    assert physics_from_dict(header['physics'], 'header') == \
+        physics_from_dict(manifest['physics'], 'manifest')
+    assert header['physics']['soft_slats'] == 0
     assert header['planner'] == planner['planner']['ros__parameters']
     assert header['from'].endswith('bags/physics/demos.json')
     kinematic = tmp_path / 'kinematic.npz'

@@ -2,6 +2,7 @@
 
   .venv/bin/python bench/studies/soft_object.py [--hand-m 0.20 0.30 0.45]
       [--band 48 0.001 80 0.0005 96 0.0005] [--png docs/figures/physics_soft_object.png]
+  .venv/bin/python bench/studies/soft_object.py --closed-loop MODEL [--png-closed-loop F.png]
 
 The rod world of config/scene.yaml with a soft section (``soft_slats`` 8: rigid slats on
 radial springs, the other ``soft_*`` settings at their defaults), the band started hooked,
@@ -11,6 +12,12 @@ markdown table, the one in ``docs/physics_world.md``): the tension and the compr
 end (medians of the last second), the largest compression, the events, and what the
 arithmetic that chose the stiffness predicts (:func:`predicted_m`). ``--png``: the compression
 at the end against the tension.
+
+``--closed-loop MODEL``: a physics model (trained on the rigid object's demonstrations) in the
+core closed loop, the planner with its profile's settings, against its own physics world with
+the same soft section under the plunge's wraps (``soft_span_m`` up to the collar), one and two
+windings at H_ref 0.20, 0.35 and 0.45 m from its demonstrations' start: windings, the hand
+distance, tension and compression at the end, the largest compression, the events.
 """
 from __future__ import annotations
 
@@ -64,6 +71,66 @@ def hold(start: str, hand_m: float, nodes: int, timestep_s: float, kin, geom, po
             'crush_m': physics.soft_crush_m, 'wall_s': time.monotonic() - t0}
 
 
+#: the soft section under the plunge's wraps: from the rod base to the collar's near face
+PLUNGE_SOFT_SPAN_M = (0.015, 0.064)
+
+
+def closed_loop(model_path: Path, png: Path | None = None, span=PLUNGE_SOFT_SPAN_M) -> int:
+    from klwind_ros.core.robot.joints import RIGHT_ARM
+    from klwind_ros.core.simulation import run_model
+    from klwind_ros.data import bagio, model_file
+    from klwind_ros.job.baselines import Condition, condition_config
+    model = model_file.load(model_path)
+    profile = model.profile
+    physics = dataclasses.replace(profile.physics, soft_slats=8, soft_span_m=tuple(span))
+    start = bagio.read_joint_states(model.header['data'][0]['bag'], RIGHT_ARM).position[0]
+    print(f'{model_path}: {physics.nodes} band nodes at {1000 * physics.timestep_s:g} ms, the '
+          f'soft section {tuple(span)} m, crush limit {1000 * physics.soft_crush_m} mm')
+    print('| windings wanted / reached | H_ref (m) | final GLI | hand at the end (m) | tension '
+          '(N) | compression (mm) | largest (mm) | events |')
+    print('|---|---|---|---|---|---|---|---|')
+    runs = []
+    for windings in (1, 2):
+        for hand_ref in (0.20, 0.35, 0.45):
+            c = Condition('grid', windings, hand_ref)
+            run, _ = run_model(model, condition_config(model, c, profile.planner),
+                               profile.case_seconds(windings), world='physics',
+                               start_right=np.asarray(start, dtype=float), physics=physics)
+            last = slice(-100, None)
+            runs.append((c, run))
+            print(f'| {windings} / {run.windings(model.levels)} | {hand_ref:.2f} | '
+                  f'{run.gli[-1]:.3f} | {np.median(run.hand_m[last]):.3f} | '
+                  f'{np.median(run.tension_n[last]):.2f} | '
+                  f'{1000 * np.median(run.compression_m[last]):.2f} | '
+                  f'{1000 * np.max(run.compression_m):.2f} | '
+                  f'{", ".join(dict.fromkeys(e for _, e in run.events)) or "none"} |',
+                  flush=True)
+    if png:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+        fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for c, run in runs:
+            label = f'{c.windings}:{c.hand_ref_m:.2f}'
+            line, = axes[0].plot(run.t_s, run.gli, label=label)
+            axes[1].plot(run.t_s, run.hand_m, color=line.get_color())
+            axes[2].plot(run.t_s, 1000 * run.compression_m, color=line.get_color())
+        axes[2].axhline(1000 * physics.soft_crush_m, color='k', ls=':', label='crush limit')
+        axes[0].set_ylabel('GLI')
+        axes[0].legend(fontsize=8, ncol=3)
+        axes[1].set_ylabel('hand distance (m)')
+        axes[2].set_ylabel('compression (mm)')
+        axes[2].set_xlabel('time (s)')
+        axes[2].legend(fontsize=8)
+        axes[0].set_title('The planner against a soft object: GLI, hand distance, compression')
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(png, dpi=100)
+        print(f'figure: {png}')
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--hand-m', type=float, nargs='+', default=[0.20, 0.30, 0.45])
@@ -71,7 +138,16 @@ def main(argv=None) -> int:
                                                                   0.0005],
                         help='pairs of band nodes and time step (s)')
     parser.add_argument('--png', type=Path, help='compression against tension')
+    parser.add_argument('--closed-loop', type=Path, metavar='MODEL',
+                        help='the planner with this physics model against a soft object')
+    parser.add_argument('--soft-span-m', type=float, nargs=2, default=PLUNGE_SOFT_SPAN_M,
+                        help='with --closed-loop: where the soft section lies, m from the rod '
+                        'base (default: up to the collar)')
+    parser.add_argument('--png-closed-loop', type=Path,
+                        help='GLI, hand distance and compression over time of those runs')
     args = parser.parse_args(argv)
+    if args.closed_loop:
+        return closed_loop(args.closed_loop, args.png_closed_loop, args.soft_span_m)
     if len(args.band) % 2:
         parser.error('--band: pairs of nodes and time step')
     bands = [(int(args.band[k]), args.band[k + 1]) for k in range(0, len(args.band), 2)]

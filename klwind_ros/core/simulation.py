@@ -45,7 +45,8 @@ class Run:
     world has no tension) of the world; right (N, 7) true
     positions after the tick; measured (N, 7) and velocity (N, 7) what the controller was
     given; measured_gli (N,) the GLI it was given (NaN: none); commands (N, 7) (NaN rows:
-    no command); events list of (tick, event); clamped: commands the limiter changed.
+    no command); events list of (tick, event); clamped: commands the limiter changed;
+    compression_m (N,) the object's radial compression (NaN where it has no soft section).
     """
 
     t_s: np.ndarray
@@ -59,6 +60,7 @@ class Run:
     commands: np.ndarray
     events: list = field(default_factory=list)
     clamped: int = 0
+    compression_m: np.ndarray | None = None
 
     def windings(self, levels: dict) -> int:
         """Windings reached at the end (see :func:`windings_at`)."""
@@ -82,7 +84,8 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
     dt = 1.0 / (rate * substeps)
     ticks = int(round(seconds * rate))
     state = advance(world, kin, arm.q, left, 0.0)
-    rows = {k: [] for k in ('t', 'gli', 'hand', 'ten', 'q', 'meas', 'vel', 'mgli', 'cmd')}
+    rows = {k: [] for k in ('t', 'gli', 'hand', 'ten', 'comp', 'q', 'meas', 'vel', 'mgli',
+                            'cmd')}
     events = [(0, e) for e in state.events]      # the start's own (a start in collision)
     for tick in range(ticks):
         t = tick / rate
@@ -107,6 +110,8 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
         for key, value in (('t', (tick + 1) / rate), ('gli', state.gli),
                            ('hand', state.hand_distance_m),
                            ('ten', np.nan if state.tension_n is None else state.tension_n),
+                           ('comp', np.nan if state.object_compression_m is None
+                            else state.object_compression_m),
                            ('q', arm.q.copy()),
                            ('meas', measured), ('vel', velocity),
                            ('mgli', np.nan if gli is None else gli),
@@ -114,7 +119,7 @@ def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: 
             rows[key].append(value)
     a = {k: np.array(v) for k, v in rows.items()}
     return Run(a['t'], a['gli'], a['hand'], a['ten'], a['q'], a['meas'], a['vel'], a['mgli'],
-               a['cmd'], events, controller.limiter.clamped)
+               a['cmd'], events, controller.limiter.clamped, a['comp'])
 
 
 def run_model(model, config: PlannerConfig = PlannerConfig(), seconds: float = 13.0,
