@@ -37,7 +37,7 @@ TINY = 1e-280      # the reference's threshold for its log-sum-exp rows
 @njit(cache=True, nogil=True)
 def backward_log_domain(indptr, indices, data, log_p, running_cost, terminal_cost, horizon,
                         settle, value):
-    """The kernel before session 9, the reference: each step shifts the desirabilities
+    """The kernel before 2026-12-17, the reference: each step shifts the desirabilities
     exp(-v) by the smallest finite v, so one exp per state and one product over the
     non-zeros do the work; a row whose shifted sum falls below ``TINY`` (all its successors
     far costlier than the cheapest state) is recomputed exactly by a log-sum-exp over its

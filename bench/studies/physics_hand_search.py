@@ -1,5 +1,5 @@
 """A cross-entropy search for a plunge that winds the physics band once from a home at hand
-distance H (issue 29, deliver 2; session 16: docs/physics_world.md, "Convergence").
+distance H (issue 29, deliver 2; 2026-12-24: docs/physics_world.md, "Convergence").
 
   .venv/bin/python bench/studies/physics_hand_search.py H [--res 80@0.5] [--iterations 6]
       [--population 12] [--seed 0] [--within-m 0.02] [--out out/hand_search_H.jsonl]

@@ -1,5 +1,5 @@
 """Plunges and valves in a row on variants of the physics object, at any band resolution
-(issue 29's searches, session 16: docs/physics_world.md, "Convergence").
+(issue 29's searches of 2026-12-24: docs/physics_world.md, "Convergence").
 
   .venv/bin/python bench/studies/physics_sequences.py CASES.json [--workers 2]
 

@@ -54,8 +54,8 @@ def _solid_angle_terms(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
     (batch, n_a, 3) and (batch, n_b, 3) (closed curves already repeat their first vertex).
 
     Compiled because the physics world asks for one GLI per update (48 x 7 pairs), which as
-    array expressions cost a fifth of MuJoCo's own stepping (git show
-    c876647:docs/performance.md, "Session 18"). Each
+    array expressions cost a fifth of MuJoCo's own stepping (measured 2026-12-24:
+    git show c876647:docs/performance.md, its GLI section). Each
     product and sum is taken in the order the array expressions took them, and the arctangents
     are left to numpy (whose atan2 rounds differently from the C library's in the last bit),
     so the GLI is the array expressions' to the bit (test_gli)."""

@@ -146,8 +146,8 @@ def _backward_z(indptr, indices, p_mant, p_exp, q_mant, q_exp, g_mant, g_exp, s_
                 e_now[i] = _ZERO_EXPONENT
                 continue
             if x >= _SMALLEST_NORMAL:
-                # frexp from the bits (14% of the pass as a call; git show c876647:docs/
-                # performance.md, "Session 11"): x
+                # frexp from the bits (14% of the pass as a call, 2026-12-17; git show
+                # c876647:docs/performance.md): x
                 # is normal here (the row's largest term is a product of mantissas >= 0.25)
                 buf[0] = x
                 b = bits[0]
