@@ -238,7 +238,7 @@ def test_a_retarget_and_a_pause_start_again_from_the_measured_pose(small_model):
     controller = Controller(model, PlannerConfig(windings=1, H_ref=0.30))
     step = controller.limiter.step_rad
     assert np.all(step * 5 < controller.limiter.lag_bound_rad)
-    q = _follow(controller, np.array(load_poses()['start_right']), 40)
+    _follow(controller, np.array(load_poses()['start_right']), 40)    # under way
     away = np.zeros(7)
     away[[0, 3, 5]] = [0.1, -0.1, 0.1]               # within the lag bound, many steps
     assert np.all(np.abs(away) < controller.limiter.lag_bound_rad)
