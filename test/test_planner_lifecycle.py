@@ -44,8 +44,8 @@ class Operator:
         assert future.done(), 'the lifecycle service did not answer'
         return future.result()
 
-    def state(self) -> str:
-        return self.call(self.get, self.GetState.Request()).current_state.label
+    def state(self, timeout: float = 30.0) -> str:
+        return self.call(self.get, self.GetState.Request(), timeout).current_state.label
 
     def transition(self, label: str) -> bool:
         from lifecycle_msgs.msg import Transition
@@ -137,7 +137,10 @@ def test_the_arms_limits_are_fixed_at_start(managed_model, nodes, rclpy_context)
     nodes('planner', {'model': str(managed_model), 'windings': 1, 'H_ref': 0.30,
                       'velocity_scale': 0.5})
     try:
-        assert op.state() == 'active'                      # autostart: armed at start
+        # autostart: armed at start. The node answers once its configure and activate are
+        # done (the policy solved, compiled kernels loaded: a fresh clone's cold numba cache
+        # on a loaded host took over 30 s once), so the first answer gets longer
+        assert op.state(timeout=180.0) == 'active'
         client = robot.node.create_client(SetParameters, '/planner/set_parameters')
         for name, value in (('velocity_scale', 1.0), ('stale_timeout_s', 5.0)):
             result = op.call(client, SetParameters.Request(parameters=[Parameter(
