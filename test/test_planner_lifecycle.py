@@ -137,9 +137,9 @@ def test_the_arms_limits_are_fixed_at_start(managed_model, nodes, rclpy_context)
     nodes('planner', {'model': str(managed_model), 'windings': 1, 'H_ref': 0.30,
                       'velocity_scale': 0.5})
     try:
-        # autostart: armed at start. The node answers once its configure and activate are
-        # done (the policy solved, compiled kernels loaded: a fresh clone's cold numba cache
-        # on a loaded host took over 30 s once), so the first answer gets longer
+        # autostart: armed at start. The node answers only once its configure and activate
+        # are done (the policy solved, its compiled kernels loaded); in a fresh clone on a
+        # loaded host that once took over 30 s (not traced further), so it gets longer
         assert op.state(timeout=180.0) == 'active'
         client = robot.node.create_client(SetParameters, '/planner/set_parameters')
         for name, value in (('velocity_scale', 1.0), ('stale_timeout_s', 5.0)):
