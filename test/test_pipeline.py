@@ -119,7 +119,9 @@ def test_a_case_that_misses_its_targets_fails_the_job(tmp_path):
     assert [r['name'] for r in rows] == ['closed_loop_w2_H0.35', 'closed_loop_w1_H0.35']
     for row in rows:
         assert not row['meets_targets'] and row['verdict'].startswith('short: ')
-        assert 150 <= row['commands'] <= 320, row['commands']       # 2 s at 100 Hz, one planner
+        # one planner's commands: at most 2 s at 100 Hz (both planners heard would be twice
+        # that); below, only that it commanded: a loaded host ticks late (130 in one CI run)
+        assert 0 < row['commands'] <= 320, row['commands']
     assert 'Short of them: closed_loop_w2_H0.35, closed_loop_w1_H0.35.' in result.stdout
 
 

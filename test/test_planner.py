@@ -237,13 +237,15 @@ def test_other_command_interfaces(small_models, nodes, interface, module, kind, 
     assert 'w_ref 3.00' in planner.output
 
 
-def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
+def closed_loop(nodes, model, windings, hand_ref, settle_ticks=150, timeout_s=120.0):
     """mock_baxter (servo, winding world) + planner; the GLI and hand distance the mock
-    reports, from the planner's first command (as the main job measures), and the planner's
-    marker messages."""
+    reports, from the planner's first command (as the main job measures) until the planner's
+    step has stood at its horizon for ``settle_ticks`` ticks, and the planner's marker
+    messages. The run ends on the planner's own step, not after a fixed time: on a loaded host
+    the ticks come late, and a fixed window once ended a run before its horizon."""
     import rclpy
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64
+    from std_msgs.msg import Float64, Int32
     start = bagio.read_joint_states(DEMOS[0], RIGHT_ARM).position[0].tolist()
     mock = nodes('mock_baxter', {'mode': 'servo', 'initial_right': start})
     assert mock.wait_for_output('servo mode')
@@ -259,14 +261,18 @@ def closed_loop(nodes, model, windings, hand_ref, seconds=14.0):
     markers = []
     node.create_subscription(MarkerArray, '/klwind/planner/markers',
                              lambda m: markers.append(m), 100)
+    steps = []
+    node.create_subscription(Int32, '/klwind/planner/step', lambda m: steps.append(m.data), 100)
     try:
         nodes('planner', {'model': str(model), 'windings': windings, 'H_ref': hand_ref})
         deadline = time.monotonic() + 60
         while not commanded and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         assert commanded, 'the planner never commanded'
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        deadline = time.monotonic() + timeout_s
+        while not (len(steps) > settle_ticks and steps[-1] > 0
+                   and len(set(steps[-settle_ticks:])) == 1):
+            assert time.monotonic() < deadline, f'the planner stands at step {steps[-1:]}'
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
         node.destroy_node()
