@@ -27,6 +27,18 @@ plunge:
   hold_s: 1.0
   settle_s: 1.0               # to the home pose first (when the caller gives one) ...
   settle_hold_s: 0.5          # ... and wait there: the band starts each plunge the same
+by_hand:                      # the first plunge from a home at hand distance H: each setting
+                              # a least-squares line in H through these points: the lines
+                              # through four searched finds (0.20, 0.25, 0.35, 0.40 m, each
+                              # converged at 80, 96 and 128 nodes), the roll back moved to
+                              # the middle of its measured plateau (docs/physics_world.md)
+  home_m:      [0.20,    0.25,    0.30,    0.35,    0.40]
+  roll_deg:    [201.21,  195.20,  189.19,  183.18,  177.17]
+  roll_at_deg: [162.26,  160.52,  158.79,  157.05,  155.31]
+  push_m:      [0.0174,  0.0149,  0.0125,  0.0100,  0.0076]
+  roll2_deg:   [-111.67, -105.70, -99.72,  -93.75,  -87.77]
+  lean_deg:    [-1.37,   0.75,    2.88,    5.00,    7.13]
+  hand_m:      [0.2652,  0.3089,  0.3527,  0.3964,  0.4401]
 valve:                        # after the first plunge, at home: the blade's long side down
   spin_deg: 52.0              # the band (30 to 60 pass the wrap toward the hand)
   spin_s: 1.5

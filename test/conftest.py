@@ -29,6 +29,8 @@ _WORKER = os.environ.get('PYTEST_XDIST_WORKER')
 if _WORKER:
     _RUN = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())
     os.environ['ROS_DOMAIN_ID'] = str(30 + (_RUN % 10) * 6 + int(_WORKER[2:]) % 6)
+elif os.environ.get('KLWIND_TEST_ROS_DOMAIN'):      # test_mutants' runs side by side
+    os.environ['ROS_DOMAIN_ID'] = os.environ['KLWIND_TEST_ROS_DOMAIN']
 else:
     os.environ['ROS_DOMAIN_ID'] = str(90 + os.getpid() % 60)
 

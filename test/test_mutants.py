@@ -5,6 +5,7 @@ import os
 import re
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -46,9 +47,16 @@ MUTANTS = {
 }
 
 
-def run_with(mutant: str, tests: list[str]) -> tuple[int, list[str], str]:
-    env = dict(os.environ, KLWIND_MUTANT=mutant, PYTHONPATH=os.pathsep.join(
-        [str(REPO / 'test' / 'mutants'), str(REPO), os.environ.get('PYTHONPATH', '')]))
+#: mutant runs side by side (each a pytest process that mostly waits: imports, DDS discovery)
+RUNS_AT_ONCE = 2
+
+
+def run_with(mutant: str, tests: list[str], domain: int) -> tuple[int, list[str], str]:
+    """One pytest run of ``tests`` with ``mutant`` swapped in, in ROS domain ``domain`` (runs
+    side by side must not hear each other's nodes)."""
+    env = dict(os.environ, KLWIND_MUTANT=mutant, KLWIND_TEST_ROS_DOMAIN=str(domain),
+               PYTHONPATH=os.pathsep.join([str(REPO / 'test' / 'mutants'), str(REPO),
+                                           os.environ.get('PYTHONPATH', '')]))
     # a plain pytest run, not another xdist worker (its conftest picks its own ROS domain)
     env = {k: v for k, v in env.items() if not k.startswith('PYTEST_XDIST')}
     out = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
@@ -63,8 +71,10 @@ def test_every_mutant_is_killed(paper_model, capsys):
     from sitecustomize_names import mutant_names
     assert set(MUTANTS) == set(mutant_names()), 'a mutant without tests, or tests without one'
     rows, alive = [], []
-    for mutant, tests in MUTANTS.items():
-        code, failed, tail = run_with(mutant, tests)
+    with ThreadPoolExecutor(RUNS_AT_ONCE) as pool:
+        runs = list(pool.map(lambda item: run_with(*item[1], domain=150 + item[0]),
+                             enumerate(MUTANTS.items())))
+    for mutant, (code, failed, tail) in zip(MUTANTS, runs):
         killed = code != 0 and bool(failed)
         rows.append(f'| {mutant} | {", ".join(f.split("::")[-1] for f in failed) or "none"} | '
                     f'{"yes" if killed else "NO"} |')
@@ -78,5 +88,5 @@ def test_every_mutant_is_killed(paper_model, capsys):
 @pytest.mark.parametrize('mutant', ['limiter_nan'])
 def test_the_tests_pass_without_the_mutant(mutant):
     """The control: the same tests pass with no mutant swapped in."""
-    code, failed, tail = run_with('', MUTANTS[mutant])
+    code, failed, tail = run_with('', MUTANTS[mutant], domain=150)
     assert code == 0, tail

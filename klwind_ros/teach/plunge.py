@@ -36,6 +36,11 @@ cannot use it. So:
    That part of the path is the arm at its joint limit, not a pose it reaches:
    :func:`winding_path` reports the IK error there apart from the rest.
 
+At another hand distance H (:class:`PlungeByHand`, ``by_hand:`` in config/plunge.yaml): the
+first plunge with its home at H and its settings on lines in H, least squares through plunges
+that searches found winding once from a home at H, each converged at three band resolutions
+(docs/physics_world.md, "Winding at another hand distance").
+
 Every pose goes through the arm's full-pose IK (:meth:`~klwind_ros.core.robot.ik.ArmIK.
 solve_pose`, seeded with the last), and every step is stretched until each joint is within
 its URDF speed limit, so the path is one the Baxter's right arm can execute.
@@ -116,6 +121,67 @@ class Winding:
     first: Plunge = Plunge()
     valve: Valve = Valve()
     second: Plunge = Plunge(hand_m=0.28, roll_deg=175.0, roll2_deg=-75.0, roll_at_deg=250.0)
+
+
+@dataclass(frozen=True)
+class PlungeByHand:
+    """The first plunge's settings as lines in the hand distance H of its home (issue 29):
+    each of ``FITTED`` a least-squares line through ``finds``, pairs (home H in m, {setting:
+    value}) of plunges found winding once from a home at H; the other settings are the
+    plunge's own. :meth:`at` holds for H within the finds' span (measured: outside it the
+    lines do not wind, docs/physics_world.md); ``extrapolate=True`` for a study of the ends."""
+
+    finds: tuple = ()
+
+    #: the settings the searches varied, fitted to lines in H
+    FITTED = ('roll_deg', 'roll_at_deg', 'push_m', 'roll2_deg', 'lean_deg', 'hand_m')
+
+    def __post_init__(self) -> None:
+        homes = [h for h, _ in self.finds]
+        if len(set(homes)) < 2:
+            raise ValueError(f'by_hand: finds at two hand distances or more, got {homes}')
+        for h, values in self.finds:
+            if set(values) != set(self.FITTED) or not all(
+                    math.isfinite(v) for v in (h, *values.values())):
+                raise ValueError(f'by_hand: the find at {h} m needs finite '
+                                 f'{", ".join(self.FITTED)}, got {sorted(values)}')
+
+    @classmethod
+    def from_columns(cls, columns: dict) -> 'PlungeByHand':
+        """From a table of equal-length lists: ``home_m`` and each of ``FITTED``."""
+        names = ('home_m', *cls.FITTED)
+        if set(columns) != set(names):
+            raise ValueError(f'by_hand: columns {", ".join(names)}, got {sorted(columns)}')
+        lengths = {len(columns[n]) if isinstance(columns[n], list) else -1 for n in names}
+        if len(lengths) != 1 or -1 in lengths:
+            raise ValueError('by_hand: every column a list of the same length')
+        try:
+            rows = [(float(h), {n: float(columns[n][i]) for n in cls.FITTED})
+                    for i, h in enumerate(columns['home_m'])]
+        except (TypeError, ValueError):
+            raise ValueError('by_hand: every entry a number') from None
+        return cls(tuple(rows))
+
+    @property
+    def span_m(self) -> tuple[float, float]:
+        homes = [h for h, _ in self.finds]
+        return min(homes), max(homes)
+
+    def lines(self) -> dict[str, np.ndarray]:
+        """Per setting, (slope per m, value at H = 0)."""
+        homes = np.array([h for h, _ in self.finds])
+        return {n: np.polyfit(homes, [v[n] for _, v in self.finds], 1) for n in self.FITTED}
+
+    def at(self, hand_m: float, plunge: Plunge = Plunge(), extrapolate: bool = False
+           ) -> Plunge:
+        """``plunge`` with the fitted settings at ``hand_m``; ValueError outside the finds'
+        span unless ``extrapolate``."""
+        lo, hi = self.span_m
+        if not extrapolate and not lo - 1e-9 <= hand_m <= hi + 1e-9:
+            raise ValueError(f'by_hand: hand distance {hand_m} m outside the finds\' span '
+                             f'[{lo}, {hi}] m')
+        return dataclasses.replace(plunge, **{n: float(np.polyval(c, hand_m))
+                                              for n, c in self.lines().items()})
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
@@ -319,6 +385,20 @@ def load_winding(path, scene_path=None):
         return physics, Winding(first, Valve(**data['valve']),
                                 dataclasses.replace(first, **data['second']))
     except (TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: {exc}') from None
+
+
+def load_plunge_by_hand(path) -> PlungeByHand:
+    """The ``by_hand:`` table of a plunge YAML as a :class:`PlungeByHand`; ValueError naming
+    the file."""
+    from pathlib import Path
+
+    from ..core.yaml_map import read_mapping, section
+    path = Path(path)
+    try:
+        return PlungeByHand.from_columns(section(read_mapping(path, 'the plunge'), 'by_hand',
+                                                 path))
+    except ValueError as exc:
         raise ValueError(f'{path}: {exc}') from None
 
 

@@ -1,0 +1,71 @@
+"""The first plunge at the hand distance asked (issue 29, deliver 2): its settings on lines in H
+(config/plunge.yaml ``by_hand:``), run from a home at H. The table over 0.20 to 0.45 m at four
+resolutions and under noise is ``bench/studies/physics_hand_function.py``
+(docs/physics_world.md, "Winding at another hand distance")."""
+import numpy as np
+import pytest
+
+pytest.importorskip('mujoco', reason='the physics world needs mujoco (tools/requirements.txt)')
+
+from klwind_ros.core.band.scene import load_scene  # noqa: E402
+from klwind_ros.core.robot.kinematics import BaxterKinematics  # noqa: E402
+from klwind_ros.files import config_path, load_poses  # noqa: E402
+from klwind_ros.teach.convergence import Resolution, measured_levels, strict_count  # noqa: E402
+from klwind_ros.teach.plunge import (  # noqa: E402
+    Plunge,
+    PlungeByHand,
+    load_plunge_by_hand,
+    load_winding,
+)
+from klwind_ros.teach.plunge_teacher import home_pose  # noqa: E402
+from klwind_ros.teach.search import run_sequence  # noqa: E402
+
+BY_HAND = load_plunge_by_hand(config_path('plunge.yaml'))
+
+
+@pytest.mark.parametrize('res', ['80@0.5', '96@0.5'])
+def test_the_plunge_on_its_lines_winds_once_at_both_ends_of_its_span(res):
+    """From a home at 0.20 m and at 0.40 m (the finds' span), at two resolutions: the GLI rises
+    by one winding's (the rise of a band started wound once, measured at the same resolution),
+    no event but slip, and the hand distance stays within 2 cm of H over the whole run (the
+    nominal 0.30-m plunge does not: it dips to 0.20 m)."""
+    kin = BaxterKinematics()
+    poses = load_poses()
+    left = np.array(poses['left_hold'])
+    physics, _ = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+    resolution = Resolution.parse(res)
+    levels = measured_levels(load_scene(config_path('scene.yaml')), resolution.apply(physics),
+                             left, home_pose(kin, left, np.array(poses['start_right'])), kin)
+    for hand_m in BY_HAND.span_m:
+        plunge = BY_HAND.at(hand_m)
+        row = run_sequence({'res': res, 'home_m': hand_m, 'steps': [
+            ['plunge', {n: getattr(plunge, n) for n in BY_HAND.FITTED}]]})
+        start, end = row['steps'][0][1], row['steps'][-1][1]
+        assert strict_count(start, end, levels) == 1, (res, hand_m, start, end)
+        assert set(row['events']) <= {'slip'}, (res, hand_m, row['events'])
+        lo, hi = row['hand_m']
+        assert hand_m - 0.02 <= lo and hi <= hand_m + 0.02, (res, hand_m, lo, hi)
+
+
+def test_the_lines_pass_through_their_finds_and_refuse_to_extrapolate():
+    """Two finds give the line through them; H outside the finds' span is refused unless a
+    study asks; a table that is not one fails in one line."""
+    base = {n: 0.0 for n in PlungeByHand.FITTED}
+    lines = PlungeByHand(((0.2, dict(base, roll_deg=190.0, hand_m=0.25)),
+                          (0.4, dict(base, roll_deg=170.0, hand_m=0.45))))
+    at = lines.at(0.3, Plunge())
+    assert at.roll_deg == pytest.approx(180.0) and at.hand_m == pytest.approx(0.35)
+    assert at.roll_s == Plunge().roll_s                       # not fitted: the plunge's own
+    with pytest.raises(ValueError, match='outside the finds'):
+        lines.at(0.45)
+    assert lines.at(0.45, extrapolate=True).roll_deg == pytest.approx(165.0)
+    with pytest.raises(ValueError, match='two hand distances'):
+        PlungeByHand(((0.2, base),))
+    columns = {'home_m': [0.2, 0.4], **{n: [1.0, 2.0] for n in PlungeByHand.FITTED}}
+    assert PlungeByHand.from_columns(columns).span_m == (0.2, 0.4)
+    with pytest.raises(ValueError, match='same length'):
+        PlungeByHand.from_columns(dict(columns, roll_deg=[1.0]))
+    with pytest.raises(ValueError, match='columns'):
+        PlungeByHand.from_columns({'home_m': [0.2, 0.4]})
+    with pytest.raises(ValueError, match='finite'):
+        PlungeByHand.from_columns(dict(columns, lean_deg=[0.0, float('nan')]))
