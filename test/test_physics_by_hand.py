@@ -45,6 +45,19 @@ def test_the_plunge_on_its_lines_winds_once_at_both_ends_of_its_span(res):
         assert set(row['events']) <= {'slip'}, (res, hand_m, row['events'])
         lo, hi = row['hand_m']
         assert hand_m - 0.02 <= lo and hi <= hand_m + 0.02, (res, hand_m, lo, hi)
+        # away from the joint limits, not at the IK's clamp (0.05 rad inside them)
+        assert row['limit_margin_rad'] > 0.05, (res, hand_m, row['limit_margin_rad'])
+
+
+def test_peak_acceleration_of_a_smooth_move_and_of_a_corner():
+    """A minimum-jerk move of 1 rad in 1 s peaks at 10 / sqrt(3) rad/s^2; a step from rest
+    to 1 rad/s counts as 1 rad/s over the 50-ms window, 20 rad/s^2; a joint at rest, 0."""
+    from klwind_ros.teach.moves import min_jerk, peak_acceleration
+    t = np.linspace(0.0, 1.0, 101)
+    path = np.column_stack([min_jerk(t), np.maximum(t - 0.5, 0.0), np.zeros_like(t)])
+    peak = peak_acceleration(t, path)
+    assert peak[0] == pytest.approx(10 / np.sqrt(3), rel=0.01)
+    assert peak[1] == pytest.approx(20.0) and peak[2] == 0.0
 
 
 def test_the_lines_pass_through_their_finds_and_refuse_to_extrapolate():

@@ -81,7 +81,9 @@ def verdict(row: dict, hand_m: float, seed: int | None = None) -> dict:
             'gli_end': end,
             'wound_once': bool(abs(end - start - ONE_RISE) <= TOLERANCE and not bad),
             'hand_range_m': [lo, hi], 'off_m': round(max(hand_m - lo, hi - hand_m), 4),
-            'events': row['events'], 'w2max': row['w2max'], 'wall_s': row['wall_s']}
+            'events': row['events'], 'w2max': row['w2max'],
+            'peak_accel_rad_s2': row['peak_accel_rad_s2'],
+            'limit_margin_rad': row['limit_margin_rad'], 'wall_s': row['wall_s']}
 
 
 def main(argv=None) -> int:

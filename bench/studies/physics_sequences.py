@@ -16,7 +16,8 @@ smoothed over 110 ms: the IK's clamp, or the same motion held away from it) and 
 Prints one JSON line per case: the GLI after each step and where the band lies along the
 object (band nodes within 3 cm of its axis, per cm from the held end), the IK's worst position
 error (mm) per step, the events, the wrist roll's highest value, the hand distance's range over
-the run (m), wall and simulated seconds.
+the run (m), the path's largest joint acceleration over 50 ms (rad/s^2) and its closest approach
+to a URDF joint limit (rad), wall and simulated seconds.
 A study tool, not a product path: its cases are the searches' scratch.
 """
 from __future__ import annotations

@@ -104,3 +104,21 @@ def ik_path(kin: BaxterKinematics, q0, targets, full_pose: bool = True, rate_hz:
     steps = np.abs(np.diff(path, axis=0)) / (speed_margin * kin.arm_limits('right').velocity)
     dt = np.maximum(steps.max(axis=1), 1.0 / rate_hz)
     return np.concatenate([[0.0], np.cumsum(dt)]), path, worst
+
+
+def peak_acceleration(times, path, window_s: float = 0.05, rate_hz: float = 1000.0
+                      ) -> np.ndarray:
+    """Per joint, the largest acceleration (rad/s^2) of the joint path ``path`` (N, J) at
+    ``times`` (N,) s, averaged over ``window_s``: the velocity change across each window of
+    the path resampled (linearly, as a position controller steps between samples) at
+    ``rate_hz``. A corner of the path (a step in velocity) then counts as the step over the
+    window, which is what a real controller that follows it within that time must deliver
+    (issue 29: within 10 rad/s^2 over 50 ms)."""
+    times, path = np.asarray(times, dtype=float), np.asarray(path, dtype=float)
+    grid = np.arange(times[0], times[-1], 1.0 / rate_hz)
+    q = np.column_stack([np.interp(grid, times, path[:, j]) for j in range(path.shape[1])])
+    v = np.diff(q, axis=0) * rate_hz
+    k = max(int(round(window_s * rate_hz)), 1)
+    if len(v) <= k:
+        return np.zeros(path.shape[1])
+    return np.abs(v[k:] - v[:-k]).max(axis=0) / (k / rate_hz)

@@ -27,7 +27,7 @@ from ..core.robot.kinematics import BaxterKinematics
 from ..files import config_path, load_poses
 from . import plunge as pl
 from . import plunge_teacher as pt
-from .moves import holding_pose, ik_path
+from .moves import holding_pose, ik_path, peak_acceleration
 from .plunge import RATE_HZ, load_plunge, load_winding, plunge_poses
 
 #: the physics teacher's share of the URDF speed limits (teach/plunge_teacher.py)
@@ -248,6 +248,7 @@ def run_sequence(case: dict) -> dict:
     state = advance(world, kin, home, left, 0.0)
     out = [('start', round(state.gli, 3), where_text(state))]
     q, t0, events, end, w2, hands = home, 0.0, set(), grip, -np.inf, [state.hand_distance_m]
+    limits, accel, margin = kin.arm_limits('right'), 0.0, np.inf
     wall = time.perf_counter()
     try:
         for kind, over in case['steps']:
@@ -273,6 +274,8 @@ def run_sequence(case: dict) -> dict:
                 events |= set(state.events)
                 hands.append(state.hand_distance_m)
             w2 = max(w2, float(path[:, 6].max()))
+            accel = max(accel, float(peak_acceleration(times, path).max()))
+            margin = min(margin, float(np.min([path - limits.lower, limits.upper - path])))
             q, t0 = path[-1], t0 + 1e-3 + times[-1]
             end = np.eye(4)
             end[:3, 3], end[:3, :3] = poses[-1]
@@ -282,4 +285,5 @@ def run_sequence(case: dict) -> dict:
     return {'name': case.get('name', ''), 'res': case['res'], 'steps': out,
             'events': sorted(events), 'w2max': round(w2, 3),
             'hand_m': [round(min(hands), 4), round(max(hands), 4)],
+            'peak_accel_rad_s2': round(accel, 2), 'limit_margin_rad': round(margin, 3),
             'wall_s': round(time.perf_counter() - wall, 1), 'simulated_s': round(t0, 1)}
