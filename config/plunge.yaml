@@ -49,3 +49,16 @@ second:                       # the second plunge: the plunge's settings, these 
   roll_deg: 175.0
   roll2_deg: -75.0            # less back than the first: on the way up w2 reaches its stop
   hand_m: 0.28                # the blade is 3 cm further out than the collar
+converged:                    # a valve and second plunge that wind twice at 80, 96 and 128
+                              # band nodes (the valve: and second: above wind twice at 48 only);
+                              # searched at 80 and 96 nodes, the centre of the winners
+                              # (docs/physics_world.md); not yet taught
+  spin_deg: 65.3831           # the valve
+  roll_at_deg: 252.0141       # the second plunge: overrides of plunge:
+  roll_deg: 181.443
+  roll2_deg: -67.5292
+  hand_m: 0.2877
+  push_m: 0.0017
+  lean_deg: 5.7806
+  w2_cap_rad: 2.95            # the wrist roll held below this (the corner smoothed over 110 ms),
+                              # 0.11 rad inside the URDF limit and short of the IK's clamp

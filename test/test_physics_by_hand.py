@@ -14,6 +14,7 @@ from klwind_ros.teach.convergence import Resolution, measured_levels, strict_cou
 from klwind_ros.teach.plunge import (  # noqa: E402
     Plunge,
     PlungeByHand,
+    load_converged_second,
     load_plunge_by_hand,
     load_winding,
 )
@@ -82,3 +83,25 @@ def test_the_lines_pass_through_their_finds_and_refuse_to_extrapolate():
         PlungeByHand.from_columns({'home_m': [0.2, 0.4]})
     with pytest.raises(ValueError, match='finite'):
         PlungeByHand.from_columns(dict(columns, lean_deg=[0.0, float('nan')]))
+
+
+def test_the_converged_second_plunge_winds_twice_at_two_finer_resolutions():
+    """config/plunge.yaml ``converged:``: the first plunge, the valve and the second plunge,
+    the wrist roll held below its cap, wind twice at 80 and at 96 nodes (the strict count
+    against the levels measured at each), no event but slip, inside the URDF limits; the
+    shipped 48-node second plunge leaves a drape at 80 nodes (docs/physics_world.md)."""
+    kin = BaxterKinematics()
+    poses = load_poses()
+    left = np.array(poses['left_hold'])
+    physics, _ = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+    valve, second, cap = load_converged_second(config_path('plunge.yaml'))
+    home = home_pose(kin, left, np.array(poses['start_right']))
+    for res in ('80@0.5', '96@0.5'):
+        levels = measured_levels(load_scene(config_path('scene.yaml')),
+                                 Resolution.parse(res).apply(physics), left, home, kin)
+        row = run_sequence({'res': res, 'w2cap': cap, 'steps': [
+            ['plunge', {}], ['valve', {'spin_deg': valve.spin_deg}], ['plunge', second]]})
+        start, end = row['steps'][0][1], row['steps'][-1][1]
+        assert strict_count(start, end, levels) == 2, (res, start, end)
+        assert set(row['events']) <= {'slip'}, (res, row['events'])
+        assert row['w2max'] <= cap and row['limit_margin_rad'] > 0.05, row

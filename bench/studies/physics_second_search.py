@@ -1,18 +1,19 @@
 """A cross-entropy search for the valve and second plunge at a converged band resolution (issue
 29, deliver 2: the second winding is a 48-node artefact; docs/physics_world.md, "Convergence").
 
-  .venv/bin/python bench/studies/physics_second_search.py [--res 80@0.5] [--iterations 8]
+  .venv/bin/python bench/studies/physics_second_search.py [--res 80@0.5 ...] [--iterations 8]
       [--population 12] [--seed 0] [--w2cap RAD] [--start FIND.json] [--workers 2]
       [--out out/second_search.jsonl]
 
 Each rollout is config/plunge.yaml's first plunge, then a candidate valve and second plunge
-(their ranges in PARAMS, around the shipped ones), run from scratch at ``--res`` by
+(their ranges in PARAMS, around the shipped ones), run from scratch at each ``--res`` by
 :func:`klwind_ros.teach.search.run_sequence`, the population over ``--workers`` processes. The
 search starts from the shipped settings, or from ``--start`` (a rollout's ``values``); with
 ``--w2cap`` the wrist roll is held below that angle, the corner smoothed (as
 physics_sequences.py's ``w2cap``: the same motion away from the IK's clamp). The
 score is minus the distance of the GLI's rise from two windings' (RISE), less 1 for an event
-other than slip. Every rollout goes to --out as a JSON line; one line per iteration is printed.
+other than slip, the worst over the resolutions (so that a find is not a plateau of one band
+resolution only). Every rollout goes to --out as a JSON line; one line per iteration is printed.
 A study tool: verify a find at the finer resolutions with physics_sequences.py.
 """
 from __future__ import annotations
@@ -69,7 +70,7 @@ def score(row: dict) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--res', default='80@0.5')
+    p.add_argument('--res', nargs='+', default=['80@0.5'])
     p.add_argument('--iterations', type=int, default=8)
     p.add_argument('--population', type=int, default=12)
     p.add_argument('--seed', type=int, default=0)
@@ -92,14 +93,20 @@ def main(argv=None) -> int:
                           -1, 1)
             if it == 0:
                 pop[0] = mean                       # where the search starts
-            cases = [case_of(x, args.res, args.w2cap) for x in pop]
+            cases = [case_of(x, res, args.w2cap) for x in pop for res in args.res]
+            rows = list(pool.map(run_sequence, cases))
             scores = []
-            for case, row in zip(cases, pool.map(run_sequence, cases)):
-                sc, end = score(row)
+            for i, x in enumerate(pop):
+                mine = rows[i * len(args.res):(i + 1) * len(args.res)]
+                graded = [score(row) for row in mine]
+                sc, end = min(graded)
                 scores.append(sc)
                 line = {'iteration': it, 'score': round(sc, 3), 'gli_end': end,
-                        'values': case['values'], 'events': row['events'],
-                        'w2max': row['w2max'], 'steps': row['steps']}
+                        'gli_end_per_res': dict(zip(args.res, (e for _, e in graded))),
+                        'values': cases[i * len(args.res)]['values'],
+                        'events': sorted({e for row in mine for e in row['events']}),
+                        'w2max': max(row['w2max'] for row in mine),
+                        'steps': [row['steps'] for row in mine]}
                 log.write(json.dumps(line) + '\n')
                 log.flush()
                 if best is None or sc > best['score']:

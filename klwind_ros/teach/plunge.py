@@ -402,6 +402,24 @@ def load_plunge_by_hand(path) -> PlungeByHand:
         raise ValueError(f'{path}: {exc}') from None
 
 
+def load_converged_second(path) -> tuple[Valve, dict, float]:
+    """The ``converged:`` section of a plunge YAML: the valve, the second plunge's overrides of
+    ``plunge:``, and the wrist-roll cap (rad) they wind twice with at 80 nodes and finer
+    (issue 29); ValueError naming the file."""
+    from pathlib import Path
+
+    from ..core.yaml_map import read_mapping, section
+    path = Path(path)
+    data = section(read_mapping(path, 'the plunge'), 'converged', path)
+    try:
+        valve = Valve(spin_deg=data.pop('spin_deg'))
+        cap = float(data.pop('w2_cap_rad'))
+        dataclasses.replace(Plunge(), **data)                    # the overrides are settings
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f'{path}: converged: {exc}') from None
+    return valve, data, cap
+
+
 def load_plunge(path, scene_path=None):
     """The physics settings (scene.yaml's, with the file's ``physics:`` overrides) and the
     :class:`Plunge` of a plunge YAML (``config/plunge.yaml``); ValueError naming the file."""
