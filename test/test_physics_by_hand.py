@@ -105,3 +105,13 @@ def test_the_converged_second_plunge_winds_twice_at_two_finer_resolutions():
         assert strict_count(start, end, levels) == 2, (res, start, end)
         assert set(row['events']) <= {'slip'}, (res, row['events'])
         assert row['w2max'] <= cap and row['limit_margin_rad'] > 0.05, row
+
+
+def test_the_searches_refit_to_their_four_best_and_keep_some_of_the_old_gaussian():
+    """The cross-entropy update the searches share (teach.search.cem_refit): the four best
+    rows by score (higher is better), 0.7 of their mean and spread and 0.3 of the old."""
+    from klwind_ros.teach.search import cem_refit
+    pop = np.array([[0.0], [1.0], [2.0], [3.0], [4.0], [5.0]])
+    mean, std = cem_refit(pop, [5, 4, 3, 2, 1, 0], np.array([10.0]), np.array([1.0]))
+    assert mean[0] == pytest.approx(0.7 * 1.5 + 0.3 * 10.0)
+    assert std[0] == pytest.approx(0.7 * np.std([0, 1, 2, 3]) + 0.3 * 1.0)

@@ -15,7 +15,6 @@ physics_sequences.py.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from klwind_ros.teach.search import run_sequence  # noqa: E402
+from klwind_ros.teach.search import cem_refit, logged, run_sequence  # noqa: E402
 
 #: (plunge parameter, low, high)
 PARAMS = (('roll_deg', 150.0, 230.0), ('roll_at_deg', 90.0, 210.0), ('push_m', 0.0, 0.10),
@@ -91,13 +90,8 @@ def main(argv=None) -> int:
                         'events': row['events'], 'w2max': row['w2max'],
                         'hand_range_m': row['hand_m'],
                         'where': row['steps'][-1][2] if len(row['steps'][-1]) > 2 else ''}
-                log.write(json.dumps(line) + '\n')
-                log.flush()
-                if best is None or sc > best['score']:
-                    best = line
-            order = np.argsort(scores)[::-1][:4]
-            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
-            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
+                best = logged(log, line, best)
+            mean, std = cem_refit(pop, scores, mean, std)
             print(f'H {args.hand_m} iteration {it + 1}: best {max(scores):.3f}, overall '
                   f'{best["score"]:.3f} (GLI {best["gli_end"]:.3f}) {best["values"]}, '
                   f'{time.monotonic() - t0:.0f} s', flush=True)

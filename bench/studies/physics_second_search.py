@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from klwind_ros.teach.search import run_sequence  # noqa: E402
+from klwind_ros.teach.search import cem_refit, logged, run_sequence  # noqa: E402
 
 #: (step, setting, low, high, shipped)
 PARAMS = (('valve', 'spin_deg', 20.0, 80.0, 52.0),
@@ -107,13 +107,8 @@ def main(argv=None) -> int:
                         'events': sorted({e for row in mine for e in row['events']}),
                         'w2max': max(row['w2max'] for row in mine),
                         'steps': [row['steps'] for row in mine]}
-                log.write(json.dumps(line) + '\n')
-                log.flush()
-                if best is None or sc > best['score']:
-                    best = line
-            order = np.argsort(scores)[::-1][:4]
-            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
-            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
+                best = logged(log, line, best)
+            mean, std = cem_refit(pop, scores, mean, std)
             print(f'iteration {it + 1}: best {max(scores):.3f}, overall {best["score"]:.3f} '
                   f'(GLI {best["gli_end"]:.3f}) {best["values"]}, '
                   f'{time.monotonic() - t0:.0f} s', flush=True)

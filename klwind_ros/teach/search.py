@@ -158,6 +158,28 @@ def run_path(scene, world, times, path, t0=0.0, check_arm=True):
     return np.array(glis), events, arm, (first, state)
 
 
+#: the cross-entropy method's elite (rollouts refitted to) and the old Gaussian's share
+CEM_ELITE, CEM_KEEP = 4, 0.3
+
+
+def cem_refit(pop: np.ndarray, scores, mean: np.ndarray, std: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The cross-entropy method's update: the Gaussian refitted to the ``CEM_ELITE`` best
+    rows of ``pop`` (n, d) by ``scores`` (n,, higher is better), smoothed with the old
+    ``mean`` and ``std`` by ``CEM_KEEP``."""
+    order = np.argsort(-np.asarray(scores, dtype=float), kind='stable')[:CEM_ELITE]
+    return ((1 - CEM_KEEP) * pop[order].mean(axis=0) + CEM_KEEP * mean,
+            (1 - CEM_KEEP) * pop[order].std(axis=0) + CEM_KEEP * std)
+
+
+def logged(log, line: dict, best: dict | None) -> dict:
+    """``line`` written to the open JSON-lines ``log`` (flushed: a search may be stopped);
+    the better by ``score`` of it and ``best``."""
+    log.write(json.dumps(line) + '\n')
+    log.flush()
+    return line if best is None or line['score'] > best['score'] else best
+
+
 def cem(rollout, mean, std0: float, out: Path, seed: int, iterations: int,
         population: int) -> int:
     """The cross-entropy method from ``mean`` (parameters in [-1, 1]): ``population``
@@ -176,16 +198,13 @@ def cem(rollout, mean, std0: float, out: Path, seed: int, iterations: int,
             results = []
             for x in pop:
                 r = {'iteration': it, **rollout(x), 'params': x.tolist()}
-                log.write(json.dumps(r) + '\n')
-                log.flush()
+                best = logged(log, r, best)
                 results.append(r)
-                if best is None or r['score'] > best['score']:
-                    best = r
-            order = np.argsort([-r['score'] for r in results])[:4]
-            mean = 0.7 * pop[order].mean(axis=0) + 0.3 * mean
-            std = 0.7 * pop[order].std(axis=0) + 0.3 * std
-            print(f'iteration {it + 1}/{iterations}: best {results[order[0]]["score"]:.3f} '
-                  f'(GLI {results[order[0]]["gli_end"]:.3f}), overall {best["score"]:.3f}, '
+            scores = [r['score'] for r in results]
+            mean, std = cem_refit(pop, scores, mean, std)
+            top = results[int(np.argmax(scores))]
+            print(f'iteration {it + 1}/{iterations}: best {top["score"]:.3f} '
+                  f'(GLI {top["gli_end"]:.3f}), overall {best["score"]:.3f}, '
                   f'{time.monotonic() - t_start:.0f} s', flush=True)
     (out / 'best.json').write_text(json.dumps(best, indent=1))
     print(f'best: score {best["score"]}, GLI {best["gli_end"]}, events {best["events"]}; '
