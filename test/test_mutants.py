@@ -57,7 +57,7 @@ def run_with(mutant: str, tests: list[str], domain: int) -> tuple[int, list[str]
     env = dict(os.environ, KLWIND_MUTANT=mutant, KLWIND_TEST_ROS_DOMAIN=str(domain),
                PYTHONPATH=os.pathsep.join([str(REPO / 'test' / 'mutants'), str(REPO),
                                            os.environ.get('PYTHONPATH', '')]))
-    # a plain pytest run, not another xdist worker (its conftest picks its own ROS domain)
+    # a plain pytest run, not another xdist worker (its conftest then takes ``domain``)
     env = {k: v for k, v in env.items() if not k.startswith('PYTEST_XDIST')}
     out = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                           '-o', 'addopts=', *tests], capture_output=True, text=True,

@@ -22,6 +22,17 @@ from klwind_ros.teach.plunge_teacher import home_pose  # noqa: E402
 from klwind_ros.teach.search import run_sequence  # noqa: E402
 
 BY_HAND = load_plunge_by_hand(config_path('plunge.yaml'))
+KIN = BaxterKinematics()
+POSES = load_poses()
+LEFT = np.array(POSES['left_hold'])
+PHYSICS, _ = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
+HOME = home_pose(KIN, LEFT, np.array(POSES['start_right']))
+
+
+def levels_at(res: str) -> list[float]:
+    """The hooked, once and twice wound levels measured at resolution ``res``."""
+    return measured_levels(load_scene(config_path('scene.yaml')),
+                           Resolution.parse(res).apply(PHYSICS), LEFT, HOME, KIN)
 
 
 @pytest.mark.parametrize('res', ['80@0.5', '96@0.5'])
@@ -30,13 +41,7 @@ def test_the_plunge_on_its_lines_winds_once_at_both_ends_of_its_span(res):
     by one winding's (the rise of a band started wound once, measured at the same resolution),
     no event but slip, and the hand distance stays within 2 cm of H over the whole run (the
     nominal 0.30-m plunge does not: it dips to 0.20 m)."""
-    kin = BaxterKinematics()
-    poses = load_poses()
-    left = np.array(poses['left_hold'])
-    physics, _ = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
-    resolution = Resolution.parse(res)
-    levels = measured_levels(load_scene(config_path('scene.yaml')), resolution.apply(physics),
-                             left, home_pose(kin, left, np.array(poses['start_right'])), kin)
+    levels = levels_at(res)
     for hand_m in BY_HAND.span_m:
         plunge = BY_HAND.at(hand_m)
         row = run_sequence({'res': res, 'home_m': hand_m, 'steps': [
@@ -90,15 +95,9 @@ def test_the_converged_second_plunge_winds_twice_at_two_finer_resolutions():
     the wrist roll held below its cap, wind twice at 80 and at 96 nodes (the strict count
     against the levels measured at each), no event but slip, inside the URDF limits; the
     shipped 48-node second plunge leaves a drape at 80 nodes (docs/physics_world.md)."""
-    kin = BaxterKinematics()
-    poses = load_poses()
-    left = np.array(poses['left_hold'])
-    physics, _ = load_winding(config_path('plunge.yaml'), config_path('scene.yaml'))
     valve, second, cap = load_converged_second(config_path('plunge.yaml'))
-    home = home_pose(kin, left, np.array(poses['start_right']))
     for res in ('80@0.5', '96@0.5'):
-        levels = measured_levels(load_scene(config_path('scene.yaml')),
-                                 Resolution.parse(res).apply(physics), left, home, kin)
+        levels = levels_at(res)
         row = run_sequence({'res': res, 'w2cap': cap, 'steps': [
             ['plunge', {}], ['valve', {'spin_deg': valve.spin_deg}], ['plunge', second]]})
         start, end = row['steps'][0][1], row['steps'][-1][1]

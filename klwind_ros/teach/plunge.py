@@ -388,16 +388,21 @@ def load_winding(path, scene_path=None):
         raise ValueError(f'{path}: {exc}') from None
 
 
-def load_plunge_by_hand(path) -> PlungeByHand:
-    """The ``by_hand:`` table of a plunge YAML as a :class:`PlungeByHand`; ValueError naming
-    the file."""
+def _section(path, key: str) -> tuple:
+    """(the path, the ``key:`` section of the plunge YAML there as a dict)."""
     from pathlib import Path
 
     from ..core.yaml_map import read_mapping, section
     path = Path(path)
+    return path, section(read_mapping(path, 'the plunge'), key, path)
+
+
+def load_plunge_by_hand(path) -> PlungeByHand:
+    """The ``by_hand:`` table of a plunge YAML as a :class:`PlungeByHand`; ValueError naming
+    the file."""
+    path, data = _section(path, 'by_hand')
     try:
-        return PlungeByHand.from_columns(section(read_mapping(path, 'the plunge'), 'by_hand',
-                                                 path))
+        return PlungeByHand.from_columns(data)
     except ValueError as exc:
         raise ValueError(f'{path}: {exc}') from None
 
@@ -406,11 +411,7 @@ def load_converged_second(path) -> tuple[Valve, dict, float]:
     """The ``converged:`` section of a plunge YAML: the valve, the second plunge's overrides of
     ``plunge:``, and the wrist-roll cap (rad) they wind twice with at 80 nodes and finer
     (issue 29); ValueError naming the file."""
-    from pathlib import Path
-
-    from ..core.yaml_map import read_mapping, section
-    path = Path(path)
-    data = section(read_mapping(path, 'the plunge'), 'converged', path)
+    path, data = _section(path, 'converged')
     try:
         valve = Valve(spin_deg=data.pop('spin_deg'))
         cap = float(data.pop('w2_cap_rad'))
