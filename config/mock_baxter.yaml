@@ -23,6 +23,7 @@ mock_baxter:
     world: kinematic                 # kinematic | physics (a MuJoCo band) | none
     scene_file: ''                   # default: the package's config/scene.yaml
     physics_file: ''                 # physics: overrides, e.g. config/plunge.yaml (the plunge's)
+    band_resolution: ''              # physics: NODES@TIMESTEP_MS, e.g. 80@0.5 ('': the files')
     band_start: hooked               # hooked | wound1 | wound2
     band_rate_hz: 100.0
     # replay mode

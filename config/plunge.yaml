@@ -62,3 +62,20 @@ converged:                    # a valve and second plunge that wind twice at 80,
   lean_deg: 5.7806
   w2_cap_rad: 2.95            # the wrist roll held below this (the corner smoothed over 110 ms),
                               # 0.11 rad inside the URDF limit and short of the IK's clamp
+by_hand_second:               # the second plunge from a home at H (after by_hand: and the
+                              # converged: valve): converged: as searched from 0.30 m, the same
+                              # at every H. Measured (docs/physics_world.md): the second wrap
+                              # forms only with the hand within about 0.33 m of the fork at the
+                              # plunge's bottom, whatever H is (a search at 0.30 m over all six
+                              # found none higher), so the hand distance dips to 0.22-0.24 m;
+                              # from 0.225 m (at 0.20 the arms' geometry meets under noise)
+  home_m:      [0.225,    0.40]
+  roll_deg:    [181.443,  181.443]
+  roll_at_deg: [252.0141, 252.0141]
+  push_m:      [0.0017,   0.0017]
+  roll2_deg:   [-67.5292, -67.5292]
+  lean_deg:    [5.7806,   5.7806]
+  hand_m:      [0.2877,   0.2877]
+motion:
+  accel_limit_rad_s2: 10.0    # every path of the manoeuvre at H retimed to this (over 50 ms):
+                              # what a real controller can follow (issue 29)

@@ -2,6 +2,8 @@
 
   python -m klwind_ros.demos [--out bags] [--count 10] [--seed 0] [--force]
   python -m klwind_ros.demos --world physics --out bags/physics     (the physics set)
+  python -m klwind_ros.demos --world physics --by-hand --band-resolution 80@0.5 \
+      --out bags/physics_by_hand                                      (wound at their own H)
 
 For each demonstration the teacher stand-in (:mod:`klwind_ros.core.teacher`) makes a right-arm
 trajectory that winds the band twice in about 10 s. It is written as a 1 kHz source bag of the
@@ -102,7 +104,8 @@ def sha256(path: Path) -> str:
 def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Path | None = None,
              force: bool = False, domain_id: int | None = None, command: str = '',
              rate_factor: float = RATE_FACTOR, style: Style = Style.SCRIPTED,
-             world: WorldKind = WorldKind.KINEMATIC, physics_file: Path | None = None) -> dict:
+             world: WorldKind = WorldKind.KINEMATIC, physics_file: Path | None = None,
+             by_hand: bool = False, band_resolution: str = '') -> dict:
     """Teach ``count`` demonstrations from ``seed`` (only ``indices`` if given), record them
     through mock_baxter and the recorder into ``out/demo_<k>/`` and write
     ``out/demos.json``; returns the manifest. Raises FileExistsError for an existing
@@ -117,7 +120,10 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     teaches with the plunge (the first half of the set once, the second half twice, with the
     valve and the second plunge) in the physics world of ``physics_file`` (default
     config/plunge.yaml), mock_baxter replays in that world, and every recorded band polygon
-    is compared with the one the teacher's screening simulated."""
+    is compared with the one the teacher's screening simulated. ``by_hand``: the manoeuvre at
+    each demonstration's own hand distance (the file's ``by_hand:`` tables, issue 29);
+    ``band_resolution`` ('80@0.5'): the band at that resolution, in the teacher's screening
+    and in mock_baxter's replay alike."""
     scene = Path(scene or config_path('scene.yaml'))
     geom = load_scene(scene)
     world = WorldKind(world)
@@ -141,21 +147,34 @@ def make_set(out: Path, count: int = 10, seed: int = 0, indices=None, scene: Pat
     print(f'[1/2] teaching {count} demonstrations from seed {seed} ({world.value} world)')
     mock = {**MOCK, 'rate_factor': float(rate_factor)}
     manifest = {'scene': geom.to_dict(), 'recorder': RECORDER, 'mock_baxter': MOCK}
+    if world is not WorldKind.PHYSICS and (by_hand or band_resolution):
+        raise ValueError('--by-hand and --band-resolution need --world physics')
     if world is WorldKind.PHYSICS:
+        from .core.band.physics import Resolution
         from .teach import plunge_teacher
-        from .teach.plunge import load_winding
+        from .teach.plunge import load_winding, load_winding_by_hand
         from .files import load_poses
         physics, winding = load_winding(physics_file, scene)
+        if band_resolution:
+            try:
+                physics = Resolution.parse(band_resolution).apply(physics)
+            except ValueError as exc:
+                raise ValueError(f'--band-resolution: {exc}') from None
+        at_hand = load_winding_by_hand(physics_file) if by_hand else None
         poses = load_poses()
         demos = plunge_teacher.generate_set(count, geom, physics, winding, poses['left_hold'],
                                             poses['start_right'], seed, progress=progress,
-                                            indices=indices)
+                                            indices=indices, by_hand=at_hand)
         mock.update(world='physics', scene_file=str(scene), physics_file=str(physics_file))
-        manifest.update(style='plunge', world=world.value,
+        if band_resolution:
+            mock['band_resolution'] = band_resolution
+        manifest.update(style='plunge_by_hand' if by_hand else 'plunge', world=world.value,
                         mock_baxter={**mock, 'scene_file': scene.name,
                                      'physics_file': physics_file.name},
                         physics=dataclasses.asdict(physics),
                         winding=dataclasses.asdict(winding))
+        if at_hand is not None:
+            manifest['winding_by_hand'] = dataclasses.asdict(at_hand)
     else:
         demos = generate_set(count, geom, seed, progress=progress, indices=indices,
                              style=style)
@@ -232,6 +251,13 @@ def main(argv=None) -> int:
     parser.add_argument('--physics-file', type=Path, default=None,
                         help='with --world physics: the plunge and its physics: overrides '
                         '(default: config/plunge.yaml)')
+    parser.add_argument('--by-hand', action='store_true',
+                        help='with --world physics: each demonstration winds from a home at its '
+                        'own hand distance, drawn over the range the physics file\'s by_hand: '
+                        'tables hold (issue 29), and holds there')
+    parser.add_argument('--band-resolution', default='', metavar='NODES@MS',
+                        help='with --world physics: the band at this resolution (80@0.5: 80 '
+                        'nodes at 0.5 ms) in the screening and the replay; default the files\'')
     args = parser.parse_args(argv)
     if not 0.1 <= args.rate_factor <= 10:
         print(f'error: --rate-factor: {args.rate_factor} is outside [0.1, 10]', file=sys.stderr)
@@ -240,7 +266,8 @@ def main(argv=None) -> int:
         make_set(args.out, args.count, args.seed, args.only, args.scene, args.force,
                  args.domain_id,
                  'python -m klwind_ros.demos ' + ' '.join(sys.argv[1:] if argv is None else argv),
-                 args.rate_factor, Style(args.style), WorldKind(args.world), args.physics_file)
+                 args.rate_factor, Style(args.style), WorldKind(args.world), args.physics_file,
+                 args.by_hand, args.band_resolution)
     except (ValueError, FileExistsError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

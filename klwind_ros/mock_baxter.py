@@ -27,7 +27,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from . import topics
-from .core.band.physics import load_physics
+from .core.band.physics import Resolution, load_physics
 from .core.band.scene import load_scene
 from .core.band.world import WorldKind, make_world
 from .core.robot.kinematics import BaxterKinematics
@@ -73,6 +73,9 @@ class MockBaxter(Node):
         physics_file = declare(self, 'physics_file', '',
                                'A YAML whose physics: section overrides the scene file\'s (the '
                                'plunge\'s world: the package config/plunge.yaml).')
+        resolution = declare(self, 'band_resolution', '',
+                             'The physics band\'s resolution as NODES@TIMESTEP_MS (80@0.5: 80 '
+                             'nodes at 0.5 ms); empty: the scene and physics files\'.')
         start = declare(self, 'band_start', 'hooked', 'How the band starts: hooked, wound1 or '
                         'wound2 (wound once or twice; for tests).')
         if start not in BAND_STARTS:
@@ -87,6 +90,15 @@ class MockBaxter(Node):
             geom = load_scene(path)
             physics = (load_physics(path, physics_file or None)
                        if kind == WorldKind.PHYSICS.value else None)
+        except ValueError as exc:
+            name = 'physics_file' if physics_file and physics_file in str(exc) else 'scene_file'
+            raise ConfigError(f'parameter {name}: {exc}') from None
+        try:
+            if resolution and physics is not None:
+                physics = Resolution.parse(resolution).apply(physics)
+        except ValueError as exc:
+            raise ConfigError(f'parameter band_resolution: {exc}') from None
+        try:
             world = make_world(kind, geom, physics, start)
         except ValueError as exc:
             name = 'physics_file' if physics_file and physics_file in str(exc) else 'scene_file'

@@ -1,5 +1,6 @@
-"""The first plunge at the hand distance asked (issue 29, deliver 2): its settings on lines in H
-(config/plunge.yaml ``by_hand:``), run from a home at H. The table over 0.20 to 0.45 m at four
+"""The manoeuvre at the hand distance asked (issue 29, deliver 2): the plunges' settings on lines
+in H (config/plunge.yaml ``by_hand:``, ``by_hand_second:``), run from a home at H, retimed to
+the acceleration limit (``motion:``). The table over 0.20 to 0.45 m at four
 resolutions and under noise is ``bench/studies/physics_hand_function.py``
 (docs/physics_world.md, "Winding at another hand distance")."""
 import numpy as np
@@ -14,14 +15,15 @@ from klwind_ros.teach.convergence import Resolution, measured_levels, strict_cou
 from klwind_ros.teach.plunge import (  # noqa: E402
     Plunge,
     PlungeByHand,
-    load_converged_second,
     load_plunge_by_hand,
     load_winding,
+    load_winding_by_hand,
 )
 from klwind_ros.teach.plunge_teacher import home_pose  # noqa: E402
 from klwind_ros.teach.search import run_sequence  # noqa: E402
 
 BY_HAND = load_plunge_by_hand(config_path('plunge.yaml'))
+WINDING = load_winding_by_hand(config_path('plunge.yaml'))
 KIN = BaxterKinematics()
 POSES = load_poses()
 LEFT = np.array(POSES['left_hold'])
@@ -37,15 +39,14 @@ def levels_at(res: str) -> list[float]:
 
 @pytest.mark.parametrize('res', ['80@0.5', '96@0.5'])
 def test_the_plunge_on_its_lines_winds_once_at_both_ends_of_its_span(res):
-    """From a home at 0.20 m and at 0.40 m (the finds' span), at two resolutions: the GLI rises
-    by one winding's (the rise of a band started wound once, measured at the same resolution),
-    no event but slip, and the hand distance stays within 2 cm of H over the whole run (the
-    nominal 0.30-m plunge does not: it dips to 0.20 m)."""
+    """From a home at 0.20 m and at 0.40 m (the finds' span), at two resolutions, the path
+    retimed to the acceleration limit: the GLI rises by one winding's (the rise of a band
+    started wound once, measured at the same resolution), no event but slip, the hand distance
+    within 2 cm of H over the whole run (the nominal 0.30-m plunge dips to 0.20 m), no joint
+    faster than 10 rad/s^2 over 50 ms (unretimed: 10.3 at 0.20 m)."""
     levels = levels_at(res)
     for hand_m in BY_HAND.span_m:
-        plunge = BY_HAND.at(hand_m)
-        row = run_sequence({'res': res, 'home_m': hand_m, 'steps': [
-            ['plunge', {n: getattr(plunge, n) for n in BY_HAND.FITTED}]]})
+        row = run_sequence(WINDING.case(hand_m, 1, res))
         start, end = row['steps'][0][1], row['steps'][-1][1]
         assert strict_count(start, end, levels) == 1, (res, hand_m, start, end)
         assert set(row['events']) <= {'slip'}, (res, hand_m, row['events'])
@@ -53,6 +54,7 @@ def test_the_plunge_on_its_lines_winds_once_at_both_ends_of_its_span(res):
         assert hand_m - 0.02 <= lo and hi <= hand_m + 0.02, (res, hand_m, lo, hi)
         # away from the joint limits, not at the IK's clamp (0.05 rad inside them)
         assert row['limit_margin_rad'] > 0.05, (res, hand_m, row['limit_margin_rad'])
+        assert row['peak_accel_rad_s2'] <= WINDING.accel_limit_rad_s2, (res, hand_m, row)
 
 
 def test_peak_acceleration_of_a_smooth_move_and_of_a_corner():
@@ -90,20 +92,49 @@ def test_the_lines_pass_through_their_finds_and_refuse_to_extrapolate():
         PlungeByHand.from_columns(dict(columns, lean_deg=[0.0, float('nan')]))
 
 
-def test_the_converged_second_plunge_winds_twice_at_two_finer_resolutions():
-    """config/plunge.yaml ``converged:``: the first plunge, the valve and the second plunge,
-    the wrist roll held below its cap, wind twice at 80 and at 96 nodes (the strict count
-    against the levels measured at each), no event but slip, inside the URDF limits; the
-    shipped 48-node second plunge leaves a drape at 80 nodes (docs/physics_world.md)."""
-    valve, second, cap = load_converged_second(config_path('plunge.yaml'))
+def test_the_manoeuvre_by_hand_winds_twice_from_both_ends_at_two_finer_resolutions():
+    """config/plunge.yaml's manoeuvre at H (``by_hand:``, the ``converged:`` valve,
+    ``by_hand_second:``), from homes at 0.20 and 0.40 m, retimed to the acceleration limit, the
+    wrist roll held below its cap: the strict count against the levels measured at each of 80
+    and 96 nodes is 2, no event but slip, inside the URDF limits, within 10 rad/s^2. (The
+    second plunge's hand distance dips to about 0.24 m from every home: a measured miss of the
+    2-cm target, docs/physics_world.md; not asserted here.) The shipped 48-node second plunge
+    leaves a drape at 80 nodes."""
     for res in ('80@0.5', '96@0.5'):
         levels = levels_at(res)
-        row = run_sequence({'res': res, 'w2cap': cap, 'steps': [
-            ['plunge', {}], ['valve', {'spin_deg': valve.spin_deg}], ['plunge', second]]})
-        start, end = row['steps'][0][1], row['steps'][-1][1]
-        assert strict_count(start, end, levels) == 2, (res, start, end)
-        assert set(row['events']) <= {'slip'}, (res, row['events'])
-        assert row['w2max'] <= cap and row['limit_margin_rad'] > 0.05, row
+        for hand_m in WINDING.span_m(2):
+            row = run_sequence(WINDING.case(hand_m, 2, res))
+            start, end = row['steps'][0][1], row['steps'][-1][1]
+            assert strict_count(start, end, levels) == 2, (res, hand_m, start, end)
+            assert set(row['events']) <= {'slip'}, (res, hand_m, row['events'])
+            assert row['w2max'] <= WINDING.w2_cap_rad and row['limit_margin_rad'] > 0.05, row
+            assert row['peak_accel_rad_s2'] <= WINDING.accel_limit_rad_s2, row
+
+
+def test_the_manoeuvre_by_hand_steps_and_its_bad_tables(tmp_path):
+    """One winding is the first plunge on its lines; two add the valve and the second plunge
+    on theirs; H outside the lines' span is refused; a file without ``motion:`` or with a bad
+    acceleration limit fails in one line naming it."""
+    one, two = WINDING.steps(0.3, 1), WINDING.steps(0.3, 2)
+    assert [k for k, _ in one] == ['plunge'] and [k for k, _ in two] == ['plunge', 'valve',
+                                                                         'plunge']
+    assert one[0][1]['hand_m'] == pytest.approx(BY_HAND.at(0.3).hand_m)
+    assert two[2][1] == WINDING.second.settings_at(0.3)
+    case = WINDING.case(0.25, 2, '80@0.5')
+    assert case['home_m'] == 0.25 and case['accel_limit'] == WINDING.accel_limit_rad_s2
+    with pytest.raises(ValueError, match='outside'):
+        WINDING.steps(0.45, 2)
+    with pytest.raises(ValueError, match='turns 1 or 2'):
+        WINDING.span_m(3)
+    text = config_path('plunge.yaml').read_text()
+    cut = tmp_path / 'no_motion.yaml'
+    cut.write_text(text[:text.index('motion:')])
+    with pytest.raises(ValueError, match='no_motion.yaml'):
+        load_winding_by_hand(cut)
+    bad = tmp_path / 'bad_limit.yaml'
+    bad.write_text(text.replace('accel_limit_rad_s2: 10.0', 'accel_limit_rad_s2: -1'))
+    with pytest.raises(ValueError, match='bad_limit.yaml.*acceleration limit'):
+        load_winding_by_hand(bad)
 
 
 def test_the_searches_refit_to_their_four_best_and_keep_some_of_the_old_gaussian():
@@ -114,3 +145,21 @@ def test_the_searches_refit_to_their_four_best_and_keep_some_of_the_old_gaussian
     mean, std = cem_refit(pop, [5, 4, 3, 2, 1, 0], np.array([10.0]), np.array([1.0]))
     assert mean[0] == pytest.approx(0.7 * 1.5 + 0.3 * 10.0)
     assert std[0] == pytest.approx(0.7 * np.std([0, 1, 2, 3]) + 0.3 * 1.0)
+
+
+def test_a_branched_sequence_runs_as_the_whole_one():
+    """The searches run a shared start once and branch it (copy.deepcopy of a
+    :class:`~klwind_ros.teach.search.Sequence`, MuJoCo's model and data with it): two branches
+    of the first plunge, each then the valve, end as the sequence run whole does (the GLI
+    after each step, the events, the hand distance per step)."""
+    import copy
+    from klwind_ros.teach.search import Sequence, run_steps
+    case = {'res': '48@1', 'steps': [['plunge', {}], ['valve', {}]]}
+    whole = run_sequence(case)
+    start = Sequence(case)
+    run_steps(start, case['steps'][:1])
+    for _ in range(2):
+        branch = run_steps(copy.deepcopy(start), case['steps'][1:])
+        for key in ('steps', 'events', 'hand_m_per_step', 'tension_n_per_step', 'w2max'):
+            assert branch[key] == whole[key], key
+    assert whole['steps'][-1][0] == 'valve' and len(start.out) == 2     # the start untouched

@@ -12,12 +12,15 @@ overrides, e.g. a plate collar: {"object_shape": "collared", "collar_size_m": [0
 0.012]}), ``start`` (hooked, wound1, wound2), ``home_m`` (the home's hand distance, m; default
 the plunge's 0.30), ``part_twist_deg`` (the object's boxes turned about its axis: the object
 held turned in the grip), ``w2cap`` (the wrist roll capped at this angle, rad, the cap's corner
-smoothed over 110 ms: the IK's clamp, or the same motion held away from it) and ``name``.
+smoothed over 110 ms: the IK's clamp, or the same motion held away from it), ``accel_limit``
+(rad/s^2: each step's path, capped, retimed by klwind_ros.teach.moves.retime so that no joint's
+velocity changes faster than this over 50 ms) and ``name``.
 Prints one JSON line per case: the GLI after each step and where the band lies along the
 object (band nodes within 3 cm of its axis, per cm from the held end), the IK's worst position
 error (mm) per step, the events, the wrist roll's highest value, the hand distance's range over
-the run (m), the path's largest joint acceleration over 50 ms (rad/s^2) and its closest approach
-to a URDF joint limit (rad), wall and simulated seconds.
+the run and per step (m), the band tension's range per step (N), the path's largest joint
+acceleration over 50 ms (rad/s^2) and its closest approach to a URDF joint limit (rad), wall and
+simulated seconds.
 A study tool, not a product path: its cases are the searches' scratch.
 """
 from __future__ import annotations

@@ -15,7 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.band.physics import PhysicsSettings, PhysicsWorld, Start, edge_strain, rest_loop_m
+from ..core.band.physics import (  # noqa: F401  (Resolution: for the benches and tests)
+    PhysicsSettings,
+    PhysicsWorld,
+    Resolution,
+    Start,
+    edge_strain,
+    rest_loop_m,
+)
 from ..core.band.scene import SceneGeometry
 from ..core.robot.kinematics import BaxterKinematics
 from .plunge import Winding, winding_path
@@ -25,33 +32,6 @@ from .plunge_teacher import PhysicsTeacherSetup, generate
 COUNT_TOLERANCE = 0.15
 #: seconds of GLI whose median is read as a plateau's value
 PLATEAU_S = 0.2
-
-
-@dataclass(frozen=True)
-class Resolution:
-    """A band resolution: ``nodes`` vertices simulated every ``timestep_s``."""
-
-    nodes: int
-    timestep_s: float
-
-    @classmethod
-    def parse(cls, text: str) -> 'Resolution':
-        """``'80@0.5'``: 80 nodes at 0.5 ms."""
-        nodes, sep, step_ms = str(text).partition('@')
-        try:
-            if not sep:
-                raise ValueError
-            return cls(int(nodes), float(step_ms) * 1e-3)
-        except ValueError:
-            raise ValueError(f'resolution {text!r}: expected NODES@TIMESTEP_MS, e.g. 80@0.5'
-                             ) from None
-
-    @property
-    def label(self) -> str:
-        return f'{self.nodes} @ {self.timestep_s * 1e3:g} ms'
-
-    def apply(self, physics: PhysicsSettings) -> PhysicsSettings:
-        return dataclasses.replace(physics, nodes=self.nodes, timestep_s=self.timestep_s)
 
 
 def strict_count(gli_start: float, gli_end: float, levels: list[float]) -> int | None:

@@ -84,13 +84,73 @@ def tip_at_tool_path(kin: BaxterKinematics, left_q, seed_q, hand_m: float = 0.30
     return np.arange(len(path)) / rate_hz, np.array(path)
 
 
+def _window_excess(times: np.ndarray, v: np.ndarray, window_s: float, limit: float):
+    """For a path at ``times`` (N + 1,) whose steps move at velocities ``v`` (N, J), at rest
+    before and after: the factor (>= 1) by which each step must slow for no joint's velocity
+    to change by more than ``limit`` * ``window_s`` within ``window_s`` (the measure of
+    :func:`peak_acceleration`), and the largest excess."""
+    n = len(v)
+    vel = np.vstack([np.zeros((1, v.shape[1])), v, np.zeros((1, v.shape[1]))])
+    start = np.concatenate([[-np.inf], times])          # of segment 0 (rest) .. n + 1 (rest)
+    end = np.concatenate([times, [np.inf]])
+    lo = np.searchsorted(times, start + window_s, side='right')
+    hi = np.searchsorted(times, end + window_s, side='right')
+    lo[0] = 0
+    need, worst = np.ones(n + 2), 1.0
+    for offset in range(int((hi - lo).max()) + 1):
+        b = lo + offset
+        ok = b <= hi
+        a_idx = np.nonzero(ok)[0]
+        over = np.abs(vel[b[ok]] - vel[a_idx]).max(axis=1) / (limit * window_s)
+        bad = over > 1.0
+        if not bad.any():
+            continue
+        worst = max(worst, float(over.max()))
+        for first, last, o in zip(a_idx[bad], b[ok][bad], over[bad]):
+            need[first:last + 1] = np.maximum(need[first:last + 1], np.sqrt(o) * 1.01)
+    return need[1:-1], worst
+
+
+def retime(path, velocity_limit, rate_hz: float = 100.0, speed_margin: float = 0.95,
+           accel_limit: float | None = None, window_s: float = 0.05, rounds: int = 500
+           ) -> np.ndarray:
+    """Times (N,) s for the joint path ``path`` (N, J), starting at 0: each step lasts
+    1 / ``rate_hz`` s, or longer where a joint would pass ``speed_margin`` of its
+    ``velocity_limit`` (J,) rad/s; with ``accel_limit`` (rad/s^2), the steps are stretched
+    further until no joint's velocity changes by more than ``accel_limit`` * ``window_s``
+    within ``window_s`` (:func:`peak_acceleration`'s measure, the arm at rest before and
+    after the path). Issue 29: a real controller follows a path only if its accelerations are
+    bounded, and the corners where the speed limit starts to bind step the velocity. The
+    positions are not changed, only when they are reached. ValueError if the stretching does
+    not settle within ``rounds``."""
+    path = np.asarray(path, dtype=float)
+    step = np.diff(path, axis=0)
+    dt = np.maximum((np.abs(step) / (speed_margin * np.asarray(velocity_limit))).max(axis=1),
+                    1.0 / rate_hz)
+    if accel_limit is not None and len(dt):
+        # a little inside the limit: peak_acceleration samples the path at 1 kHz
+        limit = 0.98 * float(accel_limit)
+        for _ in range(rounds):
+            times = np.concatenate([[0.0], np.cumsum(dt)])
+            need, worst = _window_excess(times, step / dt[:, None], window_s, limit)
+            if worst <= 1.0:
+                break
+            dt = dt * need
+        else:
+            raise ValueError(f'retime: accelerations above {accel_limit} rad/s^2 after '
+                             f'{rounds} rounds')
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
 def ik_path(kin: BaxterKinematics, q0, targets, full_pose: bool = True, rate_hz: float = 100.0,
-            speed_margin: float = 0.95) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+            speed_margin: float = 0.95, accel_limit: float | None = None
+            ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     """Right-arm joints through ``targets`` (gripper position (3,) and rotation (3, 3), or
     with ``full_pose`` False position and approach direction (3,)), one every 1 / rate_hz s,
-    each solved from the last: times (N + 1,) s (a step lasts longer where a joint would pass
-    ``speed_margin`` of its URDF speed limit), joints (N + 1, 7) from ``q0``, and the worst
-    IK error (m, rad) so that a caller can refuse a path the arm cannot follow."""
+    each solved from the last: times (N + 1,) s (:func:`retime`: a step lasts longer where a
+    joint would pass ``speed_margin`` of its URDF speed limit, or change its velocity faster
+    than ``accel_limit``), joints (N + 1, 7) from ``q0``, and the worst IK error (m, rad) so
+    that a caller can refuse a path the arm cannot follow."""
     ik = ArmIK(kin, 'right', q0)
     q = np.asarray(q0, dtype=float)
     path, worst = [q], (0.0, 0.0)
@@ -101,9 +161,8 @@ def ik_path(kin: BaxterKinematics, q0, targets, full_pose: bool = True, rate_hz:
         worst = (max(worst[0], r.position_error_m), max(worst[1], r.direction_error_rad))
         path.append(q)
     path = np.array(path)
-    steps = np.abs(np.diff(path, axis=0)) / (speed_margin * kin.arm_limits('right').velocity)
-    dt = np.maximum(steps.max(axis=1), 1.0 / rate_hz)
-    return np.concatenate([[0.0], np.cumsum(dt)]), path, worst
+    times = retime(path, kin.arm_limits('right').velocity, rate_hz, speed_margin, accel_limit)
+    return times, path, worst
 
 
 def peak_acceleration(times, path, window_s: float = 0.05, rate_hz: float = 1000.0

@@ -39,7 +39,10 @@ cannot use it. So:
 At another hand distance H (:class:`PlungeByHand`, ``by_hand:`` in config/plunge.yaml): the
 first plunge with its home at H and its settings on lines in H, least squares through plunges
 that searches found winding once from a home at H, each converged at three band resolutions
-(docs/physics_world.md, "Winding at another hand distance").
+(docs/physics_world.md, "Winding at another hand distance"). :class:`WindingByHand` is the
+whole manoeuvre at H: that plunge, the valve and the second plunge on its own lines
+(``by_hand_second:``), the wrist roll capped and every path retimed to ``motion:``'s
+acceleration limit (docs/physics_world.md, "The manoeuvre at H").
 
 Every pose goes through the arm's full-pose IK (:meth:`~klwind_ros.core.robot.ik.ArmIK.
 solve_pose`, seeded with the last), and every step is stretched until each joint is within
@@ -56,7 +59,7 @@ import pinocchio as pin
 
 from ..core.band.scene import SceneGeometry, object_mount
 from ..core.robot.kinematics import BaxterKinematics
-from .moves import ik_path, min_jerk
+from .moves import ik_path, min_jerk, retime
 
 RATE_HZ = 100.0
 SPEED_MARGIN = 0.95          # of the URDF velocity limits
@@ -132,6 +135,8 @@ class PlungeByHand:
     lines do not wind, docs/physics_world.md); ``extrapolate=True`` for a study of the ends."""
 
     finds: tuple = ()
+    #: the plunge YAML's section the finds come from (for messages)
+    section: str = 'by_hand'
 
     #: the settings the searches varied, fitted to lines in H
     FITTED = ('roll_deg', 'roll_at_deg', 'push_m', 'roll2_deg', 'lean_deg', 'hand_m')
@@ -139,28 +144,29 @@ class PlungeByHand:
     def __post_init__(self) -> None:
         homes = [h for h, _ in self.finds]
         if len(set(homes)) < 2:
-            raise ValueError(f'by_hand: finds at two hand distances or more, got {homes}')
+            raise ValueError(f'{self.section}: finds at two hand distances or more, got '
+                             f'{homes}')
         for h, values in self.finds:
             if set(values) != set(self.FITTED) or not all(
                     math.isfinite(v) for v in (h, *values.values())):
-                raise ValueError(f'by_hand: the find at {h} m needs finite '
+                raise ValueError(f'{self.section}: the find at {h} m needs finite '
                                  f'{", ".join(self.FITTED)}, got {sorted(values)}')
 
     @classmethod
-    def from_columns(cls, columns: dict) -> 'PlungeByHand':
+    def from_columns(cls, columns: dict, section: str = 'by_hand') -> 'PlungeByHand':
         """From a table of equal-length lists: ``home_m`` and each of ``FITTED``."""
         names = ('home_m', *cls.FITTED)
         if set(columns) != set(names):
-            raise ValueError(f'by_hand: columns {", ".join(names)}, got {sorted(columns)}')
+            raise ValueError(f'{section}: columns {", ".join(names)}, got {sorted(columns)}')
         lengths = {len(columns[n]) if isinstance(columns[n], list) else -1 for n in names}
         if len(lengths) != 1 or -1 in lengths:
-            raise ValueError('by_hand: every column a list of the same length')
+            raise ValueError(f'{section}: every column a list of the same length')
         try:
             rows = [(float(h), {n: float(columns[n][i]) for n in cls.FITTED})
                     for i, h in enumerate(columns['home_m'])]
         except (TypeError, ValueError):
-            raise ValueError('by_hand: every entry a number') from None
-        return cls(tuple(rows))
+            raise ValueError(f'{section}: every entry a number') from None
+        return cls(tuple(rows), section)
 
     @property
     def span_m(self) -> tuple[float, float]:
@@ -178,10 +184,73 @@ class PlungeByHand:
         span unless ``extrapolate``."""
         lo, hi = self.span_m
         if not extrapolate and not lo - 1e-9 <= hand_m <= hi + 1e-9:
-            raise ValueError(f'by_hand: hand distance {hand_m} m outside the finds\' span '
+            raise ValueError(f'{self.section}: hand distance {hand_m} m outside the finds\' span '
                              f'[{lo}, {hi}] m')
-        return dataclasses.replace(plunge, **{n: float(np.polyval(c, hand_m))
-                                              for n, c in self.lines().items()})
+        return dataclasses.replace(plunge, **self.settings_at(hand_m))
+
+    def settings_at(self, hand_m: float) -> dict[str, float]:
+        """The fitted settings at ``hand_m`` (no check of the span)."""
+        return {n: float(np.polyval(c, hand_m)) for n, c in self.lines().items()}
+
+
+@dataclass(frozen=True)
+class WindingByHand:
+    """The manoeuvre at the hand distance asked (issue 29): from a home at H, the first plunge
+    on its lines in H (``by_hand:``), and for two windings the valve and the second plunge on
+    its own lines (``by_hand_second:``), the wrist roll held below ``w2_cap_rad`` and every
+    path retimed so that no joint accelerates faster than ``accel_limit_rad_s2`` over 50 ms
+    (:func:`~.moves.retime`). The plunges' other settings are ``plunge:``'s."""
+
+    first: PlungeByHand
+    valve: Valve
+    second: PlungeByHand
+    w2_cap_rad: float
+    accel_limit_rad_s2: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.w2_cap_rad) and math.isfinite(self.accel_limit_rad_s2)
+                and self.accel_limit_rad_s2 > 0):
+            raise ValueError(f'winding by hand: a finite wrist-roll cap and a positive '
+                             f'acceleration limit, got {self.w2_cap_rad}, '
+                             f'{self.accel_limit_rad_s2}')
+
+    def span_m(self, turns: int) -> tuple[float, float]:
+        """The hand distances (m) the lines hold for ``turns`` windings."""
+        if turns not in (1, 2):
+            raise ValueError(f'winding by hand: turns 1 or 2, got {turns!r}')
+        if turns == 1:
+            return self.first.span_m
+        (a, b), (c, d) = self.first.span_m, self.second.span_m
+        return max(a, c), min(b, d)
+
+    def steps(self, hand_m: float, turns: int, extrapolate: bool = False) -> list:
+        """The manoeuvre's steps at ``hand_m`` for ``turns``: ['plunge', {settings}] and
+        ['valve', {settings}] as :class:`~.search.Sequence` runs them from the home at H;
+        ValueError outside :meth:`span_m` unless ``extrapolate``."""
+        lo, hi = self.span_m(turns)
+        if not extrapolate and not lo - 1e-9 <= hand_m <= hi + 1e-9:
+            raise ValueError(f'winding by hand: {hand_m} m outside [{lo}, {hi}] m for '
+                             f'{turns} winding(s)')
+        steps = [['plunge', self.first.settings_at(hand_m)]]
+        if turns == 2:
+            steps += [['valve', dataclasses.asdict(self.valve)],
+                      ['plunge', self.second.settings_at(hand_m)]]
+        return steps
+
+    def winding_at(self, hand_m: float, base: Plunge = Plunge(), turns: int = 2,
+                   extrapolate: bool = False) -> Winding:
+        """The :class:`Winding` at ``hand_m`` (both plunges on their lines over ``base``, the
+        valve): what :func:`winding_path` runs from the home at H for ``turns`` windings (its
+        span checked; with one, the second plunge is there but not run)."""
+        self.steps(hand_m, turns, extrapolate)                   # the span's check
+        return Winding(dataclasses.replace(base, **self.first.settings_at(hand_m)), self.valve,
+                       dataclasses.replace(base, **self.second.settings_at(hand_m)))
+
+    def case(self, hand_m: float, turns: int, res: str, extrapolate: bool = False) -> dict:
+        """A case of ``bench/studies/physics_sequences.py`` at band resolution ``res``."""
+        return {'res': res, 'home_m': float(hand_m), 'w2cap': self.w2_cap_rad,
+                'accel_limit': self.accel_limit_rad_s2,
+                'steps': self.steps(hand_m, turns, extrapolate)}
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
@@ -311,6 +380,18 @@ def _frames(kin: BaxterKinematics, q0, left_q, peg_offset_m: float, peg_axis_loc
     return right, peg, axis, home
 
 
+def capped_wrist(path: np.ndarray, cap_rad: float, smooth: int = 11) -> np.ndarray:
+    """The joint path (N, 7) with the wrist roll (w2) held below ``cap_rad``, the cap's
+    corners smoothed by a running mean over ``smooth`` samples (110 ms at 100 Hz): the second
+    plunge's way up away from the w2 stop instead of at the IK's clamp (issue 29)."""
+    capped = np.minimum(path[:, 6], cap_rad)
+    half = smooth // 2
+    padded = np.concatenate([np.full(half, capped[0]), capped, np.full(half, capped[-1])])
+    out = np.array(path, dtype=float)
+    out[:, 6] = np.convolve(padded, np.ones(smooth) / smooth, 'valid')
+    return out
+
+
 #: the wrist roll (w2) this close to its URDF limit is at its stop
 WRIST_STOP_RAD = 0.06
 
@@ -318,14 +399,24 @@ WRIST_STOP_RAD = 0.06
 def winding_path(kin: BaxterKinematics, q0: np.ndarray, left_q: np.ndarray,
                  geom: SceneGeometry, peg_offset_m: float, peg_axis_local,
                  winding: Winding = Winding(), turns: int = 1, home_q=None,
-                 speed_margin: float = SPEED_MARGIN) -> tuple:
+                 speed_margin: float = SPEED_MARGIN, w2_cap_rad: float | None = None,
+                 accel_limit: float | None = None) -> tuple:
     """:func:`plunge_path` for :func:`winding_poses`: times (N,) s, right-arm joints (N, 7),
     the worst IK error (m, rad) and the worst IK error (m, rad) where the wrist roll is at
-    its stop (within WRIST_STOP_RAD of its limit; the second plunge's way up, by design)."""
+    its stop (within WRIST_STOP_RAD of its limit; the second plunge's way up, by design).
+    With ``w2_cap_rad`` the wrist roll is held below it (:func:`capped_wrist`; the IK errors
+    are the IK's, before the cap), with ``accel_limit`` (rad/s^2) the path as run is retimed
+    to it (:func:`~.moves.retime`): the manoeuvre at H (:class:`WindingByHand`)."""
     right, peg, axis, home = _frames(kin, q0, left_q, peg_offset_m, peg_axis_local, home_q)
     poses, _ = winding_poses(winding, turns, right, peg, axis, geom, home)
     times, path, _ = ik_path(kin, q0, poses, rate_hz=RATE_HZ, speed_margin=speed_margin)
-    return (times, path) + ik_errors(kin, path, poses, left_q)
+    errors = ik_errors(kin, path, poses, left_q)
+    if w2_cap_rad is not None:
+        path = capped_wrist(path, w2_cap_rad)
+    if accel_limit is not None:
+        times = retime(path, kin.arm_limits('right').velocity, RATE_HZ, speed_margin,
+                       accel_limit)
+    return (times, path) + errors
 
 
 def ik_errors(kin: BaxterKinematics, path: np.ndarray, poses: list, left_q) -> tuple:
@@ -404,6 +495,21 @@ def load_plunge_by_hand(path) -> PlungeByHand:
     try:
         return PlungeByHand.from_columns(data)
     except ValueError as exc:
+        raise ValueError(f'{path}: {exc}') from None
+
+
+def load_winding_by_hand(path) -> WindingByHand:
+    """The manoeuvre at the hand distance asked from a plunge YAML: ``by_hand:``,
+    ``by_hand_second:``, the valve and wrist-roll cap of ``converged:`` and ``motion:``'s
+    ``accel_limit_rad_s2``; ValueError naming the file."""
+    first = load_plunge_by_hand(path)
+    valve, _, cap = load_converged_second(path)
+    path, second = _section(path, 'by_hand_second')
+    _, motion = _section(path, 'motion')
+    try:
+        return WindingByHand(first, valve, PlungeByHand.from_columns(second, 'by_hand_second'),
+                             cap, float(motion['accel_limit_rad_s2']))
+    except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f'{path}: {exc}') from None
 
 

@@ -14,6 +14,12 @@ rate):
 3. moves to the demonstration's hand distance through the holding family (the object level)
    at a speed drawn for it, and holds.
 
+By hand (:func:`generate` with a :class:`~.plunge.WindingByHand`, issue 29): the home is at the
+demonstration's own hand distance H, drawn first, and the manoeuvre is the one at H (both
+plunges' settings on their lines in H, each then off by the same noise, the wrist roll capped,
+the path retimed to the acceleration limit); after it the arm holds at H: there is no move to
+another hand distance.
+
 A teacher's seed draws all of that; the first half of a set winds once and the second half
 twice (:func:`turns_of`), and within each half the hand distances are stratified over
 ``hand_range_m`` (each member anywhere in its part, not in the part's middle). The spread of
@@ -42,7 +48,7 @@ from ..core.band.scene import SceneGeometry
 from ..core.band.world import BandClock, advance
 from ..core.robot.kinematics import BaxterKinematics
 from .moves import hand_distance_path, holding_pose
-from .plunge import Winding, winding_path
+from .plunge import Winding, WindingByHand, winding_path
 from .stirring import Demonstration, quantise
 from .teacher import redo_failed
 
@@ -126,26 +132,59 @@ def physics_rollout(world, kin: BaxterKinematics, t_s: np.ndarray, right: np.nda
     return np.array(idx), np.array(gli), np.array(hand), np.array(bands), events
 
 
+def draw_by_hand(seed: int, by_hand: WindingByHand, base: Winding, hand_part: tuple,
+                 setup=PhysicsTeacherSetup(), turns: int = 2) -> dict:
+    """:func:`draw` for the manoeuvre at H: the hand distance first, then the start-pose
+    noise, the manoeuvre at H (``by_hand``'s lines over ``base.first``) with its varied
+    settings off as :func:`draw` draws them, and the hold."""
+    rng = np.random.default_rng([seed, 29])
+    hand_m = float(rng.uniform(*hand_part))
+    noise = rng.normal(0.0, setup.start_noise_rad, 7)
+    at = by_hand.winding_at(hand_m, base.first, turns)
+    first = varied(at.first, VARIED, rng, setup.param_noise)
+    out = {'start_noise_rad': noise.tolist(), 'hand_m': hand_m,
+           'hold_s': float(rng.uniform(*setup.hold_s))}
+    out['winding'] = Winding(first, varied(at.valve, VALVE_VARIED, rng, setup.param_noise),
+                             varied(at.second, VARIED, rng, setup.param_noise))
+    return out
+
+
 def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: Winding,
              kin: BaxterKinematics, left: np.ndarray, home: np.ndarray, hand_part: tuple,
              setup: PhysicsTeacherSetup = PhysicsTeacherSetup(), turns: int = 1,
-             band_start: Start | str = Start.HOOKED) -> Demonstration:
+             band_start: Start | str = Start.HOOKED, by_hand: WindingByHand | None = None
+             ) -> Demonstration:
     """One demonstration from ``seed`` winding ``turns`` times (see the module docstring),
     its physics band along it (GLI and hand distance at every sample, from the band updates
     between); the band starts as ``band_start`` (hooked for every demonstration; wound once for
-    the convergence study's question whether a plunge adds a winding to a wound band)."""
-    p = draw(seed, winding, hand_part, setup)
-    start = home + np.asarray(p['start_noise_rad'])
-    times, path, worst, at_stop = winding_path(kin, start, left, geom, physics.peg_offset_m,
-                                               physics.peg_axis, p['winding'], turns,
-                                               home_q=home, speed_margin=setup.speed_margin)
-    reach = abs(p['hand_m'] - setup.home_hand_m)
-    leg_s = max(1.875 * reach / p['hand_speed_m_s'], 0.5)
-    move_t, move = hand_distance_path(kin, (setup.home_hand_m, p['hand_m']), left, path[-1],
-                                      seconds_per_leg=leg_s, rate_hz=RATE_HZ,
-                                      hold_s=p['hold_s'])
-    times = np.concatenate([times, times[-1] + 1.0 / RATE_HZ + move_t])
-    path = np.vstack([path, move])
+    the convergence study's question whether a plunge adds a winding to a wound band). With
+    ``by_hand``, the manoeuvre at the demonstration's own hand distance from a home there
+    (``home`` seeds its IK), ``winding`` the plunge's other settings."""
+    if by_hand is not None:
+        p = draw_by_hand(seed, by_hand, winding, hand_part, setup, turns)
+        home = holding_pose(kin, p['hand_m'], left, home)
+        start = home + np.asarray(p['start_noise_rad'])
+        times, path, worst, at_stop = winding_path(
+            kin, start, left, geom, physics.peg_offset_m, physics.peg_axis, p['winding'],
+            turns, home_q=home, speed_margin=setup.speed_margin, w2_cap_rad=by_hand.w2_cap_rad,
+            accel_limit=by_hand.accel_limit_rad_s2)
+        hold = np.repeat(path[-1:], int(round(p['hold_s'] * RATE_HZ)), axis=0)
+        times = np.concatenate([times, times[-1] + (1 + np.arange(len(hold))) / RATE_HZ])
+        path = np.vstack([path, hold])
+    else:
+        p = draw(seed, winding, hand_part, setup)
+        start = home + np.asarray(p['start_noise_rad'])
+        times, path, worst, at_stop = winding_path(kin, start, left, geom,
+                                                   physics.peg_offset_m, physics.peg_axis,
+                                                   p['winding'], turns, home_q=home,
+                                                   speed_margin=setup.speed_margin)
+        reach = abs(p['hand_m'] - setup.home_hand_m)
+        leg_s = max(1.875 * reach / p['hand_speed_m_s'], 0.5)
+        move_t, move = hand_distance_path(kin, (setup.home_hand_m, p['hand_m']), left,
+                                          path[-1], seconds_per_leg=leg_s, rate_hz=RATE_HZ,
+                                          hold_s=p['hold_s'])
+        times = np.concatenate([times, times[-1] + 1.0 / RATE_HZ + move_t])
+        path = np.vstack([path, move])
     # one sample every 10 ms (the plunge's steps stretch where a joint would be too fast)
     t = np.arange(int(np.floor(times[-1] * RATE_HZ)) + 1) / RATE_HZ
     right = np.column_stack([np.interp(t, times, path[:, j]) for j in range(7)])
@@ -157,8 +196,11 @@ def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: 
         p['winding'], valve=None, second=None)
     params = {'turns': turns, 'start_noise_rad': p['start_noise_rad'],
               'winding': dataclasses.asdict(used), 'hand_m': p['hand_m'],
-              'hand_speed_m_s': p['hand_speed_m_s'], 'hold_s': p['hold_s'],
+              'hand_speed_m_s': p.get('hand_speed_m_s'), 'hold_s': p['hold_s'],
               'ik_worst_error': max(worst), 'ik_stop_error_m': at_stop[0]}
+    if by_hand is not None:
+        params.update(by_hand=True, w2_cap_rad=by_hand.w2_cap_rad,
+                      accel_limit_rad_s2=by_hand.accel_limit_rad_s2)
     return Demonstration(seed, t, right, velocity, np.asarray(left, dtype=float), None,
                          np.interp(t, t[idx], gli), np.interp(t, t[idx], hand), events, params,
                          idx, bands)
@@ -199,11 +241,14 @@ def hand_part(j: int, count: int, setup=PhysicsTeacherSetup()) -> tuple[float, f
 
 def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, winding: Winding,
                  left, seed_q, base_seed: int = 0, setup=PhysicsTeacherSetup(),
-                 max_tries: int = 50, progress=None, indices=None) -> list[Demonstration]:
+                 max_tries: int = 50, progress=None, indices=None,
+                 by_hand: WindingByHand | None = None) -> list[Demonstration]:
     """``count`` demonstrations that pass :func:`check`, member j winding
     :func:`turns_of` times, its hand distance in :func:`hand_part`; seeds from
     ``base_seed``, a failed seed redone with the next (the set is deterministic).
-    ``indices`` (default all): only those members, the first from ``base_seed``."""
+    ``indices`` (default all): only those members, the first from ``base_seed``. With
+    ``by_hand`` the manoeuvre at each member's hand distance (:func:`generate`), the hand
+    distances over the span its lines hold for the member's windings."""
     kin = BaxterKinematics()
     left = np.asarray(left, dtype=float)
     home = home_pose(kin, left, np.asarray(seed_q, dtype=float), setup)
@@ -212,7 +257,10 @@ def generate_set(count: int, geom: SceneGeometry, physics: PhysicsSettings, wind
         raise ValueError(f'indices {todo} are not all in [0, {count})')
 
     def attempt(seed, j):
+        turns = turns_of(j, count)
+        mine = setup if by_hand is None else dataclasses.replace(
+            setup, hand_range_m=by_hand.span_m(turns))
         demo = generate(seed, geom, physics, winding, kin, left, home,
-                        hand_part(j, count, setup), setup, turns_of(j, count))
+                        hand_part(j, count, mine), mine, turns, by_hand=by_hand)
         return demo, check(demo, kin)
     return redo_failed(todo, attempt, base_seed, max_tries, progress)

@@ -27,7 +27,7 @@ from ..core.robot.kinematics import BaxterKinematics
 from ..files import config_path, load_poses
 from . import plunge as pl
 from . import plunge_teacher as pt
-from .moves import holding_pose, ik_path, peak_acceleration
+from .moves import holding_pose, ik_path, peak_acceleration, retime
 from .plunge import RATE_HZ, load_plunge, load_winding, plunge_poses
 
 #: the physics teacher's share of the URDF speed limits (teach/plunge_teacher.py)
@@ -250,59 +250,101 @@ def _sequence_world(case: dict, physics):
     return Turned(sequence_setup()['geom'], physics, case.get('start', 'hooked'))
 
 
+class Sequence:
+    """Plunges, valves and homes in a row on a variant of the physics object, at a band
+    resolution, one :meth:`step` at a time (a case of ``bench/studies/physics_sequences.py``:
+    its docstring says what a case holds). ``copy.deepcopy`` of a sequence branches it (the
+    world's MuJoCo model and data with it), so that a search runs a shared start once."""
+
+    def __init__(self, case: dict) -> None:
+        s = sequence_setup()
+        self.case, self.kin, self.left, self.geom = case, s['kin'], s['left'], s['geom']
+        self.winding = s['winding']
+        kin, left = self.kin, self.left
+        self.home = s['home'] if not case.get('home_m') else holding_pose(
+            kin, case['home_m'], left, s['home'])
+        nodes, step_ms = case['res'].split('@')
+        physics = dataclasses.replace(s['physics'], nodes=int(nodes),
+                                      timestep_s=float(step_ms) * 1e-3,
+                                      **case.get('physics', {}))
+        self.world = _sequence_world(case, physics)
+        self.grip, left_pose = kin.gripper_poses(self.home, left)
+        self.peg, self.axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
+        state = advance(self.world, kin, self.home, left, 0.0)
+        self.out = [('start', round(state.gli, 3), where_text(state))]
+        self.q, self.t0, self.events, self.end = self.home, 0.0, set(), self.grip
+        self.w2, self.hands, self.step_hands = -np.inf, [state.hand_distance_m], []
+        self.step_tension = []
+        self.limits, self.accel, self.margin = kin.arm_limits('right'), 0.0, np.inf
+        self.wall_s = 0.0
+
+    def step(self, kind: str, over: dict) -> None:
+        """One step: 'plunge' or 'valve' with overrides of config/plunge.yaml's first plunge
+        or valve, or 'home' ({'hand_m': H}: the next plunges settle at and return to it);
+        PhysicsDiverged passes through."""
+        kin, left, wall = self.kin, self.left, time.perf_counter()
+        if kind == 'home':
+            self.home = holding_pose(kin, over['hand_m'], left, self.q)
+            self.grip = kin.gripper_poses(self.home, left)[0]
+            return
+        if kind == 'plunge':
+            poses = pl.plunge_poses(dataclasses.replace(self.winding.first, **over), self.end,
+                                    self.peg, self.axis, self.geom, self.grip)
+        else:
+            poses = pl.valve_poses(dataclasses.replace(self.winding.valve, **over), self.end,
+                                   self.geom)
+        times, path, _ = ik_path(kin, self.q, poses, rate_hz=100.0, speed_margin=0.45)
+        worst, _ = pl.ik_errors(kin, path, poses, left)
+        if self.case.get('w2cap') is not None:
+            path = pl.capped_wrist(path, self.case['w2cap'])
+        if self.case.get('accel_limit') is not None:
+            # the path as it will be run (capped) retimed to the acceleration limit
+            times = retime(path, self.limits.velocity, 100.0, 0.45, self.case['accel_limit'])
+        hands, tension = [], []
+        for t, qq in zip(times, path):
+            state = advance(self.world, kin, qq, left, self.t0 + 1e-3 + t)
+            self.events |= set(state.events)
+            hands.append(state.hand_distance_m)
+            tension.append(np.nan if state.tension_n is None else state.tension_n)
+        self.hands += hands
+        self.step_hands.append((round(min(hands), 4), round(max(hands), 4)))
+        self.step_tension.append((round(float(np.nanmin(tension)), 2),
+                                  round(float(np.nanmax(tension)), 2)))
+        self.w2 = max(self.w2, float(path[:, 6].max()))
+        self.accel = max(self.accel, float(peak_acceleration(times, path).max()))
+        self.margin = min(self.margin, float(np.min([path - self.limits.lower,
+                                                     self.limits.upper - path])))
+        self.q, self.t0 = path[-1], self.t0 + 1e-3 + times[-1]
+        self.end = np.eye(4)
+        self.end[:3, 3], self.end[:3, :3] = poses[-1]
+        self.out.append((kind, round(state.gli, 3), where_text(state),
+                         round(worst[0] * 1e3, 2)))
+        self.wall_s += time.perf_counter() - wall
+
+    def row(self) -> dict:
+        """What physics_sequences.py prints for the steps run so far."""
+        return {'name': self.case.get('name', ''), 'res': self.case['res'], 'steps': self.out,
+                'events': sorted(self.events), 'w2max': round(self.w2, 3),
+                'hand_m': [round(min(self.hands), 4), round(max(self.hands), 4)],
+                'hand_m_per_step': self.step_hands, 'tension_n_per_step': self.step_tension,
+                'peak_accel_rad_s2': round(self.accel, 2),
+                'limit_margin_rad': round(self.margin, 3),
+                'wall_s': round(self.wall_s, 1), 'simulated_s': round(self.t0, 1)}
+
+
+def run_steps(seq: Sequence, steps) -> dict:
+    """``steps`` ([kind, overrides] each) run on ``seq`` in turn; its row (a divergence is
+    the row's last step)."""
+    try:
+        for kind, over in steps:
+            seq.step(kind, over)
+    except PhysicsDiverged as exc:
+        seq.out.append(('diverged', str(exc)))
+    return seq.row()
+
+
 def run_sequence(case: dict) -> dict:
     """Plunges, valves and homes in a row on a variant of the physics object, at a band
     resolution: one case of ``bench/studies/physics_sequences.py`` (its docstring says what a
     case holds and what comes back)."""
-    s = sequence_setup()
-    kin, left, geom = s['kin'], s['left'], s['geom']
-    home = s['home'] if not case.get('home_m') else holding_pose(kin, case['home_m'], left,
-                                                                 s['home'])
-    nodes, step_ms = case['res'].split('@')
-    physics = dataclasses.replace(s['physics'], nodes=int(nodes),
-                                  timestep_s=float(step_ms) * 1e-3, **case.get('physics', {}))
-    world = _sequence_world(case, physics)
-    grip, left_pose = kin.gripper_poses(home, left)
-    peg, axis = tool_peg(left_pose, physics.peg_offset_m, physics.peg_axis)
-    state = advance(world, kin, home, left, 0.0)
-    out = [('start', round(state.gli, 3), where_text(state))]
-    q, t0, events, end, w2, hands = home, 0.0, set(), grip, -np.inf, [state.hand_distance_m]
-    limits, accel, margin = kin.arm_limits('right'), 0.0, np.inf
-    wall = time.perf_counter()
-    try:
-        for kind, over in case['steps']:
-            if kind == 'home':          # the next plunges settle at, and return to, this home
-                home = holding_pose(kin, over['hand_m'], left, q)
-                grip = kin.gripper_poses(home, left)[0]
-                continue
-            if kind == 'plunge':
-                poses = pl.plunge_poses(dataclasses.replace(s['winding'].first, **over), end,
-                                        peg, axis, geom, grip)
-            else:
-                poses = pl.valve_poses(dataclasses.replace(s['winding'].valve, **over), end,
-                                       geom)
-            times, path, _ = ik_path(kin, q, poses, rate_hz=100.0, speed_margin=0.45)
-            worst, _ = pl.ik_errors(kin, path, poses, left)
-            if case.get('w2cap') is not None:
-                capped = np.minimum(path[:, 6], case['w2cap'])
-                padded = np.concatenate([np.full(5, capped[0]), capped, np.full(5, capped[-1])])
-                path = path.copy()
-                path[:, 6] = np.convolve(padded, np.ones(11) / 11, 'valid')
-            for t, qq in zip(times, path):
-                state = advance(world, kin, qq, left, t0 + 1e-3 + t)
-                events |= set(state.events)
-                hands.append(state.hand_distance_m)
-            w2 = max(w2, float(path[:, 6].max()))
-            accel = max(accel, float(peak_acceleration(times, path).max()))
-            margin = min(margin, float(np.min([path - limits.lower, limits.upper - path])))
-            q, t0 = path[-1], t0 + 1e-3 + times[-1]
-            end = np.eye(4)
-            end[:3, 3], end[:3, :3] = poses[-1]
-            out.append((kind, round(state.gli, 3), where_text(state), round(worst[0] * 1e3, 2)))
-    except PhysicsDiverged as exc:
-        out.append(('diverged', str(exc)))
-    return {'name': case.get('name', ''), 'res': case['res'], 'steps': out,
-            'events': sorted(events), 'w2max': round(w2, 3),
-            'hand_m': [round(min(hands), 4), round(max(hands), 4)],
-            'peak_accel_rad_s2': round(accel, 2), 'limit_margin_rad': round(margin, 3),
-            'wall_s': round(time.perf_counter() - wall, 1), 'simulated_s': round(t0, 1)}
+    return run_steps(Sequence(case), case['steps'])

@@ -214,6 +214,33 @@ class PhysicsSettings:
                              'the finest studied)')
 
 
+@dataclass(frozen=True)
+class Resolution:
+    """A band resolution: ``nodes`` vertices simulated every ``timestep_s``."""
+
+    nodes: int
+    timestep_s: float
+
+    @classmethod
+    def parse(cls, text: str) -> 'Resolution':
+        """``'80@0.5'``: 80 nodes at 0.5 ms."""
+        nodes, sep, step_ms = str(text).partition('@')
+        try:
+            if not sep:
+                raise ValueError
+            return cls(int(nodes), float(step_ms) * 1e-3)
+        except ValueError:
+            raise ValueError(f'resolution {text!r}: expected NODES@TIMESTEP_MS, e.g. 80@0.5'
+                             ) from None
+
+    @property
+    def label(self) -> str:
+        return f'{self.nodes} @ {self.timestep_s * 1e3:g} ms'
+
+    def apply(self, physics: PhysicsSettings) -> PhysicsSettings:
+        return dataclasses.replace(physics, nodes=self.nodes, timestep_s=self.timestep_s)
+
+
 def _floats(value) -> np.ndarray | None:
     """``value`` as a float array, or None if it is not numbers (text, booleans)."""
     if isinstance(value, (str, bool)) or any(isinstance(v, (str, bool))
