@@ -66,8 +66,10 @@ def start_pose(model) -> np.ndarray | None:
     demonstrations' start in config/poses.yaml)."""
     if model.profile.physics is None:
         return None
-    from klwind_ros.simulate import bag_start
-    return bag_start(model_bags(model)[0])
+    if 'start' not in _STATE:              # a bag read once a process, not once a run
+        from klwind_ros.simulate import bag_start
+        _STATE['start'] = bag_start(model_bags(model)[0])
+    return _STATE['start']
 
 
 def run_one(args) -> dict:
@@ -86,14 +88,16 @@ def run_one(args) -> dict:
                        demos=demos)
     hand = np.asarray(run.hand_m)
     tail = hand[-int(3.0 * float(model.header['rate_hz'])):]
-    # the approach: until the hand first comes within 1 cm of H_ref (it starts at 0.29 m)
-    near = np.flatnonzero(np.abs(hand - hand_ref) <= 0.01)
-    after = hand[near[0]:] if len(near) else hand[-1:]
+    # the approach: until the hand first comes within 1 cm of H_ref; never: the last sample's
+    # error stands for the RMSE after it
+    k = run.approach_tick(hand_ref)
+    after = run.hand_rmse_after_approach_m(hand_ref)
     return {'controller': kind, 'windings': windings, 'H_ref_m': hand_ref,
             'reached': int(run.windings(model.levels)), 'hand_rmse_m': float(run.hand_rmse_m(
                 hand_ref)), 'final_hand_m': float(np.median(tail)),
-            'approach_s': float(run.t_s[near[0]]) if len(near) else float('nan'),
-            'rmse_after_approach_m': float(np.sqrt(np.mean((after - hand_ref) ** 2))),
+            'approach_s': float(run.t_s[k]) if k is not None else float('nan'),
+            'rmse_after_approach_m': after if after is not None else float(
+                abs(hand[-1] - hand_ref)),
             'gli_final': float(run.gli[-1]), 'tension_median_n': float(np.nanmedian(
                 run.tension_n)) if np.isfinite(run.tension_n).any() else None,
             'events': sorted({e for _, e in run.events})}

@@ -47,15 +47,14 @@ def closed_loop(job: tuple) -> dict:
     run, ctrl = run_model(model, config, seconds, 'physics', Disturbance(),
                           bag_start(Path(start_bag)), physics=profile.physics)
     t, g, h = run.t_s, run.gli, run.hand_m
-    near = np.flatnonzero(np.abs(h - hand_ref) <= 0.01)
-    after = float(np.sqrt(np.mean((h[near[0]:] - hand_ref) ** 2))) if len(near) else None
+    k, after = run.approach_tick(hand_ref), run.hand_rmse_after_approach_m(hand_ref)
     return {'windings': windings, 'H_ref_m': hand_ref, 'start_bag': str(start_bag),
             'resolution': f'{profile.physics.nodes}@{profile.physics.timestep_s * 1e3:g}',
             'reached': run.windings(model.levels), 'gli_final': round(float(g[-1]), 3),
             'gli_error': round(float(abs(g[-1] - ctrl.w_ref_)), 3),
             'rmse_whole_m': round(run.hand_rmse_m(hand_ref), 4),
             'rmse_after_approach_m': None if after is None else round(after, 4),
-            'approach_s': None if not len(near) else round(float(t[near[0]]), 2),
+            'approach_s': None if k is None else round(float(t[k]), 2),
             'hand_final_m': round(float(h[-1]), 3),
             'hand_range_m': [round(float(h.min()), 3), round(float(h.max()), 3)],
             'tension_median_n': round(float(np.nanmedian(run.tension_n)), 2),

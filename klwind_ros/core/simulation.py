@@ -69,6 +69,19 @@ class Run:
     def hand_rmse_m(self, hand_ref_m: float) -> float:
         return float(np.sqrt(np.mean((self.hand_m - hand_ref_m) ** 2)))
 
+    def approach_tick(self, hand_ref_m: float, within_m: float = 0.01) -> int | None:
+        """The first tick the hand is within ``within_m`` of ``hand_ref_m`` (None: never):
+        where the approach ends (issue 11's reading of the RMSE target)."""
+        near = np.flatnonzero(np.abs(np.asarray(self.hand_m) - hand_ref_m) <= within_m)
+        return int(near[0]) if len(near) else None
+
+    def hand_rmse_after_approach_m(self, hand_ref_m: float) -> float | None:
+        """The hand-distance RMSE from :meth:`approach_tick` on (None: never there)."""
+        k = self.approach_tick(hand_ref_m)
+        if k is None:
+            return None
+        return float(np.sqrt(np.mean((np.asarray(self.hand_m[k:]) - hand_ref_m) ** 2)))
+
 
 def simulate(controller: Controller, arm: SimulatedArm, world: BandWorld, left: np.ndarray,
              seconds: float, observer=None, estimator=None) -> Run:

@@ -15,14 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.band.physics import (  # noqa: F401  (Resolution: for the benches and tests)
-    PhysicsSettings,
-    PhysicsWorld,
-    Resolution,
-    Start,
-    edge_strain,
-    rest_loop_m,
-)
+from ..core.band.physics import (PhysicsSettings, PhysicsWorld, Resolution, Start, edge_strain,
+                                 rest_loop_m)
 from ..core.band.scene import SceneGeometry
 from ..core.robot.kinematics import BaxterKinematics
 from .plunge import Winding, winding_path

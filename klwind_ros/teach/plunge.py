@@ -223,14 +223,17 @@ class WindingByHand:
         (a, b), (c, d) = self.first.span_m, self.second.span_m
         return max(a, c), min(b, d)
 
-    def steps(self, hand_m: float, turns: int, extrapolate: bool = False) -> list:
-        """The manoeuvre's steps at ``hand_m`` for ``turns``: ['plunge', {settings}] and
-        ['valve', {settings}] as :class:`~.search.Sequence` runs them from the home at H;
-        ValueError outside :meth:`span_m` unless ``extrapolate``."""
+    def _check_span(self, hand_m: float, turns: int, extrapolate: bool) -> None:
         lo, hi = self.span_m(turns)
         if not extrapolate and not lo - 1e-9 <= hand_m <= hi + 1e-9:
             raise ValueError(f'winding by hand: {hand_m} m outside [{lo}, {hi}] m for '
                              f'{turns} winding(s)')
+
+    def steps(self, hand_m: float, turns: int, extrapolate: bool = False) -> list:
+        """The manoeuvre's steps at ``hand_m`` for ``turns``: ['plunge', {settings}] and
+        ['valve', {settings}] as :class:`~.search.Sequence` runs them from the home at H;
+        ValueError outside :meth:`span_m` unless ``extrapolate``."""
+        self._check_span(hand_m, turns, extrapolate)
         steps = [['plunge', self.first.settings_at(hand_m)]]
         if turns == 2:
             steps += [['valve', dataclasses.asdict(self.valve)],
@@ -242,7 +245,7 @@ class WindingByHand:
         """The :class:`Winding` at ``hand_m`` (both plunges on their lines over ``base``, the
         valve): what :func:`winding_path` runs from the home at H for ``turns`` windings (its
         span checked; with one, the second plunge is there but not run)."""
-        self.steps(hand_m, turns, extrapolate)                   # the span's check
+        self._check_span(hand_m, turns, extrapolate)
         return Winding(dataclasses.replace(base, **self.first.settings_at(hand_m)), self.valve,
                        dataclasses.replace(base, **self.second.settings_at(hand_m)))
 

@@ -160,24 +160,23 @@ def generate(seed: int, geom: SceneGeometry, physics: PhysicsSettings, winding: 
     the convergence study's question whether a plunge adds a winding to a wound band). With
     ``by_hand``, the manoeuvre at the demonstration's own hand distance from a home there
     (``home`` seeds its IK), ``winding`` the plunge's other settings."""
+    cap = accel = None
     if by_hand is not None:
         p = draw_by_hand(seed, by_hand, winding, hand_part, setup, turns)
         home = holding_pose(kin, p['hand_m'], left, home)
-        start = home + np.asarray(p['start_noise_rad'])
-        times, path, worst, at_stop = winding_path(
-            kin, start, left, geom, physics.peg_offset_m, physics.peg_axis, p['winding'],
-            turns, home_q=home, speed_margin=setup.speed_margin, w2_cap_rad=by_hand.w2_cap_rad,
-            accel_limit=by_hand.accel_limit_rad_s2)
+        cap, accel = by_hand.w2_cap_rad, by_hand.accel_limit_rad_s2
+    else:
+        p = draw(seed, winding, hand_part, setup)
+    start = home + np.asarray(p['start_noise_rad'])
+    times, path, worst, at_stop = winding_path(kin, start, left, geom, physics.peg_offset_m,
+                                               physics.peg_axis, p['winding'], turns,
+                                               home_q=home, speed_margin=setup.speed_margin,
+                                               w2_cap_rad=cap, accel_limit=accel)
+    if by_hand is not None:                 # a hold at H: the winding was there
         hold = np.repeat(path[-1:], int(round(p['hold_s'] * RATE_HZ)), axis=0)
         times = np.concatenate([times, times[-1] + (1 + np.arange(len(hold))) / RATE_HZ])
         path = np.vstack([path, hold])
-    else:
-        p = draw(seed, winding, hand_part, setup)
-        start = home + np.asarray(p['start_noise_rad'])
-        times, path, worst, at_stop = winding_path(kin, start, left, geom,
-                                                   physics.peg_offset_m, physics.peg_axis,
-                                                   p['winding'], turns, home_q=home,
-                                                   speed_margin=setup.speed_margin)
+    else:                                   # then to the demonstration's hand distance
         reach = abs(p['hand_m'] - setup.home_hand_m)
         leg_s = max(1.875 * reach / p['hand_speed_m_s'], 0.5)
         move_t, move = hand_distance_path(kin, (setup.home_hand_m, p['hand_m']), left,

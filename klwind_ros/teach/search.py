@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.band.gli import gli
-from ..core.band.physics import PhysicsDiverged, PhysicsWorld, tool_peg
+from ..core.band.physics import PhysicsDiverged, PhysicsWorld, Resolution, tool_peg
 from ..core.band.scene import load_scene
 from ..core.band.world import advance
 from ..core.robot.kinematics import BaxterKinematics
@@ -263,9 +263,7 @@ class Sequence:
         kin, left = self.kin, self.left
         self.home = s['home'] if not case.get('home_m') else holding_pose(
             kin, case['home_m'], left, s['home'])
-        nodes, step_ms = case['res'].split('@')
-        physics = dataclasses.replace(s['physics'], nodes=int(nodes),
-                                      timestep_s=float(step_ms) * 1e-3,
+        physics = dataclasses.replace(Resolution.parse(case['res']).apply(s['physics']),
                                       **case.get('physics', {}))
         self.world = _sequence_world(case, physics)
         self.grip, left_pose = kin.gripper_poses(self.home, left)
@@ -293,13 +291,14 @@ class Sequence:
         else:
             poses = pl.valve_poses(dataclasses.replace(self.winding.valve, **over), self.end,
                                    self.geom)
-        times, path, _ = ik_path(kin, self.q, poses, rate_hz=100.0, speed_margin=0.45)
+        times, path, _ = ik_path(kin, self.q, poses, rate_hz=RATE_HZ, speed_margin=SPEED_MARGIN)
         worst, _ = pl.ik_errors(kin, path, poses, left)
         if self.case.get('w2cap') is not None:
             path = pl.capped_wrist(path, self.case['w2cap'])
         if self.case.get('accel_limit') is not None:
             # the path as it will be run (capped) retimed to the acceleration limit
-            times = retime(path, self.limits.velocity, 100.0, 0.45, self.case['accel_limit'])
+            times = retime(path, self.limits.velocity, RATE_HZ, SPEED_MARGIN,
+                           self.case['accel_limit'])
         hands, tension = [], []
         for t, qq in zip(times, path):
             state = advance(self.world, kin, qq, left, self.t0 + 1e-3 + t)
