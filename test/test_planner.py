@@ -264,6 +264,13 @@ def closed_loop(nodes, model, windings, hand_ref, settle_ticks=150, timeout_s=12
     steps = []
     node.create_subscription(Int32, '/klwind/planner/step', lambda m: steps.append(m.data), 100)
     try:
+        # the band's GLI before the planner exists: wait until the listener hears it (discovery
+        # on a loaded host takes seconds; once, nothing was heard before the first commands
+        # and the run's first GLI was already one winding in)
+        deadline = time.monotonic() + 60
+        while not before and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        assert before, 'the listener never heard the mock\'s GLI'
         nodes('planner', {'model': str(model), 'windings': windings, 'H_ref': hand_ref})
         deadline = time.monotonic() + 60
         while not commanded and time.monotonic() < deadline:
@@ -276,10 +283,10 @@ def closed_loop(nodes, model, windings, hand_ref, settle_ticks=150, timeout_s=12
             rclpy.spin_once(node, timeout_sec=0.01)
     finally:
         node.destroy_node()
-    # the band's GLI as the run starts (heard before the planner exists: hooked), then from
-    # the first command the listener heard on (it may hear the first commands late:
-    # discovery is not symmetric, and gli[0] was then already partly wound)
-    return np.array(before[:1] + gli), np.array(hand), markers
+    # the band's GLI as the run starts (heard before the planner exists), then from the first
+    # command the listener heard on (it may hear the first commands late: discovery is not
+    # symmetric, and gli[0] was then already partly wound)
+    return np.array(before[-1:] + gli), np.array(hand), markers
 
 
 @pytest.mark.parametrize('windings', [1, 2])
