@@ -25,16 +25,19 @@
      it meets the targets, in one table; GLI and hand distance over time for all cases as in
      the paper's Fig. 6, and the band and object at the end of each case as in Fig. 7.
 
-With ``--world physics`` (issue 16) the same stages run on the physics demonstrations
-(``bags/physics``: five wind once with the plunge, five twice with the valve and a second
-plunge) against the MuJoCo band of config/plunge.yaml, by the physics world profile
-(config/profiles.yaml: a model of 6000 states, 20 s a case, 25 s for two windings, the
-robustness rows ask for one winding, to keep the job's time; the planner reads
-config/planner_physics.yaml's settings from the model's header, where the trainer wrote the
-profile), the seed-100 row is replaced by the cross-world row
-(the model of the kinematic demonstrations against the physics band) and a row whose GLI
-feedback is the ``band_estimator`` node's (the joints alone, as on a real Baxter; the physics
-band still decides the count reported), and the baselines run
+With ``--world physics`` (issues 16, 29) the same stages run on the physics demonstrations
+(``bags/physics_by_hand``: each wound at its own hand distance, five once with the plunge,
+five twice with the valve and a second plunge) against the MuJoCo band of config/plunge.yaml
+at 80 nodes / 0.5 ms, by the physics world profile (config/profiles.yaml: a model of 6000
+states, 20 s a case, 40 s for two windings, each case starting as the demonstration that
+starts nearest its H_ref, the robustness rows ask for one winding, to keep the job's time;
+the planner reads config/planner_physics.yaml's settings from the model's header, where the
+trainer wrote the profile); a case outside the hand distances the model reaches is reported
+as not demonstrated, not run; the seed-100 row is replaced by the cross-world row (the model
+of the kinematic demonstrations against the physics band), a row whose GLI feedback is the
+``band_estimator`` node's (the joints alone, as on a real Baxter; the physics band still
+decides the count reported) and a row of the held-out set (``bags/physics_by_hand_heldout``,
+six from seed 100, its own model), and the baselines run
 against the physics band with one winding wanted (``job.baselines.PHYSICS_CONDITIONS``). The band
 sliding along the object (``slip``) is reported and is not a miss: it is not one of the
 paper's compatibility events, and every physics demonstration has it.
@@ -59,7 +62,7 @@ from .data import bagio
 from .data.cli import OneLineParser
 from .data.training import TrainerConfig
 from .job.cases import TARGETS, parse_case
-from .job.main_job import (BASELINE_NOTE, GRID, OTHER_SEED, PARALLEL_CASES,
+from .job.main_job import (BASELINE_NOTE, ESTIMATOR_CASE, GRID, OTHER_SEED, PARALLEL_CASES,
                            PHYSICS_ROBUSTNESS, PHYSICS_STATES, PROFILES, REPO, ROBUSTNESS, Job)
 from .job.processes import Watcher
 from .core.band.levels import levels_text
@@ -95,8 +98,9 @@ def main(argv=None) -> int:
     parser.add_argument('--world', choices=('kinematic', 'physics'), default='kinematic',
                         help='kinematic: the winding world and the shipped demonstrations in '
                         'bags/; physics: a MuJoCo band (the world of config/plunge.yaml), the '
-                        'physics demonstrations in bags/physics (five wind once, five twice; '
-                        'a two-winding case runs 25 s), the planner settings of '
+                        'physics demonstrations in bags/physics_by_hand (wound at their own '
+                        'hand distance, five once, five twice; a two-winding case runs 40 s), '
+                        'the band at 80 nodes / 0.5 ms, the planner settings of '
                         'config/planner_physics.yaml, and the cross-world row (the model of '
                         'the kinematic demonstrations against the physics band)')
     parser.add_argument('--rate-hz', type=float, default=TrainerConfig.rate_hz,
@@ -192,14 +196,18 @@ def _run(args, job: Job, stages: int, cases: list, t0: float) -> int:
     start = bagio.read_joint_states(demos[0], RIGHT_ARM).position[0].tolist()
     with Watcher(job.env) as job.watcher:
         grid = [dict(name=f'closed_loop_w{w}_H{h:.2f}', condition='grid', case=c,
-                     model_path=path, model=model, start_right=start) for c, w, h in cases]
+                     model_path=path, model=model, start_right=job.case_start(demos, h))
+                for c, w, h in cases]
         rows_r = PHYSICS_ROBUSTNESS if job.physics else ROBUSTNESS
         robust_tasks = [dict(name=f'robust_{k}', condition=condition, case=case,
-                             model_path=path, model=model, start_right=start,
-                             mock_params=mock_params)
+                             model_path=path, model=model, mock_params=mock_params,
+                             start_right=job.case_start(demos, parse_case(case)[1]))
                         for k, (condition, case, mock_params) in enumerate(rows_r)]
         if args.robustness and job.physics:
-            robust_tasks += [job.cross_world_case(), job.estimator_case(path, model, start)]
+            robust_tasks += [job.cross_world_case(), job.estimator_case(
+                path, model, job.case_start(demos, parse_case(ESTIMATOR_CASE)[1]))]
+            if job.profile.heldout_demonstrations:
+                robust_tasks.append(job.heldout_case())
         together = f', {args.parallel_cases} at a time' if args.parallel_cases > 1 else ''
         print(f'\n[3/{stages}] the paper\'s grid: planner and mock_baxter in closed loop'
               + together + (' (and the robustness rows with them)'

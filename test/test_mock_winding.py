@@ -83,3 +83,37 @@ def test_servo_mock_with_the_physics_band(nodes, rclpy_context):
     assert abs(got['gli'][-1].data - gli(band, rod, closed_a=True)) < 5e-3
     assert 1.7 < got['gli'][-1].data < 2.0
     assert 1.0 < got['tension'][-1].data < 6.0               # taut, N
+
+
+def test_the_band_comes_at_the_rate_asked(nodes, rclpy_context):
+    """band_rate_hz equal to publish_rate_hz (both 100 Hz, the defaults): a band with (nearly)
+    every joint state, counted over the same messages. Checked against its full period, a
+    band was missed on every timer tick that came a little early: 58 to 76 Hz of the 100
+    asked in the physics main job."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    mock = nodes('mock_baxter', {'mode': 'servo'})
+    assert mock.wait_for_output('servo mode')
+    node = rclpy.create_node('rate_listener')
+    got = {'joints': 0, 'gli': 0}
+    heard = set()
+
+    def on(key):
+        def count(msg):
+            if key == 'joints' and len(msg.name) < 14:
+                return                           # the grippers' one-name messages (10 Hz)
+            heard.add(key)
+            if len(heard) == 2:                  # counted from when both are heard
+                got[key] += 1
+        return count
+    node.create_subscription(JointState, '/robot/joint_states', on('joints'), 100)
+    node.create_subscription(Float64, '/klwind/gli', on('gli'), 100)
+    try:
+        deadline = time.monotonic() + 60
+        while got['joints'] < 400 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        node.destroy_node()
+    assert got['joints'] >= 400, got
+    assert got['gli'] >= 0.9 * got['joints'], got

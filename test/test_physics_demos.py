@@ -243,7 +243,7 @@ def test_a_target_between_the_levels_ends_at_a_level_with_the_hand_at_h_ref(
     the hand at 0.23 m. With the cost's tolerance (the distance to the nearest level) the band
     ends wound once, nothing but slip, and the hand within 2 cm of H_ref."""
     from klwind_ros.core.simulation import run_model
-    physics = world_profile_physics()
+    physics = physics_paper_model.profile.physics      # the set's own band: 48 nodes, 1 ms
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
     config = physics_config(w_ref=2.2, H_ref=0.45)
     run, _ = run_model(physics_paper_model, config, 20.0, 'physics', start_right=start,
@@ -253,25 +253,20 @@ def test_a_target_between_the_levels_ends_at_a_level_with_the_hand_at_h_ref(
     assert abs(np.median(run.hand_m[-100:]) - 0.45) < 0.02, np.median(run.hand_m[-100:])
 
 
-def world_profile_physics():
-    from klwind_ros.data.profiles import world_profile
-    return world_profile('physics').physics()
-
-
 def test_the_planner_winds_the_physics_band_twice_in_closed_loop(physics_paper_model):
     """Two windings in the reduced physics closed loop: the planner (config/planner_physics.
     yaml as it is: its 17-s horizon) on the physics demonstrations' model against the physics
-    band, H_ref 0.30 m from the first demonstration's start, for the main job's 25 s. Judged
+    band, H_ref 0.30 m from the first demonstration's start, for the 25 s the main job gave
+    this set's two-winding cases (the profile's 40 s are the later set's). Judged
     on the physics band: it wound once first (a plateau of a second or more), ends within 0.15
     of the two-winding level with no compatibility event, every command within the URDF
     limits, and the hand within 1 cm of H_ref at the end."""
     from klwind_ros.core.simulation import run_model
     from klwind_ros.teach.plunge import load_plunge
-    from klwind_ros.job.main_job import TWO_WINDING_PHYSICS_S
     physics, _ = load_plunge(config_path('plunge.yaml'), config_path('scene.yaml'))
     start = bagio.read_joint_states(BAGS / NAMES[0], RIGHT_ARM).position[0]
     config = physics_config(windings=2, H_ref=0.30)
-    run, _ = run_model(physics_paper_model, config, TWO_WINDING_PHYSICS_S, 'physics',
+    run, _ = run_model(physics_paper_model, config, 25.0, 'physics',
                        start_right=start, physics=physics)
     levels = physics_paper_model.levels
     assert abs(run.gli[-1] - levels['double']) < 0.15, run.gli[-1]

@@ -149,3 +149,22 @@ def test_the_planners_parameters_are_built_as_its_config(tmp_path):
         job.planner_parameters(model, 1, 0.2, {'lookahed': 7})
     with pytest.raises(ValueError, match='lookahead: -7 is outside'):
         job.planner_parameters(model, 1, 0.2, {'lookahead': -7})
+
+
+def test_a_case_the_model_cannot_reach_is_reported_not_run(tmp_path):
+    """H_ref outside the hand distances of the model's states (the planner would refuse to
+    configure): the job reports the case as not demonstrated, a miss, and starts no node
+    (no bag, no log in the output folder)."""
+    from types import SimpleNamespace
+
+    from klwind_ros.job.main_job import Job
+    job = Job(tmp_path, None, 20.0, 300, 'physics')
+    model = SimpleNamespace(levels={'hooked': 0.85, 'single': 1.85, 'double': 2.82},
+                            header={'scene': job.geom.to_dict()},
+                            state_hand_distance_m=[0.197, 0.30, 0.371])
+    for windings in (1, 2):
+        result = job.case('far', 'grid', f'{windings}:0.45', tmp_path / 'm.npz', model, [0] * 7)
+        assert not result.meets_targets and result.commands == 0
+        assert result.verdict == ('short: not demonstrated: H_ref outside the model\'s '
+                                  '[0.20, 0.37] m'), result.verdict
+    assert not [p for p in tmp_path.iterdir() if p.name != 'ros_log']

@@ -113,6 +113,7 @@ def test_simulate_given_only_a_physics_model_runs_its_world_and_settings(physics
     """The run equals the core loop's with the profile's physics and settings given by hand,
     and differs from the kinematic world's and from the plain scene's physics; a params file
     still wins over the profile; an old file runs the default (kinematic) profile."""
+    from klwind_ros.core.band.physics import Resolution
     from klwind_ros.core.control.config import PlannerConfig
     from klwind_ros.core.simulation import run_model
     from klwind_ros.data.profiles import world_profile
@@ -126,8 +127,11 @@ def test_simulate_given_only_a_physics_model_runs_its_world_and_settings(physics
     config = PlannerConfig(**{**profile.planner_settings(), 'windings': 1, 'H_ref': 0.30})
     assert got['planner']['horizon'] == config.horizon == 1700
     start = np.asarray(got['start_right'])
-    run, _ = run_model(model, config, 0.6, 'physics', start_right=start,
-                       physics=profile.physics())
+    # the physics the bags were made in: the profile's object at the bags' band resolution
+    # (bags/physics was made at 48 nodes / 1 ms, the profile's own set at 80 / 0.5 ms)
+    made_in = Resolution.of(model.profile.physics).apply(profile.physics())
+    assert made_in == model.profile.physics and made_in.nodes == 48
+    run, _ = run_model(model, config, 0.6, 'physics', start_right=start, physics=made_in)
     assert abs(run.gli[-1] - got['gli_final']) < 1e-9
     assert abs(run.hand_m[-1] - got['hand_final_m']) < 1e-9
     plain, _ = run_model(model, config, 0.6, 'physics', start_right=start)   # scene.yaml's rod

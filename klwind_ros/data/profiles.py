@@ -12,6 +12,7 @@ with its planner settings wherever it is given, and an explicit setting still wi
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 from dataclasses import dataclass
 from functools import lru_cache
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.band.physics import PhysicsSettings, load_physics, physics_from_dict
+from ..core.band.physics import PhysicsSettings, Resolution, load_physics, physics_from_dict
 from ..core.band.world import WorldKind
 from ..core.yaml_map import read_mapping, section
 from .config import load_node_params
@@ -33,6 +34,14 @@ DEFAULT_PROFILE = WorldKind.KINEMATIC.value
 HEADER_KEY = 'profile'
 
 
+class CaseStart(str, enum.Enum):
+    """Where the main job's closed-loop cases start the right arm."""
+
+    FIRST = 'first'                  # the first demonstration's first pose, every case
+    NEAREST_HAND = 'nearest_hand'    # the first pose of the demonstration that starts at the
+    #                                  hand distance nearest the case's H_ref
+
+
 @dataclass(frozen=True)
 class WorldProfile:
     """One world's entry of ``config/profiles.yaml`` (the file says what each field is)."""
@@ -40,13 +49,16 @@ class WorldProfile:
     name: str
     world: str
     demonstrations: str
+    heldout_demonstrations: str | None
     physics_file: str | None
+    band_resolution: str | None
     planner_file: str | None
     states: int
     case_s: float
     two_winding_case_s: float
     robustness_windings: int | None
     baselines: str
+    case_start: str
 
     def __post_init__(self) -> None:
         WorldKind.parse(self.world)
@@ -63,10 +75,23 @@ class WorldProfile:
                              f'{self.robustness_windings!r}')
         if (self.world == WorldKind.PHYSICS.value) != (self.physics_file is not None):
             raise ValueError('physics_file: a physics world needs one, a kinematic world none')
+        if self.case_start not in {c.value for c in CaseStart}:
+            raise ValueError(f'case_start: one of {[c.value for c in CaseStart]}, got '
+                             f'{self.case_start!r}')
+        if self.band_resolution is not None:
+            if self.physics_file is None:
+                raise ValueError('band_resolution: only a physics world has a band to resolve')
+            Resolution.parse(self.band_resolution)
 
     def demo_bags(self, root: Path = REPO) -> list[Path]:
         """The demonstration bags of this world's shipped set."""
         return sorted((root / self.demonstrations).glob('demo_*'))
+
+    def heldout_bags(self, root: Path = REPO) -> list[Path]:
+        """The demonstration bags of this world's held-out set (none if it has none)."""
+        if self.heldout_demonstrations is None:
+            return []
+        return sorted((root / self.heldout_demonstrations).glob('demo_*'))
 
     def planner_settings(self) -> dict:
         """The planner settings that differ from the defaults (its ``planner_file``); ValueError
@@ -82,11 +107,17 @@ class WorldProfile:
         return settings
 
     def physics(self) -> PhysicsSettings | None:
-        """The physics of this world (``scene.yaml``'s with the physics file's on top), or
-        None for the kinematic world."""
+        """The physics of this world (``scene.yaml``'s with the physics file's on top, at
+        the profile's band resolution), or None for the kinematic world."""
         if self.physics_file is None:
             return None
-        return load_physics(config_path('scene.yaml'), config_path(self.physics_file))
+        physics = load_physics(config_path('scene.yaml'), config_path(self.physics_file))
+        if self.case_start not in {c.value for c in CaseStart}:
+            raise ValueError(f'case_start: one of {[c.value for c in CaseStart]}, got '
+                             f'{self.case_start!r}')
+        if self.band_resolution is not None:
+            physics = Resolution.parse(self.band_resolution).apply(physics)
+        return physics
 
     def case_seconds(self, windings: int) -> float:
         """How long a closed-loop case that asks for ``windings`` runs, s."""

@@ -29,6 +29,9 @@ class Condition:
     disturbance: Disturbance = Disturbance()
     start_offset: tuple = (0.0,) * 7
     band_start: str = 'hooked'
+    # the right arm's start (7,) rad, where the condition has its own (a world whose cases
+    # start at the demonstration nearest H_ref); None: :func:`compare`'s
+    start_right: tuple | None = None
 
 
 def _disturbed(windings: int) -> tuple[Condition, ...]:
@@ -144,9 +147,10 @@ def run_condition(model, c: Condition, kind: str, start_right, seconds: float,
     world's band or the band estimator, :class:`~klwind_ros.core.simulation.Feedback`):
     ((windings reached, abs(w_T - w_ref), hand RMSE m), the world's events, sorted). What
     :func:`compare` and the sweeps (:mod:`.sweep`) run for each of their cells."""
+    start = start_right if c.start_right is None else c.start_right
     run, ctrl = run_model(model, condition_config(model, c, settings), seconds, world=world,
                           disturbance=c.disturbance,
-                          start_right=np.asarray(start_right, dtype=float)
+                          start_right=np.asarray(start, dtype=float)
                           + np.array(c.start_offset), left=left, kin=kin,
                           band_start=c.band_start, physics=physics, controller=kind,
                           demos=demos, feedback=feedback)

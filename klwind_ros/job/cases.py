@@ -50,6 +50,8 @@ class CaseSeries:
     band: np.ndarray                 # (n, 3) the last band polygon
     right_end: np.ndarray            # (7,) right arm at that polygon
     left_end: np.ndarray             # (7,)
+    tension_t_s: np.ndarray | None = None    # where the world models tension
+    tension_n: np.ndarray | None = None
 
 
 @dataclass
@@ -71,6 +73,10 @@ class CaseResult:
     outside_limits: int
     short: list = field(default_factory=list)      # the targets missed, in words
     tension_final_n: float | None = None           # where the world models tension
+    # during the winding: from the first command until the GLI first comes within 0.15 of
+    # its final value (the force H_ref sets while the band wraps; the paper's Fig. 8)
+    tension_winding_median_n: float | None = None
+    tension_winding_max_n: float | None = None
     measured_by: str = 'world'                     # Source: the world's topics or the band
     event_names: list = field(default_factory=list)  # the world's events, in order
     # with the band estimator's feedback: the share of its polygons whose GLI is within 0.15
@@ -213,8 +219,11 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
                 if m.msg.data not in TOLERATED_EVENTS]
     if breaking:
         short.append(f'{len(breaking)} events')
-    tension = [m.msg.data for m in bagio.iter_messages(bag, [TENSION_TOPIC])
-               if m.log_time_ns >= first]
+    tension_msgs = [m for m in bagio.iter_messages(bag, [TENSION_TOPIC])
+                    if m.log_time_ns >= first]
+    tension = np.array([m.msg.data for m in tension_msgs])
+    tension_t_s = np.array([m.log_time_ns for m in tension_msgs]) * 1e-9
+    during = winding_tension(t_s, gli, tension_t_s, tension)
     row = series.joint_rows[-1]
     q = series.joints.position[row]
     return CaseResult(
@@ -223,7 +232,27 @@ def evaluate_case(bag: Path, name: str, condition: str, windings: int, hand_ref:
         gli_error=float(abs(gli[-1] - w_ref)), hand_rmse_m=rmse,
         events=len(truth[events_topic]), commands=len(cmd), clamped=clamped,
         outside_limits=outside, short=short,
-        tension_final_n=float(tension[-1]) if tension else None, measured_by=source.value,
+        tension_final_n=float(tension[-1]) if len(tension) else None,
+        tension_winding_median_n=during[0], tension_winding_max_n=during[1],
+        measured_by=source.value,
         event_names=[m.msg.data for m in truth[events_topic]],
         series=CaseSeries(t_s - t_s[0], gli, hand_t_s - t_s[0], hand, series.bands[-1],
-                          q[:7], q[7:]))
+                          q[:7], q[7:], tension_t_s - t_s[0] if len(tension) else None,
+                          tension if len(tension) else None))
+
+
+def winding_tension(t_s: np.ndarray, gli: np.ndarray, tension_t_s: np.ndarray,
+                    tension_n: np.ndarray) -> tuple[float | None, float | None]:
+    """The band tension's median and maximum during the winding: the samples up to the
+    first GLI sample within ``TARGETS['gli_error']`` of the last one; the whole run where
+    the GLI ends within half a winding of where it began (a run that did not wind is one
+    long attempt). (None, None) without tension samples."""
+    if len(tension_n) == 0:
+        return None, None
+    end = t_s[-1]
+    if abs(gli[-1] - gli[0]) >= 0.5:
+        end = t_s[np.flatnonzero(np.abs(gli - gli[-1]) <= TARGETS['gli_error'])[0]]
+    during = tension_n[tension_t_s <= end]
+    if len(during) == 0:                  # wound before the first tension sample
+        during = tension_n[:1]
+    return float(np.median(during)), float(np.max(during))

@@ -4,6 +4,7 @@ records, trains and scores them. The command line and the stages' order are
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import sys
 import time
@@ -12,15 +13,17 @@ from pathlib import Path
 import numpy as np
 
 from ..core.band.levels import levels_text
-from ..core.band.scene import load_scene
+from ..core.band.physics import Resolution
+from ..core.band.scene import load_scene, scene_from_dict
 from ..core.control.config import DEFAULT_RATE_HZ, TICK_SETTINGS, PlannerConfig
 from ..core.control.config import names as planner_names
-from ..core.robot.joints import RIGHT_ARM
+from ..core.control.controller import reachable_hand_m
+from ..core.robot.joints import LEFT_ARM, RIGHT_ARM
 from ..core.robot.kinematics import BaxterKinematics
 from ..data import bagio, model_file
 from ..data.band_series import BandSeries, read_band_series
 from ..files import config_path
-from ..data.profiles import load_profiles, world_profile
+from ..data.profiles import CaseStart, load_profiles, world_profile
 from ..data.training import TrainerConfig, train
 from .cases import CaseResult, estimator_agreement, evaluate_case, parse_case, refused_case
 from .processes import ESTIMATOR_BAND, Watcher, closed_loop, node_env, record_replay
@@ -45,8 +48,6 @@ ROBUSTNESS = (
 OTHER_SEED = 100
 #: seconds a closed-loop case runs, per world (the physics demonstrations last 16 to 19 s)
 CASE_SECONDS = {name: p.case_s for name, p in PROFILES.items()}
-#: --world physics, two windings: a case runs this long (config/profiles.yaml says why)
-TWO_WINDING_PHYSICS_S = PROFILES['physics'].two_winding_case_s
 #: --world physics: latent states (config/profiles.yaml says why 6000)
 PHYSICS_STATES = PROFILES['physics'].states
 #: --world physics: the robustness rows ask for the profile's count (one, to keep the time)
@@ -117,6 +118,38 @@ class Job:
         self.world_params = {'world': self.profile.world}
         if self.profile.physics_file:
             self.world_params['physics_file'] = str(config_path(self.profile.physics_file))
+        if self.profile.band_resolution:
+            self.world_params['band_resolution'] = self.profile.band_resolution
+
+    def case_start(self, bags, hand_ref: float) -> list[float]:
+        """Where a case at ``hand_ref`` starts the right arm, from the demonstrations
+        ``bags`` its model was trained on: the profile's ``case_start`` (the first one's first
+        pose, or the first pose of the one that starts nearest ``hand_ref``)."""
+        if self.profile.case_start == CaseStart.FIRST.value:
+            return bagio.read_joint_states(bags[0], RIGHT_ARM).position[0].tolist()
+        starts = []
+        for bag in bags:
+            right = bagio.read_joint_states(bag, RIGHT_ARM).position[0]
+            left = bagio.read_joint_states(bag, LEFT_ARM).position[0]
+            starts.append((abs(self.kin.hand_distance(right, left) - hand_ref), right))
+        return min(starts, key=lambda s: s[0])[1].tolist()
+
+    def model_world(self, model: model_file.TrainedModel) -> dict:
+        """mock_baxter's world parameters for ``model``: the job's, at the band resolution
+        the model's demonstrations were made in (a model of the earlier 48-node set runs in
+        its own band). ValueError if the model's physics differs from the world's in more
+        than the resolution: the mock could not build its world from parameters."""
+        physics, world = model.profile.physics, self.profile.physics()
+        if physics is None or world is None:
+            return dict(self.world_params)       # the kinematic model of the cross-world row
+        resolution = Resolution.of(physics)
+        if resolution.apply(world) != physics:
+            differ = [f.name for f in dataclasses.fields(physics)
+                      if getattr(physics, f.name) != getattr(world, f.name)
+                      and f.name not in ('nodes', 'timestep_s')]
+            raise ValueError(f'the model\'s physics differs from the {self.world} world\'s '
+                             f'in {", ".join(differ)}: the job cannot run it')
+        return {**self.world_params, 'band_resolution': resolution.text}
 
     def train(self, bags, path: Path, states: int | None = None) -> model_file.TrainedModel:
         # the bags read over the cores (training.load_demos; the model is the same)
@@ -156,6 +189,14 @@ class Job:
                   'the demonstrations wind once (the planner refuses two)', flush=True)
             return refused_case(name, condition, windings, hand_ref,
                                 'not demonstrated: no two-winding level')
+        lo, hi = reachable_hand_m(model, scene_from_dict(model.header['scene']))
+        if not lo <= hand_ref <= hi:
+            print(f'  {name}: windings:={windings} H_ref:={hand_ref} ({condition}): not run, '
+                  f'outside the hand distances the model reaches, [{lo:.3f}, {hi:.3f}] m (the '
+                  'planner refuses it)', flush=True)
+            return refused_case(name, condition, windings, hand_ref,
+                                f'not demonstrated: H_ref outside the model\'s '
+                                f'[{lo:.2f}, {hi:.2f}] m')
         planner = planner_params or {}
         seconds = self.seconds
         # a two-winding case runs longer where the model's profile says so (the physics
@@ -167,7 +208,7 @@ class Job:
               '...', flush=True)
         bag = closed_loop(model_path, self.out, name, env or self.env, seconds, start_right,
                           self.planner_parameters(model, windings, hand_ref, planner),
-                          {**self.world_params, **(mock_params or {})},
+                          {**self.model_world(model), **(mock_params or {})},
                           watcher or self.watcher, estimator)
         series = read_band_series(bag, self.geom, self.kin, skip_unpaired=True)
         result = evaluate_case(bag, name, condition, windings, hand_ref, model,
@@ -207,10 +248,21 @@ class Job:
 
         from ..data.training_data import demo_tracks
         from .baselines import CONDITIONS, PHYSICS_CONDITIONS, compare, table, to_json
-        demos = demo_tracks(self.profile.demo_bags(REPO), float(model.header['rate_hz']),
-                            self.geom, self.kin)
+        bags = self.profile.demo_bags(REPO)
+        demos = demo_tracks(bags, float(model.header['rate_hz']), self.geom, self.kin)
         physics = self.profile.physics()
         conditions = PHYSICS_CONDITIONS if self.profile.baselines == 'physics' else CONDITIONS
+        # as the cases over DDS: none outside the model's reach (the planner refuses them),
+        # each from the profile's start for its H_ref
+        lo, hi = reachable_hand_m(model, scene_from_dict(model.header['scene']))
+        skipped = sorted({c.hand_ref_m for c in conditions if not lo <= c.hand_ref_m <= hi})
+        if skipped:
+            print(f'  not run: H_ref {", ".join(f"{h:.2f}" for h in skipped)} m, outside the '
+                  f'hand distances the model reaches, [{lo:.3f}, {hi:.3f}] m', flush=True)
+        conditions = [c for c in conditions if lo <= c.hand_ref_m <= hi]
+        if self.profile.case_start != CaseStart.FIRST.value:
+            conditions = [dataclasses.replace(c, start_right=tuple(
+                self.case_start(bags, c.hand_ref_m))) for c in conditions]
         rows = compare(model, demos, start, conditions,
                        CASE_SECONDS[self.world], kin=self.kin,
                        progress=lambda r: print(
@@ -310,6 +362,19 @@ class Job:
         if errors:
             raise errors[0]
         return results
+
+    def heldout_case(self) -> dict:
+        """The robustness row of the world's held-out demonstration set (:meth:`case`'s
+        arguments): a model trained on it, from its own first start pose."""
+        bags = self.profile.heldout_bags(REPO)
+        path = self.out / 'model_heldout.npz'
+        print(f'  held-out set: training on the {len(bags)} demonstrations of '
+              f'{self.profile.heldout_demonstrations} -> {path}', flush=True)
+        model = self.train(bags, path)
+        start = self.case_start(bags, parse_case(ESTIMATOR_CASE)[1])
+        return dict(name=f'robust_{len(PHYSICS_ROBUSTNESS) + 2}',
+                    condition=f'held-out set: {self.profile.heldout_demonstrations}',
+                    case=ESTIMATOR_CASE, model_path=path, model=model, start_right=start)
 
     def other_seed_case(self) -> CaseResult:
         """The robustness row with another demonstration set (taught and recorded in the

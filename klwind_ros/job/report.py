@@ -9,7 +9,8 @@ from .cases import CaseResult
 from .snapshot import draw_3d
 
 COLUMNS = ('case', 'condition', 'windings wanted / reached', 'w_ref', 'final GLI',
-           'abs(w_T - w_ref)', 'H_ref (m)', 'hand distance RMSE (m)', 'events', 'tension (N)',
+           'abs(w_T - w_ref)', 'H_ref (m)', 'hand distance RMSE (m)', 'events',
+           'tension while winding, median / max (N)', 'tension at the end (N)',
            'commands', 'clamped', 'verdict')
 
 
@@ -22,7 +23,8 @@ def table(results: list[CaseResult]) -> str:
             f'| {r.name} | {r.condition} | {r.windings_wanted} / {r.windings_reached} | '
             f'{r.w_ref:.2f} | {r.gli_final:.3f} | {r.gli_error:.3f} | {r.hand_ref_m:.2f} | '
             f'{r.hand_rmse_m:.3f} | {r.events}{_first_events(r)} | '
-            f'{"-" if r.tension_final_n is None else f"{r.tension_final_n:.2f}"} | '
+            f'{_tension(r.tension_winding_median_n, r.tension_winding_max_n)} | '
+            f'{_tension(r.tension_final_n)} | '
             f'{r.commands} | {r.clamped} | {r.verdict} |')
     return '\n'.join(lines)
 
@@ -50,6 +52,13 @@ def replay_table(records: list[dict]) -> str:
                      f'{r["gli_start"]:.2f} -> {r["gli_end"]:.2f} | {turns} | '
                      f'{r["hand_min_m"]:.2f}-{r["hand_max_m"]:.2f} | {r["events"]} |')
     return '\n'.join(lines)
+
+
+def _tension(*values) -> str:
+    """Newtons, ' / '-joined; '-' where the world models no tension (the kinematic one)."""
+    if any(v is None for v in values):
+        return '-'
+    return ' / '.join(f'{v:.2f}' for v in values)
 
 
 def _first_events(r: CaseResult) -> str:
@@ -82,7 +91,11 @@ def plot_cases(results: list[CaseResult], out: Path, geom, prefix: str = '') -> 
     import matplotlib.pyplot as plt
 
     from ..core.robot.kinematics import BaxterKinematics
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    # the third panel where the world models the band's tension (physics): the force H_ref
+    # sets during the winding
+    tension = any(r.series.tension_n is not None for r in results)
+    fig, axes = plt.subplots(3 if tension else 2, 1, figsize=(8, 9.5 if tension else 7),
+                             sharex=True)
     for r in results:
         s = r.series
         label = (f'w_ref {r.w_ref:.2f}, H_ref {r.hand_ref_m:.2f} m' if r.condition == 'grid'
@@ -91,11 +104,16 @@ def plot_cases(results: list[CaseResult], out: Path, geom, prefix: str = '') -> 
         axes[1].plot(s.hand_t_s, s.hand_m, color=line.get_color())
         axes[1].axhline(r.hand_ref_m, color=line.get_color(), ls=':', lw=0.8)
         axes[0].axhline(r.w_ref, color=line.get_color(), ls=':', lw=0.8)
+        if tension and s.tension_n is not None:
+            axes[2].plot(s.tension_t_s, s.tension_n, color=line.get_color(), lw=0.8)
     axes[0].set_ylabel('GLI')
-    axes[0].set_title('a) GLI, b) hand distance, closed loop on the mock Baxter')
+    axes[0].set_title('a) GLI, b) hand distance' + (', c) band tension' if tension else '')
+                      + ', closed loop on the mock Baxter')
     axes[0].legend(fontsize=8)
     axes[1].set_ylabel('hand distance (m)')
-    axes[1].set_xlabel('time (s)')
+    if tension:
+        axes[2].set_ylabel('band tension (N)')
+    axes[-1].set_xlabel('time (s)')
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()

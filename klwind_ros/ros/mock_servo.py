@@ -65,10 +65,14 @@ class Servo:
         self.right_idx = [index[n] for n in RIGHT_ARM]
         self.left_idx = [index[n] for n in LEFT_ARM]
         self.t0 = time.monotonic()
-        self.last_gripper = -np.inf
-        self.last_band = -np.inf
         node.create_subscription(JointState, command_topic, self.on_command,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        # the band and the grippers every so many joint-state ticks: the timer's ticks jitter
+        # around 1/rate, and a band checked against its period in clock time missed every
+        # tick that came a little early (58 to 76 Hz of 100 asked, 2026-12-25)
+        self.ticks = 0
+        self.band_every = max(1, round(rate * node.band_period_s))
+        self.gripper_every = max(1, round(rate * GRIPPER_PERIOD_S))
         node.create_timer(1.0 / rate, self.on_publish_tick)
         node.get_logger().info(f'servo mode: {rate:g} Hz on {node.joint_states.topic_name}, '
                                f'commands on {command_topic}')
@@ -106,6 +110,7 @@ class Servo:
     def on_publish_tick(self) -> None:
         node, arm = self.node, self.arm
         t = self.now_s()
+        self.ticks += 1
         for note in arm.advance(t):
             if note.kind == 'clamped':
                 r = note.report
@@ -128,10 +133,8 @@ class Servo:
         stamp = node.get_clock().now().to_msg()
         node.publish_joint_state(BAXTER_JOINT_STATE_NAMES, position, velocities,
                                  np.zeros_like(position), stamp)
-        if node.world_topics is not None and t - self.last_band >= node.band_period_s - 1e-6:
-            self.last_band = t
+        if node.world_topics is not None and self.ticks % self.band_every == 0:
             node.world_topics.update(arm.q, self.q_left, t, stamp)
-        if self.publish_grippers and t - self.last_gripper >= GRIPPER_PERIOD_S:
-            self.last_gripper = t
+        if self.publish_grippers and self.ticks % self.gripper_every == 0:
             for gripper in (LEFT_GRIPPER, RIGHT_GRIPPER):
                 node.publish_joint_state(gripper, [0.0], [0.0], [0.0])

@@ -233,9 +233,19 @@ class Resolution:
             raise ValueError(f'resolution {text!r}: expected NODES@TIMESTEP_MS, e.g. 80@0.5'
                              ) from None
 
+    @classmethod
+    def of(cls, physics: PhysicsSettings) -> 'Resolution':
+        """The resolution ``physics`` runs at."""
+        return cls(physics.nodes, physics.timestep_s)
+
     @property
     def label(self) -> str:
         return f'{self.nodes} @ {self.timestep_s * 1e3:g} ms'
+
+    @property
+    def text(self) -> str:
+        """As :meth:`parse` reads it (mock_baxter's ``band_resolution``)."""
+        return f'{self.nodes}@{self.timestep_s * 1e3:g}'
 
     def apply(self, physics: PhysicsSettings) -> PhysicsSettings:
         return dataclasses.replace(physics, nodes=self.nodes, timestep_s=self.timestep_s)

@@ -104,6 +104,14 @@ def describe_target(w_ref: float, levels: dict) -> tuple[str, bool]:
     return text, between
 
 
+def reachable_hand_m(model, geom: SceneGeometry) -> tuple[float, float]:
+    """The hand distances the policy of ``model`` can reach, m: its commands are convex
+    combinations of the states' poses, so the hand distance stays between the states' least
+    and largest (and a band shorter than ``geom``'s rest length is slack)."""
+    hands = np.asarray(model.state_hand_distance_m, dtype=float)
+    return max(geom.rest_length_m, float(hands.min())), float(hands.max())
+
+
 class Controller:
     """Latent KL control of the right arm for one model.
 
@@ -142,12 +150,7 @@ class Controller:
         self.limits: JointLimits = self.kin.arm_limits('right')
         self.geom: SceneGeometry = scene_from_dict(model.header['scene'])
         self.rate_hz = float(model.header['rate_hz'])
-        # what the policy can reach: its commands are convex combinations of the states'
-        # poses, so the hand distance stays between the states' least and largest (and a
-        # band shorter than its rest length is slack)
-        hands = np.asarray(model.state_hand_distance_m, dtype=float)
-        self.hand_range_m = (max(self.geom.rest_length_m, float(hands.min())),
-                             float(hands.max()))
+        self.hand_range_m = reachable_hand_m(model, self.geom)
         self.untrusted_ = 0
         self.restarts_ = 0
         # each state's winding count: the shift's gate (hand_shift_when_wound), the restart's
