@@ -71,3 +71,27 @@ def test_the_rows_are_the_same_from_worker_processes_as_from_one(small_model):
     assert shared == serial
     # and the two conditions differ, so a mix-up between them would show
     assert serial[0].results != serial[1].results
+
+
+def test_a_replay_of_two_windings_replays_a_demonstration_that_winds_twice(small_model):
+    """A set of one- and two-winding demonstrations (the physics world's): for two windings
+    the replay takes the nearest that winds twice, not the nearest of all (a one-winding
+    demonstration replayed cannot wind twice: at 0.35 m the nearest of all, wound once at
+    0.363 m, was replayed); for one winding the nearest of all."""
+    from klwind_ros.core.control.baselines import DemoTrack, ReplayController
+    from klwind_ros.core.control.config import PlannerConfig
+    from klwind_ros.data import model_file
+    model = model_file.load(small_model)
+    levels = model.levels
+    lo, hi = np.min(model.state_hand_distance_m), np.max(model.state_hand_distance_m)
+    h = 0.5 * (lo + hi)
+    n = 200
+
+    def track(end_gli, hand_m):
+        gli = np.interp(np.arange(n), [0, 50, 100, n], [levels['hooked'], levels['hooked'],
+                                                         end_gli, end_gli])
+        return DemoTrack(np.zeros((n, 7)) + end_gli, np.full(n, hand_m), gli)
+    demos = [track(levels['single'], h), track(levels['double'], h + 0.3 * (hi - h))]
+    for windings, chosen in ((2, 1), (1, 0)):
+        ctrl = ReplayController(model, demos, PlannerConfig(windings=windings, H_ref=h))
+        assert ctrl.demo_index_ == chosen, (windings, ctrl.demo_index_)

@@ -1,7 +1,9 @@
 """Baselines the KL policy is measured against: replaying the nearest demonstration.
 
 Both choose, for the target hand distance, the demonstration whose winding was done nearest
-to it (by the median hand distance of its second half), and play its right-arm positions at
+to it (by the median hand distance of its second half) among those that wind at least the
+count asked (a set of one- and two-winding demonstrations: a one-winding replay cannot wind
+twice), and play its right-arm positions at
 the model rate, time-indexed from the first tick; for one winding the replay stops at the
 demonstration's single-winding plateau and holds there.
 
@@ -24,7 +26,7 @@ import numpy as np
 
 from ..band.levels import series_levels
 from .config import PlannerConfig
-from .controller import Controller
+from .controller import Controller, windings_at
 
 
 @dataclass
@@ -72,13 +74,16 @@ class ReplayController(Controller):
 
     def retarget(self, config: PlannerConfig) -> None:
         w_ref = self.check(config)
-        k = int(np.argmin([abs(d.winding_hand_m - config.H_ref) for d in self.demos]))
+        windings = config.windings or (1 if self.levels['double'] is None
+                                       or w_ref < self.levels['double'] - 0.5 else 2)
+        # the demonstrations that wind as often as asked (all of them if none does)
+        able = [k for k, d in enumerate(self.demos)
+                if windings_at(float(d.gli[-1]), self.levels) >= windings] \
+            or list(range(len(self.demos)))
+        k = min(able, key=lambda k: abs(self.demos[k].winding_hand_m - config.H_ref))
         self.demo_index_ = k
         track = self.demos[k]
-        self.track_ = track.position[:track.cut_index(config.windings or
-                                                      (1 if self.levels['double'] is None
-                                                       or w_ref < self.levels['double'] - 0.5
-                                                       else 2)) + 1]
+        self.track_ = track.position[:track.cut_index(windings) + 1]
         self.limiter = self._make_limiter(config, self.rate_hz)
         self.config, self.w_ref_, self.solve_seconds_ = config, w_ref, 0.0
         self._t = 0
