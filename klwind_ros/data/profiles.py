@@ -112,9 +112,6 @@ class WorldProfile:
         if self.physics_file is None:
             return None
         physics = load_physics(config_path('scene.yaml'), config_path(self.physics_file))
-        if self.case_start not in {c.value for c in CaseStart}:
-            raise ValueError(f'case_start: one of {[c.value for c in CaseStart]}, got '
-                             f'{self.case_start!r}')
         if self.band_resolution is not None:
             physics = Resolution.parse(self.band_resolution).apply(physics)
         return physics

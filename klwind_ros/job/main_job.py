@@ -110,6 +110,7 @@ class Job:
         # the planner's tick settings kept in seconds at the model rate
         self.config = PlannerConfig().scaled_to(rate_hz)
         self.watcher: Watcher | None = None
+        self._starts: dict = {}              # case_start's: bags -> [(hand m, right arm)]
         self.profile = world_profile(world)
         self.physics = self.profile.world == 'physics'
         # mock_baxter's world: the profile's (for physics the bladed object and the fork);
@@ -127,12 +128,15 @@ class Job:
         pose, or the first pose of the one that starts nearest ``hand_ref``)."""
         if self.profile.case_start == CaseStart.FIRST.value:
             return bagio.read_joint_states(bags[0], RIGHT_ARM).position[0].tolist()
-        starts = []
-        for bag in bags:
-            right = bagio.read_joint_states(bag, RIGHT_ARM).position[0]
-            left = bagio.read_joint_states(bag, LEFT_ARM).position[0]
-            starts.append((abs(self.kin.hand_distance(right, left) - hand_ref), right))
-        return min(starts, key=lambda s: s[0])[1].tolist()
+        key = tuple(bags)
+        if key not in self._starts:          # each bag read once a job
+            self._starts[key] = []
+            for bag in bags:
+                right = bagio.read_joint_states(bag, RIGHT_ARM).position[0]
+                left = bagio.read_joint_states(bag, LEFT_ARM).position[0]
+                self._starts[key].append((self.kin.hand_distance(right, left), right))
+        _, right = min(self._starts[key], key=lambda s: abs(s[0] - hand_ref))
+        return right.tolist()
 
     def model_world(self, model: model_file.TrainedModel) -> dict:
         """mock_baxter's world parameters for ``model``: the job's, at the band resolution
@@ -365,7 +369,8 @@ class Job:
 
     def heldout_case(self) -> dict:
         """The robustness row of the world's held-out demonstration set (:meth:`case`'s
-        arguments): a model trained on it, from its own first start pose."""
+        arguments): a model trained on it, started as :meth:`case_start` says from its
+        bags."""
         bags = self.profile.heldout_bags(REPO)
         path = self.out / 'model_heldout.npz'
         print(f'  held-out set: training on the {len(bags)} demonstrations of '

@@ -70,7 +70,7 @@ class Servo:
         # the band and the grippers every so many joint-state ticks: the timer's ticks jitter
         # around 1/rate, and a band checked against its period in clock time missed every
         # tick that came a little early (58 to 76 Hz of 100 asked, 2026-12-25)
-        self.ticks = 0
+        self.ticks = -1                      # the first tick is 0: a band with it
         self.band_every = max(1, round(rate * node.band_period_s))
         self.gripper_every = max(1, round(rate * GRIPPER_PERIOD_S))
         node.create_timer(1.0 / rate, self.on_publish_tick)
